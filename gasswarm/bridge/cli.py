@@ -1,0 +1,127 @@
+"""The `gasswarm` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+
+from gasswarm.config import ConfigError, load_scenario
+
+DEMO_CONFIG = "configs/demo.yaml"
+
+
+def _find_demo_config() -> Path:
+    for base in (Path.cwd(), Path(__file__).resolve().parents[2]):
+        if (base / DEMO_CONFIG).is_file():
+            return base / DEMO_CONFIG
+    raise ConfigError(f"cannot find {DEMO_CONFIG} (run from the gasswarm checkout, or use `gasswarm fly FILE`)")
+
+
+def _pair(text: str, n: int, what: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n:
+        raise argparse.ArgumentTypeError(f"{what} must be {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _fly(config_path: Path, args) -> int:
+    from gasswarm.bridge.runner import SwarmRunner
+
+    cfg = load_scenario(config_path)
+    live = not args.no_live and sys.stderr.isatty()
+    runner = SwarmRunner(cfg, Path(args.out) if args.out else None, live=live)
+    summary = runner.run()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_summary(summary)
+    return 0 if all(v["error"] is None for v in summary["vehicles"]) else 1
+
+
+def _print_summary(summary: dict) -> None:
+    print(f"scenario {summary['scenario']}: source at {summary['source_ne_m']} (north, east) m")
+    for v in summary["vehicles"]:
+        dist = "-" if v["final_distance_m"] is None else f"{v['final_distance_m']:.2f} m"
+        print(f"  {v['vehicle']:>8}: {v['outcome']:<13} final distance {dist:>8}, flown {v['path_length_m']:.1f} m "
+              f"in {v['time_s']:.1f} s" + (f"  ERROR: {v['error']}" if v["error"] else ""))
+    print(f"log:  {summary['flight_log']} ({summary['log_lines']} lines)")
+    print(f"plot: {summary['plot']}")
+
+
+def _mock_autopilot(args) -> int:
+    from gasswarm.bridge.local_frame import LocalFrame
+    from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN, MockAutopilot
+    from gasswarm.sim.mock_vehicle import MockVehicleParams
+
+    origin = LocalFrame(*args.origin) if args.origin else DEFAULT_ORIGIN
+    sysids = [int(x) for x in args.sysids.split(",")] if args.sysids else None
+    try:
+        mock = MockAutopilot(args.vehicles, args.flavour, args.speedup, args.transport, args.base_port, origin,
+                             [tuple(s) for s in args.spawn] or None, MockVehicleParams(ekf_ready_s=args.ekf_ready_s),
+                             sysids)
+    except OSError as e:
+        print(f"gasswarm mock-autopilot: cannot open its sockets: {e}", file=sys.stderr)
+        return 1
+    except ValueError as e:
+        print(f"gasswarm mock-autopilot: {e}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: mock.stop_soon())
+    ready = {"flavour": args.flavour, "speedup": args.speedup,
+             "vehicles": [{"sysid": p.sysid, "connection": p.connection} for p in mock.ports]}
+    print("READY " + json.dumps(ready), flush=True)
+    try:
+        mock.run()
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="gasswarm", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    fly = sub.add_parser("fly", help="fly a scenario (YAML) and write its log, plot and summary")
+    fly.add_argument("config", type=Path)
+    demo = sub.add_parser("demo", help=f"fly {DEMO_CONFIG}: 3 vehicles on the mock autopilot")
+    for sp in (fly, demo):
+        sp.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
+        sp.add_argument("--no-live", action="store_true", help="no live terminal view")
+        sp.add_argument("--out", help="directory for run outputs (default: the config's output.dir)")
+
+    m = sub.add_parser("mock-autopilot", help="serve simulated vehicles over MAVLink on loopback")
+    m.add_argument("--vehicles", type=int, default=1)
+    m.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
+    m.add_argument("--speedup", type=float, default=1.0)
+    m.add_argument("--transport", choices=("tcp", "udp"), default=None,
+                   help="default: tcp for ardupilot (5760 + 10 i), udp for px4 (to 14540 + i)")
+    m.add_argument("--base-port", type=int, default=None)
+    m.add_argument("--ekf-ready-s", type=float, default=5.0, help="arming refused until then (sim s)")
+    m.add_argument("--origin", type=lambda t: _pair(t, 3, "--origin"), default=None, help="LAT,LON,ALT_AMSL")
+    m.add_argument("--spawn", type=lambda t: _pair(t, 2, "--spawn"), action="append", default=[],
+                   help="NORTH,EAST spawn point in metres from the origin, once per vehicle")
+    m.add_argument("--sysids", default=None, help="comma-separated sysids (default 1..N)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "fly":
+            return _fly(args.config, args)
+        if args.command == "demo":
+            return _fly(_find_demo_config(), args)
+        if args.command == "mock-autopilot":
+            return _mock_autopilot(args)
+    except ConfigError as e:
+        print(f"gasswarm: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("gasswarm: interrupted", file=sys.stderr)
+        return 130
+    return 2

@@ -1,0 +1,365 @@
+"""MavlinkVehicle: a pymavlink link to one ArduPilot or PX4 vehicle.
+
+Two threads per link: a reader that drains the connection continuously and keeps the latest
+state (a one-read-per-tick loop acts on stale positions, see PROTOCOLS.md), and a writer that
+sends the GCS heartbeat at 1 Hz and streams velocity setpoints at `setpoint_rate_hz`. The
+writer sends zero velocity when the controller's last command is older than
+`command_max_age_s`, so a stalled control loop stops the vehicle instead of flying it blind.
+Every wait is bounded and measured on the shared (speed-up) clock.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from gasswarm.bridge.flavours import ARDUPILOT, PX4, Flavour, flavour_for_autopilot
+from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.bridge.mavlink_dialect import VELOCITY_TYPE_MASK, command_name, mavlink, mavutil, result_name
+from gasswarm.bridge.vehicle_link import CommandRefused, LinkError, LinkTimeout, VehicleLink
+from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.clock import ScaledClock
+
+M = mavlink
+GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
+
+
+@dataclass
+class LinkSettings:
+    """Timings in vehicle seconds, rates in Hz of vehicle time."""
+
+    heartbeat_timeout_s: float = 15.0
+    ack_timeout_s: float = 3.0
+    ack_attempts: int = 3  # a command without an ACK is sent again, this many times in all
+    position_timeout_s: float = 90.0  # ArduPilot sends no position until its EKF has one (~40 s)
+    arm_attempts: int = 30
+    arm_retry_s: float = 2.0
+    takeoff_timeout_s: float = 60.0
+    land_timeout_s: float = 60.0
+    setpoint_rate_hz: float = 10.0
+    telemetry_rate_hz: float = 10.0
+    command_max_age_s: float = 0.5
+    offboard_warmup_s: float = 1.5  # PX4 wants > 2 Hz setpoints for 1 s before OFFBOARD
+    gcs_sysid: int = 255
+
+
+@dataclass
+class LinkCounters:
+    messages: int = 0
+    foreign: int = 0  # from another sysid/compid than the configured vehicle
+    setpoints_sent: int = 0
+    stale_commands: int = 0  # setpoints sent as zero because the controller was silent
+    statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
+
+
+class MavlinkVehicle(VehicleLink):
+    def __init__(self, name: str, connection: str, sysid: int, frame: LocalFrame, clock: ScaledClock,
+                 settings: LinkSettings | None = None, compid: int = M.MAV_COMP_ID_AUTOPILOT1,
+                 log: Callable[[str], None] = print) -> None:
+        self.name, self.connection, self.sysid, self.compid = name, connection, sysid, compid
+        self.frame, self.clock = frame, clock
+        self.settings = settings or LinkSettings()
+        self.log = log
+        self.counters = LinkCounters()
+        self.flavour: Flavour | None = None
+        self._conn = None
+        self._lock = threading.Lock()  # guards the telemetry fields below
+        self._send_lock = threading.Lock()  # pymavlink's encoder is not thread-safe
+        self._ack_cond = threading.Condition()
+        self._acks: dict[int, tuple[int, int]] = {}  # command -> (generation, result)
+        self._closed = threading.Event()
+        self._heartbeat_seen = threading.Event()
+        self._position_seen = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._armed = False
+        self._mode = "?"
+        self._last_heartbeat_s = -math.inf
+        self._pos_ned = np.zeros(3)
+        self._vel_ned = np.zeros(3)
+        self._alt_rel_m = 0.0
+        self._home_amsl_m = 0.0
+        self._yaw_rad = 0.0
+        self._boot_s = 0.0
+        self._pos_time_s = -math.inf
+        self._streaming = False
+        self._cmd_vel = np.zeros(3)
+        self._cmd_time_s = -math.inf
+        self._stale = False
+
+    # ------------------------------------------------------------------ link
+    def connect(self) -> None:
+        s = self.settings
+        try:
+            self._conn = mavutil.mavlink_connection(self.connection, source_system=s.gcs_sysid,
+                                                    source_component=GCS_COMPONENT, retries=10,
+                                                    reconnect_delay=0.5)
+        except (OSError, ValueError) as e:
+            raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None
+        self._conn.mav.robust_parsing = True
+        for target, tname in ((self._read_loop, "reader"), (self._write_loop, "writer")):
+            t = threading.Thread(target=target, name=f"{self.name}-{tname}", daemon=True)
+            t.start()
+            self._threads.append(t)
+        if not self.clock.wait(self._heartbeat_seen, s.heartbeat_timeout_s):
+            raise LinkTimeout(f"{self.name}: no HEARTBEAT from sysid {self.sysid} on {self.connection} "
+                              f"within {s.heartbeat_timeout_s:g} s")
+        self.log(f"{self.name}: {self.flavour.name if self.flavour else 'unknown'} autopilot, "
+                 f"sysid {self.sysid}, mode {self._mode}")
+        if self.flavour is None:
+            raise LinkError(f"{self.name}: autopilot type of sysid {self.sysid} is neither ArduPilot nor PX4")
+
+    def close(self) -> None:
+        self._closed.set()
+        for t in self._threads:
+            t.join(timeout=2)
+        if self._conn is not None:
+            try:
+                self._conn.close()
+            except OSError:
+                pass
+
+    @property
+    def seconds_since_heartbeat(self) -> float:
+        return self.clock.now() - self._last_heartbeat_s
+
+    # ------------------------------------------------------------------ reader
+    def _read_loop(self) -> None:
+        while not self._closed.is_set():
+            try:
+                msg = self._conn.recv_match(blocking=True, timeout=0.05)
+            except (OSError, ValueError) as e:  # a socket error must not kill the reader
+                self.log(f"{self.name}: link read error: {e}")
+                self._closed.wait(0.1)
+                continue
+            if msg is not None:
+                self._on_message(msg)
+
+    def _on_message(self, msg) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            return
+        if msg.get_srcSystem() != self.sysid or msg.get_srcComponent() != self.compid:
+            self.counters.foreign += 1
+            return
+        self.counters.messages += 1
+        now = self.clock.now()
+        if kind == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                return
+            flavour = flavour_for_autopilot(msg.autopilot)
+            with self._lock:
+                self.flavour = self.flavour or flavour
+                self._armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+                self._mode = (self.flavour or ARDUPILOT).mode_name(msg.custom_mode)
+                self._last_heartbeat_s = now
+            self._heartbeat_seen.set()
+        elif kind == "GLOBAL_POSITION_INT":
+            alt_amsl = msg.alt / 1000.0
+            pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, alt_amsl)
+            with self._lock:
+                self._pos_ned = pos
+                self._vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
+                self._alt_rel_m = msg.relative_alt / 1000.0
+                self._home_amsl_m = alt_amsl - self._alt_rel_m
+                self._boot_s = msg.time_boot_ms / 1000.0
+                self._pos_time_s = now
+            self._position_seen.set()
+        elif kind == "ATTITUDE":
+            with self._lock:
+                self._yaw_rad = float(msg.yaw)
+        elif kind == "SYSTEM_TIME":
+            with self._lock:
+                self._boot_s = msg.time_boot_ms / 1000.0
+        elif kind == "COMMAND_ACK":
+            with self._ack_cond:
+                gen = self._acks.get(msg.command, (0, 0))[0] + 1
+                self._acks[msg.command] = (gen, msg.result)
+                self._ack_cond.notify_all()
+        elif kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            self.counters.statustexts.append((now, msg.severity, text))
+            self.log(f"{self.name}: autopilot says: {text}")
+
+    def state(self) -> VehicleState | None:
+        if not self._position_seen.is_set():
+            return None
+        with self._lock:
+            return VehicleState(time_s=self._pos_time_s, pos_ned_m=self._pos_ned.copy(),
+                                vel_ned_mps=self._vel_ned.copy(), alt_rel_m=self._alt_rel_m,
+                                yaw_rad=self._yaw_rad, armed=self._armed, mode=self._mode,
+                                boot_time_s=self._boot_s)
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    # ------------------------------------------------------------------ writer
+    def _send(self, fn_name: str, *args) -> None:
+        with self._send_lock:
+            getattr(self._conn.mav, fn_name)(*args)
+
+    def _write_loop(self) -> None:
+        s = self.settings
+        next_hb = next_sp = self.clock.now()
+        period = 1.0 / s.setpoint_rate_hz
+        while not self._closed.is_set():
+            now = self.clock.now()
+            try:
+                if now >= next_hb:
+                    self._send("heartbeat_send", M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+                    next_hb = max(next_hb + 1.0, now)
+                if self._streaming and now >= next_sp:
+                    self._send_setpoint(now)
+                    next_sp = max(next_sp + period, now)
+            except OSError as e:
+                self.log(f"{self.name}: link write error: {e}")
+            wake = min(next_hb, next_sp if self._streaming else next_hb)
+            self._closed.wait(self.clock.wall(max(wake - self.clock.now(), 0.0005)))
+
+    def _send_setpoint(self, now: float) -> None:
+        with self._lock:
+            vel, age = self._cmd_vel.copy(), now - self._cmd_time_s
+        if age > self.settings.command_max_age_s:
+            vel = np.zeros(3)
+            if not self._stale:
+                self._stale = True
+                self.log(f"{self.name}: no command for {age:.1f} s, sending zero velocity")
+            self.counters.stale_commands += 1
+        else:
+            self._stale = False
+        boot_ms = int(self._boot_s * 1000) & 0xFFFFFFFF
+        self._send("set_position_target_local_ned_send", boot_ms, self.sysid, self.compid,
+                   M.MAV_FRAME_LOCAL_NED, VELOCITY_TYPE_MASK, 0, 0, 0,
+                   float(vel[0]), float(vel[1]), float(vel[2]), 0, 0, 0, 0, 0)
+        self.counters.setpoints_sent += 1
+
+    def command_velocity(self, vel_ned_mps: np.ndarray) -> None:
+        with self._lock:
+            self._cmd_vel = np.asarray(vel_ned_mps, dtype=float).copy()
+            self._cmd_time_s = self.clock.now()
+
+    # ------------------------------------------------------------------ commands
+    def command(self, command: int, *params: float, timeout_s: float | None = None) -> None:
+        """COMMAND_LONG, waiting for its COMMAND_ACK; raises CommandRefused or LinkTimeout."""
+        s = self.settings
+        p = [float(x) for x in params] + [0.0] * (7 - len(params))
+        name = command_name(command)
+        timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
+        for attempt in range(s.ack_attempts):
+            with self._ack_cond:
+                gen = self._acks.get(command, (0, 0))[0]
+            self._send("command_long_send", self.sysid, self.compid, command, attempt, *p)
+            result = self._wait_ack(command, gen, timeout_s)
+            if result is None:
+                continue
+            if result == M.MAV_RESULT_ACCEPTED:
+                return
+            raise CommandRefused(self.name, name, result_name(result), self._recent_statustext())
+        raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "
+                          f"of {timeout_s:g} s")
+
+    def _wait_ack(self, command: int, gen: int, timeout_s: float) -> int | None:
+        deadline = self.clock.now() + timeout_s
+        with self._ack_cond:
+            while True:
+                g, result = self._acks.get(command, (0, 0))
+                if g > gen and result != M.MAV_RESULT_IN_PROGRESS:
+                    return result
+                remaining = deadline - self.clock.now()
+                if remaining <= 0:
+                    return None
+                self._ack_cond.wait(self.clock.wall(remaining))
+
+    def _recent_statustext(self, within_s: float = 3.0) -> str:
+        now = self.clock.now()
+        texts = [t for (ts, _, t) in self.counters.statustexts if now - ts <= within_s]
+        return texts[-1] if texts else ""
+
+    def _wait_for(self, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
+        deadline = self.clock.now() + timeout_s
+        while not predicate():
+            if self.clock.now() > deadline:
+                raise LinkTimeout(f"{self.name}: {what} not reached within {timeout_s:g} s")
+            self.clock.sleep(0.05)
+
+    def set_mode(self, mode: str) -> None:
+        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode))
+        self._wait_for(lambda: self._mode == mode, 5.0, f"mode {mode} in HEARTBEAT")
+
+    def request_streams(self) -> None:
+        fast_us = 1e6 / self.settings.telemetry_rate_hz
+        for msg_id, interval_us in ((M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, fast_us),
+                                    (M.MAVLINK_MSG_ID_ATTITUDE, fast_us),
+                                    (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, fast_us),
+                                    (M.MAVLINK_MSG_ID_SYS_STATUS, 1e6),
+                                    (M.MAVLINK_MSG_ID_SYSTEM_TIME, 1e6)):
+            self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+
+    def wait_position(self) -> None:
+        if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
+            raise LinkTimeout(f"{self.name}: no GLOBAL_POSITION_INT within {self.settings.position_timeout_s:g} s "
+                              "(the autopilot has no position estimate yet)")
+
+    def arm(self) -> None:
+        """Arm, retrying a bounded number of times while the autopilot refuses (EKF not ready)."""
+        s = self.settings
+        for attempt in range(1, s.arm_attempts + 1):
+            try:
+                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            except CommandRefused as e:
+                if attempt == s.arm_attempts:
+                    raise
+                self.log(f"{self.name}: arming refused ({e.result}{': ' + e.reason if e.reason else ''}); "
+                         f"retry {attempt}/{s.arm_attempts - 1} in {s.arm_retry_s:g} s")
+                self.clock.sleep(s.arm_retry_s)
+                continue
+            self._wait_for(lambda: self._armed, 5.0, "armed state in HEARTBEAT")
+            return
+
+    def takeoff(self, altitude_m: float) -> None:
+        if self.flavour.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
+            nan = math.nan
+            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m)
+        else:
+            self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
+        self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m, self.settings.takeoff_timeout_s,
+                       f"take-off altitude {altitude_m:g} m")
+
+    def start_setpoints(self) -> None:
+        """Start the setpoint stream at zero velocity and enter the velocity-following mode."""
+        self.command_velocity(np.zeros(3))
+        self._streaming = True
+        if self.flavour is PX4:
+            deadline = self.clock.now() + self.settings.offboard_warmup_s
+            while self.clock.now() < deadline:  # keep the zero command fresh while PX4 warms up
+                self.command_velocity(np.zeros(3))
+                self.clock.sleep(0.1)
+            self.set_mode("OFFBOARD")
+
+    def prepare_flight(self, altitude_m: float) -> None:
+        self.request_streams()
+        self.wait_position()
+        if self.flavour is ARDUPILOT:
+            self.set_mode("GUIDED")
+        self.arm()
+        self.takeoff(altitude_m)
+        self.start_setpoints()
+
+    def land(self, wait: bool = True) -> None:
+        self._streaming = False
+        if self.flavour is PX4:
+            nan = math.nan
+            self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
+        else:
+            self.set_mode(self.flavour.land_mode)
+        if wait:
+            self._wait_for(lambda: not self._armed, self.settings.land_timeout_s, "landed and disarmed")

@@ -1,0 +1,37 @@
+"""VehicleState: the latest telemetry of one vehicle, in the swarm's shared local frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """A snapshot of one vehicle.
+
+    pos_ned_m / vel_ned_mps: position and velocity in the swarm's shared NED frame (metres,
+    m/s), from GLOBAL_POSITION_INT and the configured geodetic origin. alt_rel_m: height above
+    the vehicle's home (m, up). yaw_rad: heading, 0 = north, positive clockwise seen from above.
+    time_s: bridge clock time when the position was received (vehicle seconds).
+    boot_time_s: the autopilot's own time since boot (SYSTEM_TIME / time_boot_ms).
+    """
+
+    time_s: float
+    pos_ned_m: np.ndarray
+    vel_ned_mps: np.ndarray
+    alt_rel_m: float
+    yaw_rad: float
+    armed: bool
+    mode: str
+    boot_time_s: float = 0.0
+    has_position: bool = True
+
+    @property
+    def pos_ne_m(self) -> np.ndarray:
+        return np.asarray(self.pos_ned_m[:2], dtype=float)
+
+    @property
+    def speed_h_mps(self) -> float:
+        return float(np.hypot(self.vel_ned_mps[0], self.vel_ned_mps[1]))

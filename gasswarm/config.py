@@ -1,0 +1,245 @@
+"""Scenario configuration: YAML file -> validated pydantic model -> constructors.
+
+`load_scenario(path)` is the only way in. Every mistake becomes a ConfigError whose message
+names the file, the field, the value and what is allowed; the CLI prints it without a
+traceback.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry
+from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NEPoint = tuple[float, float]
+
+
+class ConfigError(Exception):
+    """A user's configuration mistake: printed as is, never with a traceback."""
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class OriginConfig(Strict):
+    """Geodetic origin of the swarm's shared NED frame."""
+
+    lat_deg: float = Field(ge=-90, le=90)
+    lon_deg: float = Field(ge=-180, le=180)
+    alt_amsl_m: float = 0.0
+
+    def build(self) -> LocalFrame:
+        return LocalFrame(self.lat_deg, self.lon_deg, self.alt_amsl_m)
+
+
+class SqrtPlumeConfig(Strict):
+    """The paper's Eq. 2 field: s = alpha * sqrt(beta - d) + gamma."""
+
+    kind: Literal["sqrt_distance"]
+    source_ne_m: NEPoint = (0.0, 0.0)
+    alpha: PositiveFloat = 173.741
+    beta: PositiveFloat = 55.0
+    gamma: float = -288.49
+
+    def build(self) -> PlumeModel:
+        return SqrtDistancePlume(self.source_ne_m, self.alpha, self.beta, self.gamma)
+
+
+class GaussianPlumeConfig(Strict):
+    """Steady Gaussian plume (mg/m^3) of a continuous release in a constant wind."""
+
+    kind: Literal["gaussian"]
+    source_ne_m: NEPoint = (0.0, 0.0)
+    source_height_m: float = Field(5.0, ge=0)
+    emission_rate_gps: PositiveFloat = 1.0
+    wind_speed_mps: PositiveFloat = 2.0
+    wind_from_deg: float = Field(270.0, ge=0, le=360)
+    stability: Literal["A", "B", "C", "D", "E", "F"] = "D"
+    sigma0_m: PositiveFloat = 0.5
+
+    def build(self) -> PlumeModel:
+        return GaussianPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps,
+                             self.wind_speed_mps, self.wind_from_deg, self.stability, self.sigma0_m)
+
+
+class RingGeometryConfig(Strict):
+    """The paper's standard model: `count` sensors equally spaced on a circle."""
+
+    kind: Literal["ring"]
+    count: int = Field(6, ge=1, le=1000)
+    radius_m: PositiveFloat = 0.25
+    phase_deg: float = 0.0
+
+    def build(self) -> SensorGeometry:
+        return SensorGeometry.ring(self.count, self.radius_m, self.phase_deg)
+
+
+class CustomGeometryConfig(Strict):
+    """Sensor positions in the body frame, [x forward, y right] in metres."""
+
+    kind: Literal["custom"]
+    positions_body_m: list[NEPoint] = Field(min_length=1)
+
+    def build(self) -> SensorGeometry:
+        return SensorGeometry(self.positions_body_m)
+
+
+class SimulatedSensorsConfig(Strict):
+    kind: Literal["simulated"] = "simulated"
+    geometry: Annotated[Union[RingGeometryConfig, CustomGeometryConfig], Field(discriminator="kind")] = \
+        RingGeometryConfig(kind="ring")
+    noise_sigma: float = Field(0.0, ge=0)
+
+
+class StoppingConfig(Strict):
+    """When a vehicle ends its search, from its own readings (see controllers/stopping.py)."""
+
+    source_threshold: float | None = None
+    confirm_ticks: int = Field(3, ge=1)
+    no_progress_s: PositiveFloat | None = None
+    min_gain_frac: float = Field(0.02, ge=0)
+
+    def build(self) -> StoppingRule:
+        return StoppingRule(self.source_threshold, self.confirm_ticks, self.no_progress_s, self.min_gain_frac)
+
+
+class VectorSumConfig(Strict):
+    kind: Literal["vector_sum"] = "vector_sum"
+    speed_gain_mps: PositiveFloat = 1.5
+    max_speed_mps: float = Field(3.0, gt=0, le=20)
+    allow_unbalanced_geometry: bool = False
+    stopping: StoppingConfig = StoppingConfig()
+
+    def build(self, geometry: SensorGeometry) -> VectorSumController:
+        return VectorSumController(geometry, self.speed_gain_mps, self.max_speed_mps, self.stopping.build(),
+                                   self.allow_unbalanced_geometry)
+
+
+class MockAutopilotConfig(Strict):
+    """The runner starts the mock autopilot itself, one socket per vehicle."""
+
+    kind: Literal["mock"]
+    flavour: Literal["ardupilot", "px4"] = "ardupilot"
+    speedup: float = Field(1.0, gt=0, le=100)
+    transport: Literal["tcp", "udp"] | None = None
+    base_port: int | None = Field(None, ge=1024, le=65000)
+    ekf_ready_s: float = Field(5.0, ge=0)
+
+
+class ExternalAutopilotConfig(Strict):
+    """Autopilots the user started (SITL or real); `speedup` must equal SITL's SIM_SPEEDUP."""
+
+    kind: Literal["external"]
+    speedup: float = Field(1.0, gt=0, le=100)
+
+
+class VehicleConfig(Strict):
+    name: str = Field(min_length=1, max_length=32)
+    sysid: int = Field(1, ge=1, le=254)
+    connection: str | None = None  # pymavlink connection string; set by the runner for the mock
+    start_ne_m: NEPoint | None = None  # spawn position on the mock autopilot
+
+
+class FlightConfig(Strict):
+    altitude_m: float = Field(5.0, ge=1, le=120)
+    control_rate_hz: float = Field(10.0, ge=1, le=50)
+    setpoint_rate_hz: float = Field(10.0, ge=5, le=50)  # ArduPilot needs >= 5 Hz, PX4 > 2 Hz
+    max_flight_time_s: PositiveFloat = 300.0
+    altitude_gain_per_s: PositiveFloat = 1.0
+    max_climb_mps: PositiveFloat = 1.0
+
+
+class OutputConfig(Strict):
+    dir: str = "runs"
+    log_format: Literal["jsonl", "csv"] = "jsonl"
+
+
+class ScenarioConfig(Strict):
+    name: str = "scenario"
+    seed: int = 0
+    origin: OriginConfig
+    plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig], Field(discriminator="kind")]
+    sensors: SimulatedSensorsConfig = SimulatedSensorsConfig()
+    controller: VectorSumConfig = VectorSumConfig()
+    autopilot: Annotated[Union[MockAutopilotConfig, ExternalAutopilotConfig], Field(discriminator="kind")]
+    vehicles: list[VehicleConfig] = Field(min_length=1)
+    flight: FlightConfig = FlightConfig()
+    output: OutputConfig = OutputConfig()
+
+    @model_validator(mode="after")
+    def _vehicles_fit_autopilot(self) -> "ScenarioConfig":
+        names = [v.name for v in self.vehicles]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"vehicle names must be unique, repeated: {dupes}")
+        for i, v in enumerate(self.vehicles):
+            if self.autopilot.kind == "external" and not v.connection:
+                raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is required with an external "
+                                 "autopilot, e.g. tcp:127.0.0.1:5760 or udpin:127.0.0.1:14540")
+            if self.autopilot.kind == "mock":
+                if v.connection:
+                    raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is set by the mock autopilot; remove it")
+                if v.start_ne_m is None:
+                    raise ValueError(f"vehicles[{i}] ({v.name}): 'start_ne_m' (spawn point) is required "
+                                     "with the mock autopilot")
+        return self
+
+
+def _format_loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _format_validation(path: Path, err: ValidationError) -> str:
+    lines = [f"{path}: invalid configuration ({err.error_count()} problem{'s' if err.error_count() > 1 else ''})"]
+    for e in err.errors(include_url=False):
+        # drop the discriminator tags pydantic puts in the location of a tagged union
+        loc = tuple(p for p in e["loc"] if p not in {"gaussian", "sqrt_distance", "ring", "custom", "mock", "external"})
+        value = e.get("input")
+        shown = "" if e["type"] in ("missing",) or isinstance(value, dict) else f" (got {value!r})"
+        lines.append(f"  {_format_loc(loc)}: {e['msg']}{shown}")
+    return "\n".join(lines)
+
+
+def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfig:
+    """Validate a decoded YAML mapping; raise ConfigError naming `source`."""
+    path = Path(source)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of sections, got {type(data).__name__}")
+    try:
+        cfg = ScenarioConfig.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(_format_validation(path, e)) from None
+    try:
+        geometry = cfg.sensors.geometry.build()
+        check_geometry(geometry, cfg.controller.allow_unbalanced_geometry)
+    except (GeometryError, ValueError) as e:
+        raise ConfigError(f"{path}: sensors.geometry: {e}") from None
+    return cfg
+
+
+def load_scenario(path: str | Path) -> ScenarioConfig:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read configuration: {e.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
+    return parse_scenario(data, path)
