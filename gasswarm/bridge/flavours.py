@@ -6,6 +6,7 @@ them, so both sides share one table. Sources: shared/PROTOCOLS.md, the autopilot
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from gasswarm.bridge.mavlink_dialect import mavlink
@@ -40,6 +41,8 @@ class Flavour:
 
     def mode_from_params(self, param2: float, param3: float) -> str | None:
         """Inverse of mode_params (for the mock): the mode name, or None if unknown."""
+        if not (math.isfinite(param2) and math.isfinite(param3 if self is PX4 else 0.0)):
+            return None
         if self is PX4:
             custom = (int(param2) << 16) | (int(param3) << 24)
         else:

@@ -73,6 +73,7 @@ class MavlinkVehicle(VehicleLink):
         self._ack_cond = threading.Condition()
         self._acks: dict[int, tuple[int, int]] = {}  # command -> (generation, result)
         self._closed = threading.Event()
+        self._wake = threading.Event()  # wakes the writer early
         self._heartbeat_seen = threading.Event()
         self._position_seen = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -115,6 +116,7 @@ class MavlinkVehicle(VehicleLink):
 
     def close(self) -> None:
         self._closed.set()
+        self._wake.set()
         for t in self._threads:
             t.join(timeout=2)
         if self._conn is not None:
@@ -223,7 +225,10 @@ class MavlinkVehicle(VehicleLink):
             except OSError as e:
                 self.log(f"{self.name}: link write error: {e}")
             wake = min(next_hb, next_sp if self._streaming else next_hb)
-            self._closed.wait(self.clock.wall(max(wake - self.clock.now(), 0.0005)))
+            self._wake.wait(self.clock.wall(max(wake - self.clock.now(), 0.0005)))
+            if self._wake.is_set():  # the stream was just started (or the link closed): go now
+                self._wake.clear()
+                next_sp = self.clock.now()
 
     def _send_setpoint(self, now: float) -> None:
         with self._lock:
@@ -338,6 +343,7 @@ class MavlinkVehicle(VehicleLink):
         """Start the setpoint stream at zero velocity and enter the velocity-following mode."""
         self.command_velocity(np.zeros(3))
         self._streaming = True
+        self._wake.set()
         if self.flavour is PX4:
             deadline = self.clock.now() + self.settings.offboard_warmup_s
             while self.clock.now() < deadline:  # keep the zero command fresh while PX4 warms up

@@ -70,6 +70,7 @@ class MockStats:
     setpoints: int = 0
     setpoints_ignored: int = 0
     setpoint_timeouts: int = 0
+    errors: int = 0
     commands: dict[int, int] = field(default_factory=dict)
 
 
@@ -103,6 +104,14 @@ class MockVehicle:
 
     # ------------------------------------------------------------------ inputs
     def handle(self, msg, now_s: float) -> None:
+        """Process one message. A message the mock cannot handle is counted, never fatal."""
+        try:
+            self._handle(msg, now_s)
+        except Exception as e:  # noqa: BLE001 - one odd message must not take the vehicle down
+            self.stats.errors += 1
+            self._warn_once(f"err{msg.get_type()}", f"Mock error on {msg.get_type()}: {type(e).__name__}")
+
+    def _handle(self, msg, now_s: float) -> None:
         kind = msg.get_type()
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             if msg.target_system not in (0, self.sysid) or msg.target_component not in (0, M.MAV_COMP_ID_AUTOPILOT1):
@@ -120,7 +129,7 @@ class MockVehicle:
 
     def _command(self, command: int, p: tuple, now_s: float) -> int:
         if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            return self._arm(p[0] >= 0.5, force=int(p[1]) == 21196, now_s=now_s)
+            return self._arm(p[0] >= 0.5, force=p[1] == 21196.0, now_s=now_s)  # NaN-safe: MAVSDK sends NaN
         if command == M.MAV_CMD_DO_SET_MODE:
             mode = self.flavour.mode_from_params(p[1], p[2])
             if mode is None:
@@ -134,9 +143,9 @@ class MockVehicle:
         if command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return self._set_mode("RTL", now_s)
         if command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            return self._set_interval(int(p[0]), p[1], now_s)
+            return self._set_interval(_int(p[0]), p[1], now_s)
         if command in (M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
-            msg_id = int(p[0]) if command == M.MAV_CMD_REQUEST_MESSAGE else M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+            msg_id = _int(p[0]) if command == M.MAV_CMD_REQUEST_MESSAGE else M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
             return M.MAV_RESULT_ACCEPTED if self._send_message(msg_id, now_s) else M.MAV_RESULT_UNSUPPORTED
         return M.MAV_RESULT_UNSUPPORTED
 
@@ -391,6 +400,11 @@ class _Writer:
 
     def write(self, buf: bytes) -> None:
         self._send(bytes(buf))
+
+
+def _int(x: float, default: int = -1) -> int:
+    """A float command parameter as an int; NaN or inf (unused params) become `default`."""
+    return int(x) if math.isfinite(x) else default
 
 
 def _yaw_matrix(yaw_rad: float) -> np.ndarray:

@@ -28,6 +28,9 @@ class MultirotorDynamics:
 
     def step(self, vel_cmd_ned_mps: np.ndarray, dt_s: float) -> None:
         cmd = np.asarray(vel_cmd_ned_mps, dtype=float).copy()
+        if self.on_ground and cmd[2] >= 0.0:  # resting on the ground: only a climb lifts off
+            self.vel_ned_mps = np.zeros(3)
+            return
         speed_h = np.hypot(cmd[0], cmd[1])
         if speed_h > self.max_speed_h_mps:
             cmd[:2] *= self.max_speed_h_mps / speed_h
@@ -39,8 +42,6 @@ class MultirotorDynamics:
         accel[2] = np.clip(accel[2], -self.max_accel_mps2, self.max_accel_mps2)
         self.vel_ned_mps = self.vel_ned_mps + accel * dt_s
         self.pos_ned_m = self.pos_ned_m + self.vel_ned_mps * dt_s
-        if self.pos_ned_m[2] >= 0.0:  # on the ground: no sinking, no sliding
+        if self.pos_ned_m[2] >= 0.0:  # touched down: no sinking, no sliding
             self.pos_ned_m[2] = 0.0
-            self.vel_ned_mps[2] = min(self.vel_ned_mps[2], 0.0)
-            if cmd[2] >= 0.0:
-                self.vel_ned_mps[:] = 0.0
+            self.vel_ned_mps = np.zeros(3)

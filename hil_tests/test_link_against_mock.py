@@ -1,0 +1,154 @@
+"""MavlinkVehicle (pymavlink) against the mock autopilot over real loopback sockets."""
+
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.vehicle_link import CommandRefused, LinkTimeout
+from gasswarm.clock import ScaledClock
+from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+
+M = mavlink
+
+
+def link_to(mock, settings=None, index=0, log=None):
+    port = mock.ports[index]
+    link = MavlinkVehicle(f"v{index}", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
+                          settings, log=log or (lambda m: None))
+    link.connect()
+    return link
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_full_flight_moves_the_commanded_way(mock_factory, flavour):
+    mock = mock_factory(flavour, spawn_ne_m=[(10.0, -20.0)])
+    link = link_to(mock)
+    try:
+        assert link.flavour.name == flavour
+        link.prepare_flight(5.0)
+        s0 = link.state()
+        np.testing.assert_allclose(s0.pos_ne_m, [10.0, -20.0], atol=0.2)  # shared frame from GLOBAL_POSITION_INT
+        assert s0.alt_rel_m >= 4.75 and link.mode == link.flavour.velocity_mode
+        clock = link.clock
+        end = clock.now() + 4.0
+        while clock.now() < end:
+            link.command_velocity(np.array([-1.0, 2.0, 0.0]))
+            clock.sleep(0.1)
+        s1 = link.state()
+        moved = s1.pos_ne_m - s0.pos_ne_m
+        assert moved[0] < -2.5 and moved[1] > 5.5
+        np.testing.assert_allclose(s1.vel_ned_mps[:2], [-1.0, 2.0], atol=0.1)
+        assert link.counters.setpoints_sent >= 30  # >= 10 Hz over 4 s, after take-off
+        link.land()
+        assert not link.armed and link.state().alt_rel_m < 0.05
+    finally:
+        link.close()
+
+
+def test_arming_retries_until_ekf_ready_and_shows_the_reason(mock_factory):
+    mock = mock_factory("ardupilot", ekf_ready_s=4.0)
+    seen = []
+    link = link_to(mock, LinkSettings(arm_retry_s=1.0), log=seen.append)
+    try:
+        link.set_mode("GUIDED")
+        link.arm()
+        assert link.armed
+        refusals = [m for m in seen if "arming refused" in m]
+        assert refusals and "MAV_RESULT_FAILED" in refusals[0] and "PreArm: Need Position Estimate" in refusals[0]
+    finally:
+        link.close()
+
+
+def test_arming_gives_up_after_bounded_attempts(mock_factory):
+    mock = mock_factory("px4", ekf_ready_s=1000.0)
+    link = link_to(mock, LinkSettings(arm_attempts=3, arm_retry_s=0.5))
+    try:
+        with pytest.raises(CommandRefused) as e:
+            link.arm()
+        assert e.value.result == "MAV_RESULT_TEMPORARILY_REJECTED"
+        assert "position estimate" in str(e.value)
+        assert mock.vehicles[0].stats.commands[M.MAV_CMD_COMPONENT_ARM_DISARM] == 3
+    finally:
+        link.close()
+
+
+def test_refused_command_names_the_mav_result(mock_factory):
+    mock = mock_factory("ardupilot", ekf_ready_s=0.0)
+    link = link_to(mock)
+    try:
+        with pytest.raises(CommandRefused, match="MAV_CMD_NAV_TAKEOFF refused with MAV_RESULT_FAILED"):
+            link.takeoff(5.0)  # not armed
+    finally:
+        link.close()
+
+
+class SilentAutopilot:
+    """A UDP peer that sends heartbeats but never answers a command."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.listen = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.listen.bind(("127.0.0.1", 0))
+        self.port = self.listen.getsockname()[1]
+        self.listen.close()
+        self.mav = M.MAVLink(self, srcSystem=1, srcComponent=1)
+        self.stop = threading.Event()
+        threading.Thread(target=self._beat, daemon=True).start()
+
+    def write(self, buf):
+        self.sock.sendto(buf, ("127.0.0.1", self.port))
+
+    def _beat(self):
+        while not self.stop.is_set():
+            self.mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 0)
+            self.stop.wait(0.1)
+
+
+def test_command_without_ack_times_out_after_bounded_retries():
+    peer = SilentAutopilot()
+    link = MavlinkVehicle("v", f"udpin:127.0.0.1:{peer.port}", 1, DEFAULT_ORIGIN, ScaledClock(10.0),
+                          LinkSettings(ack_timeout_s=1.0, ack_attempts=2), log=lambda m: None)
+    try:
+        link.connect()
+        t0 = time.monotonic()
+        with pytest.raises(LinkTimeout, match="no COMMAND_ACK for MAV_CMD_COMPONENT_ARM_DISARM after 2 attempts"):
+            link.arm()
+        assert time.monotonic() - t0 < 2.0  # 2 x 1 s of vehicle time at speed-up 10
+    finally:
+        peer.stop.set()
+        link.close()
+
+
+def test_no_heartbeat_is_a_named_timeout():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    link = MavlinkVehicle("ghost", f"udpin:127.0.0.1:{port}", 1, DEFAULT_ORIGIN, ScaledClock(20.0),
+                          LinkSettings(heartbeat_timeout_s=2.0), log=lambda m: None)
+    try:
+        with pytest.raises(LinkTimeout, match="ghost: no HEARTBEAT from sysid 1"):
+            link.connect()
+    finally:
+        link.close()
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_silent_controller_makes_the_stream_send_zero_velocity(mock_factory, flavour):
+    """The link's own watchdog: a command older than command_max_age_s is not flown."""
+    mock = mock_factory(flavour)
+    link = link_to(mock, LinkSettings(command_max_age_s=0.5))
+    try:
+        link.prepare_flight(5.0)
+        link.command_velocity(np.array([3.0, 0.0, 0.0]))  # once, then the controller goes silent
+        link.clock.sleep(3.0)
+        assert link.counters.stale_commands > 0
+        assert abs(link.state().vel_ned_mps[0]) < 0.1
+        assert link.mode == link.flavour.velocity_mode  # still streaming: no autopilot failsafe
+    finally:
+        link.close()

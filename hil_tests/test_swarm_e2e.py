@@ -1,0 +1,77 @@
+"""End to end: the runner starts the mock autopilot (its own process), flies 3 vehicles over
+loopback MAVLink with speed-up, and every vehicle ends near the source."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from gasswarm.bridge.flight_log import read_log
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.config import parse_scenario
+from hil_tests.conftest import free_base_port
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
+    data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
+    transport = "tcp" if flavour == "ardupilot" else "udp"
+    data["autopilot"].update(flavour=flavour, base_port=free_base_port(3, transport), **autopilot)
+    data["output"]["dir"] = str(tmp_path)
+    return data
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_three_vehicles_reach_the_source(tmp_path, flavour):
+    cfg = parse_scenario(demo_config(flavour, tmp_path))
+    summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
+    for v in summary["vehicles"]:
+        assert v["error"] is None, v
+        assert v["outcome"] == "source_found"
+        assert v["final_distance_m"] < 1.5
+        assert v["path_length_m"] > 25.0
+    rows = read_log(Path(summary["flight_log"]))
+    assert len(rows) == summary["log_lines"]
+    assert {r["vehicle"] for r in rows} == {"alpha", "bravo", "charlie"}
+    for name in ("alpha", "bravo", "charlie"):
+        mine = [r for r in rows if r["vehicle"] == name]
+        t = np.array([r["t_s"] for r in mine])
+        assert np.all(np.diff(t) > 0) and np.median(np.diff(t)) == pytest.approx(0.1, abs=0.02)  # 10 Hz loop
+        assert len(mine[0]["values"]) == 6
+    assert Path(summary["plot"]).stat().st_size > 10_000
+    assert json.loads((Path(summary["run_dir"]) / "summary.json").read_text()) == summary
+
+
+def test_fly_json_from_the_command_line(tmp_path):
+    path = tmp_path / "scenario.yaml"
+    data = demo_config("ardupilot", tmp_path)
+    data["output"]["log_format"] = "csv"
+    path.write_text(yaml.safe_dump(data))
+    out = subprocess.run([sys.executable, "-m", "gasswarm", "fly", str(path), "--json"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert [v["vehicle"] for v in summary["vehicles"]] == ["alpha", "bravo", "charlie"]
+    assert all(v["final_distance_m"] < 1.5 for v in summary["vehicles"])
+    assert summary["flight_log"].endswith(".csv") and len(read_log(Path(summary["flight_log"]))) == summary["log_lines"]
+
+
+def test_unreachable_vehicle_is_reported_not_crashed(tmp_path):
+    """An external autopilot that is not there: a named error per vehicle, exit code 1, no traceback."""
+    data = demo_config("ardupilot", tmp_path)
+    port = free_base_port(1, "udp")
+    data["autopilot"] = {"kind": "external", "speedup": 20.0}
+    data["vehicles"] = [{"name": "lonely", "sysid": 1, "connection": f"udpin:127.0.0.1:{port}"}]
+    path = tmp_path / "nobody.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = subprocess.run([sys.executable, "-m", "gasswarm", "fly", str(path), "--json"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 1
+    (v,) = json.loads(out.stdout)["vehicles"]
+    assert "no HEARTBEAT from sysid 1" in v["error"] and v["outcome"] == "error"
+    assert "Traceback" not in out.stderr

@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+
+from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.bridge.simulated_array import SimulatedSensorArray
+from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry, vector_sum
+from gasswarm.sim.plumes import GaussianPlume, SqrtDistancePlume
+from tests.helpers import state_at
+
+SQRT3 = np.sqrt(3.0)
+TRIANGLE = np.array([[1.0, 0.0], [-0.5, SQRT3 / 2], [-0.5, -SQRT3 / 2]])
+
+
+@pytest.mark.parametrize("basis, values, expected", [
+    (np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], float), [3, 2, 1, 2], [2.0, 0.0]),
+    (TRIANGLE, [4, 1, 1], [3.0, 0.0]),
+    (TRIANGLE, [0, 6, 0], [-3.0, 3 * SQRT3]),
+    (TRIANGLE, [7, 7, 7], [0.0, 0.0]),
+])
+def test_eq1_hand_checked(basis, values, expected):
+    np.testing.assert_allclose(vector_sum(np.array(values, float), basis), expected, atol=1e-12)
+
+
+def test_centred_form_is_eq1_for_balanced_geometry():
+    rng = np.random.default_rng(0)
+    for n in (3, 5, 8, 30):
+        basis = SensorGeometry.ring(n, rng.uniform(0.1, 1.0), rng.uniform(0, 360)).positions_body_m
+        s = rng.uniform(100, 1000, n)
+        literal = (s[:, None] * basis).sum(axis=0)  # Eq. 1 as printed
+        np.testing.assert_allclose(vector_sum(s, basis), literal, atol=1e-9)
+
+
+def test_vector_sum_is_batched():
+    s = np.array([[4, 1, 1], [0, 6, 0]], float)
+    np.testing.assert_allclose(vector_sum(s, np.broadcast_to(TRIANGLE, (2, 3, 2))), [[3, 0], [-3, 3 * SQRT3]])
+
+
+def test_unbalanced_geometry_is_rejected_unless_allowed():
+    g = SensorGeometry([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    with pytest.raises(GeometryError, match=r"sum to \(0.000, 1.000\).*allow_unbalanced_geometry"):
+        VectorSumController(g)
+    VectorSumController(g, allow_unbalanced=True)
+
+
+def test_fewer_than_three_sensors_is_rejected():
+    with pytest.raises(GeometryError, match="at least 3"):
+        check_geometry(SensorGeometry([[1.0, 0.0], [-1.0, 0.0]]))
+
+
+def test_speed_is_gain_times_unit_heading_capped():
+    g = SensorGeometry.ring(6, 0.25)
+    arr = SimulatedSensorArray(g, SqrtDistancePlume())
+    for gain, cap, expected in ((1.5, 3.0, 1.5), (5.0, 2.0, 2.0)):
+        ctl = VectorSumController(g, speed_gain_mps=gain, max_speed_mps=cap)
+        cmd = ctl.decide(arr.read(state_at(30, 0), 0), state_at(30, 0))
+        assert cmd.speed_mps == pytest.approx(expected)
+        np.testing.assert_allclose(np.array(cmd.vel_ne_mps) / cmd.speed_mps, [-1.0, 0.0], atol=1e-6)
+
+
+def test_heading_is_in_ned_whatever_the_yaw():
+    g = SensorGeometry.ring(3, 0.3)
+    arr = SimulatedSensorArray(g, SqrtDistancePlume(source_ne_m=(0, 0)))
+    ctl = VectorSumController(g)
+    for yaw in (0.0, 0.7, np.pi / 2, 3.0):
+        s = state_at(0.0, 20.0, yaw_rad=yaw)  # source due west
+        cmd = ctl.decide(arr.read(s, 0), s)
+        # a 3-sensor ring aliases the field's curvature into the heading: error O(r / d), here < 0.5 deg
+        np.testing.assert_allclose(np.array(cmd.vel_ne_mps) / cmd.speed_mps, [0.0, -1.0], atol=np.radians(0.5))
+
+
+def test_holds_with_too_few_valid_sensors_or_no_gradient():
+    g = SensorGeometry.ring(4, 0.3)
+    ctl = VectorSumController(g)
+    few = SensorFrame(0.0, np.ones(4), np.array([5.0, 1.0, 1.0, 1.0]), [True, True, False, False], g)
+    cmd = ctl.decide(few, state_at(0, 0))
+    assert cmd.hold and not cmd.done and "2 valid sensors" in cmd.reason
+    flat = SensorFrame(0.0, np.ones(4), np.full(4, 3.0), np.ones(4, bool), g)
+    assert ctl.decide(flat, state_at(0, 0)).hold
+    # one sensor out of four: the three left still give a heading, without bias from their level
+    three = SensorFrame(0.0, np.ones(4), np.array([500.0, 500.0, 500.0, 0.0]), [True, True, True, False], g)
+    assert ctl.decide(three, state_at(0, 0)).hold
+
+
+def test_stopping_rule_ends_the_search_and_stays_ended():
+    g = SensorGeometry.ring(6, 0.25)
+    ctl = VectorSumController(g, stopping=StoppingRule(threshold=900.0, confirm_ticks=2))
+    arr = SimulatedSensorArray(g, SqrtDistancePlume())
+    near = state_at(1.0, 0.0)
+    assert not ctl.decide(arr.read(near, 0), near).done
+    done = ctl.decide(arr.read(near, 1), near)
+    assert done.done and done.hold and done.outcome == "source_found"
+    far = state_at(40.0, 0.0)
+    assert ctl.decide(arr.read(far, 2), far).done
+    ctl.reset()
+    assert not ctl.decide(arr.read(far, 3), far).done
+
+
+def fly_kinematic(ctl, arr, start, steps=80, step_m=1.0):
+    pos = np.array(start, float)
+    path = [pos.copy()]
+    for k in range(steps):
+        s = state_at(*pos)
+        cmd = ctl.decide(arr.read(s, float(k)), s)
+        if cmd.hold:
+            break
+        pos = pos + step_m * np.array(cmd.vel_ne_mps) / cmd.speed_mps
+        path.append(pos.copy())
+    return np.array(path)
+
+
+@pytest.mark.parametrize("n", [3, 4, 6, 10])
+def test_noise_free_flight_is_a_straight_line_to_the_source(n):
+    """Paper Sect. 4.1: without noise, >= 3 sensors fly the straight line to the source.
+
+    Not exactly: a ring of N sensors aliases the field's higher harmonics into the heading
+    (error O((r/d)^(N-2))), so a 3-sensor ring strays ~4 cm over 50 m. Within 0.1 m here.
+    """
+    g = SensorGeometry.ring(n, 0.3, phase_deg=17.0)
+    plume = SqrtDistancePlume()
+    start = 50.0 * np.array([np.cos(np.radians(30)), np.sin(np.radians(30))])
+    path = fly_kinematic(VectorSumController(g), SimulatedSensorArray(g, plume), start, steps=49)
+    direction = -start / np.linalg.norm(start)
+    rel = path - start
+    perpendicular = rel[:, 0] * direction[1] - rel[:, 1] * direction[0]
+    assert np.max(np.abs(perpendicular)) < 0.1
+    assert np.linalg.norm(path[-1]) < 1.0 + 1e-3
+
+
+def test_converges_on_a_gaussian_plume_from_off_axis():
+    g = SensorGeometry.ring(6, 0.25)
+    plume = GaussianPlume()
+    ctl = VectorSumController(g, stopping=StoppingRule(threshold=230.0))
+    path = fly_kinematic(ctl, SimulatedSensorArray(g, plume), (5.0, 30.0), steps=400, step_m=0.2)
+    assert np.linalg.norm(path[-1]) < 1.5

@@ -1,0 +1,108 @@
+from pathlib import Path
+
+import pytest
+import yaml
+
+from gasswarm.bridge.cli import main
+from gasswarm.config import ConfigError, load_scenario, parse_scenario
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def demo_dict() -> dict:
+    return yaml.safe_load((CONFIGS / "demo.yaml").read_text())
+
+
+@pytest.mark.parametrize("name", ["demo.yaml", "sitl_ardupilot.yaml", "sitl_px4.yaml"])
+def test_shipped_configs_load(name):
+    cfg = load_scenario(CONFIGS / name)
+    assert len(cfg.vehicles) == 3
+    assert cfg.controller.build(cfg.sensors.geometry.build()) is not None
+
+
+def test_sitl_configs_use_the_sitl_port_numbering():
+    ap = load_scenario(CONFIGS / "sitl_ardupilot.yaml")
+    assert [v.connection for v in ap.vehicles] == ["tcp:127.0.0.1:5760", "tcp:127.0.0.1:5770", "tcp:127.0.0.1:5780"]
+    px4 = load_scenario(CONFIGS / "sitl_px4.yaml")
+    assert [v.connection for v in px4.vehicles] == [f"udpin:127.0.0.1:{14540 + i}" for i in range(3)]
+    assert [v.sysid for v in px4.vehicles] == [1, 2, 3]
+
+
+def errors_for(mutate, tmp_path) -> str:
+    data = demo_dict()
+    mutate(data)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as e:
+        load_scenario(path)
+    return str(e.value)
+
+
+def test_error_names_file_field_value_and_allowed(tmp_path):
+    msg = errors_for(lambda d: d["autopilot"].update(flavour="betaflight"), tmp_path)
+    assert "bad.yaml" in msg and "autopilot.flavour" in msg and "'betaflight'" in msg
+    assert "'ardupilot' or 'px4'" in msg
+
+
+def test_error_for_out_of_range_number(tmp_path):
+    msg = errors_for(lambda d: d["sensors"].update(noise_sigma=-1), tmp_path)
+    assert "sensors.noise_sigma" in msg and "greater than or equal to 0" in msg and "(got -1)" in msg
+
+
+def test_error_for_nested_list_item(tmp_path):
+    msg = errors_for(lambda d: d["vehicles"][1].update(sysid=300), tmp_path)
+    assert "vehicles[1].sysid" in msg and "(got 300)" in msg
+
+
+def test_unknown_field_is_an_error(tmp_path):
+    msg = errors_for(lambda d: d["flight"].update(altitude_ft=16), tmp_path)
+    assert "flight.altitude_ft" in msg and "Extra inputs are not permitted" in msg
+
+
+def test_unbalanced_geometry_is_rejected_at_load_time(tmp_path):
+    def lopsided(d):
+        d["sensors"]["geometry"] = {"kind": "custom", "positions_body_m": [[0.2, 0], [0, 0.2], [-0.2, 0]]}
+    msg = errors_for(lopsided, tmp_path)
+    assert "sensors.geometry" in msg and "allow_unbalanced_geometry" in msg
+
+    def allowed(d):
+        lopsided(d)
+        d["controller"]["allow_unbalanced_geometry"] = True
+    data = demo_dict()
+    allowed(data)
+    parse_scenario(data)
+
+
+def test_external_autopilot_needs_connections(tmp_path):
+    def external(d):
+        d["autopilot"] = {"kind": "external"}
+    msg = errors_for(external, tmp_path)
+    assert "vehicles[0] (alpha): 'connection' is required" in msg
+
+
+def test_duplicate_vehicle_names(tmp_path):
+    msg = errors_for(lambda d: d["vehicles"][1].update(name="alpha"), tmp_path)
+    assert "unique" in msg and "alpha" in msg
+
+
+def test_yaml_syntax_error_gives_the_line(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\nplume: {kind: gaussian\n")
+    with pytest.raises(ConfigError, match=r"broken.yaml: not valid YAML at line \d+"):
+        load_scenario(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read configuration"):
+        load_scenario(tmp_path / "nope.yaml")
+
+
+def test_cli_prints_config_errors_without_traceback(tmp_path, capsys):
+    data = demo_dict()
+    data["flight"]["altitude_m"] = 500
+    path = tmp_path / "high.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["fly", str(path), "--no-live"]) == 2
+    err = capsys.readouterr().err
+    assert "flight.altitude_m" in err and "less than or equal to 120" in err and "(got 500)" in err
+    assert "Traceback" not in err
