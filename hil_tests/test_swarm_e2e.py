@@ -2,6 +2,8 @@
 loopback MAVLink with speed-up, and every vehicle ends near the source."""
 
 import json
+import signal
+import time
 import subprocess
 import sys
 from pathlib import Path
@@ -75,3 +77,27 @@ def test_unreachable_vehicle_is_reported_not_crashed(tmp_path):
     (v,) = json.loads(out.stdout)["vehicles"]
     assert "no HEARTBEAT from sysid 1" in v["error"] and v["outcome"] == "error"
     assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_lands_every_vehicle_and_keeps_the_log(tmp_path, sig):
+    data = demo_config("ardupilot", tmp_path, speedup=5.0)
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data))
+    proc = subprocess.Popen([sys.executable, "-m", "gasswarm", "fly", str(path), "--json"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    logs = []
+    while time.monotonic() < deadline and not logs:
+        logs = [p for p in tmp_path.glob("demo-*/flight_log.jsonl") if len(p.read_text().splitlines()) > 30]
+        time.sleep(0.1)
+    assert logs, "the flight did not start"
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    summary = json.loads(out)
+    for v in summary["vehicles"]:
+        assert v["outcome"] == "aborted" and v["landed"] and v["error"] is None, v
+    rows = read_log(logs[0])
+    assert len(rows) == summary["log_lines"]
+    assert "Traceback" not in err

@@ -36,12 +36,20 @@ def _fly(config_path: Path, args) -> int:
     cfg = load_scenario(config_path)
     live = not args.no_live and sys.stderr.isatty()
     runner = SwarmRunner(cfg, Path(args.out) if args.out else None, live=live)
+    # SIGTERM lands the swarm like Ctrl-C does, instead of leaving vehicles to their failsafes
+    signal.signal(signal.SIGTERM, _interrupt)
     summary = runner.run()
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         _print_summary(summary)
+    if runner.interrupted:
+        return 130
     return 0 if all(v["error"] is None for v in summary["vehicles"]) else 1
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def _print_summary(summary: dict) -> None:

@@ -55,6 +55,7 @@ class VehicleRun:
                 "path_length_m": round(self.path_length_m, 3), "time_s": round(self.seek_time_s, 2),
                 "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
                 "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
+                "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
                 "error": self.error or None}
 
 
@@ -69,6 +70,7 @@ class SwarmRunner:
         self.frame = cfg.origin.build()
         self.plume = cfg.plume.build()
         self.abort = threading.Event()
+        self.interrupted = False
         self.messages: list[str] = []
         self._log_fn = log or (lambda m: print(m, file=sys.stderr, flush=True))
         self.runs: list[VehicleRun] = []
@@ -122,6 +124,7 @@ class SwarmRunner:
                 threads.append(t)
             self._watch(threads)
         except KeyboardInterrupt:
+            self.interrupted = True
             self.log("interrupted: stopping and landing every vehicle")
         finally:
             self.abort.set()
@@ -161,13 +164,18 @@ class SwarmRunner:
         try:
             r.phase = "connecting"
             r.link.connect()
-            r.phase = "take-off"
-            r.link.prepare_flight(self.cfg.flight.altitude_m)
-            r.phase = "seeking"
-            self._control_loop(r)
+            if not self.abort.is_set():
+                r.phase = "take-off"
+                r.link.prepare_flight(self.cfg.flight.altitude_m)
+            if not self.abort.is_set():
+                r.phase = "seeking"
+                self._control_loop(r)
+            else:
+                r.outcome = "aborted"
             r.phase = "landing"
             r.link.command_velocity(np.zeros(3))
-            r.link.land(wait=True)
+            if r.link.armed:
+                r.link.land(wait=True)
             r.last_state = r.link.state() or r.last_state
             r.phase = "landed"
         except LinkError as e:

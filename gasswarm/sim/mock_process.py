@@ -38,7 +38,10 @@ class MockAutopilotProcess:
 
     def start(self, timeout_s: float = 20.0) -> list[dict]:
         """Start the child; returns [{'sysid': .., 'connection': ..}, ...] once it is serving."""
-        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # own session: a Ctrl-C at the terminal must reach the runner (which lands the swarm), not
+        # kill the vehicles' autopilot under it
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     start_new_session=True)
         sel = selectors.DefaultSelector()
         sel.register(self.proc.stdout, selectors.EVENT_READ)
         deadline = time.monotonic() + timeout_s
