@@ -153,7 +153,7 @@ class VehicleConfig(Strict):
 class FlightConfig(Strict):
     altitude_m: float = Field(5.0, ge=1, le=120)
     control_rate_hz: float = Field(10.0, ge=1, le=50)
-    setpoint_rate_hz: float = Field(10.0, ge=5, le=50)  # ArduPilot needs >= 5 Hz, PX4 > 2 Hz
+    setpoint_rate_hz: float = Field(10.0, ge=10, le=50)  # margin over ArduPilot (>= 5 Hz) and PX4 (> 2 Hz)
     max_flight_time_s: PositiveFloat = 300.0
     altitude_gain_per_s: PositiveFloat = 1.0
     max_climb_mps: PositiveFloat = 1.0

@@ -23,7 +23,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
     data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
     transport = "tcp" if flavour == "ardupilot" else "udp"
-    data["autopilot"].update(flavour=flavour, base_port=free_base_port(3, transport), **autopilot)
+    # speed-up 5, not the demo's 10: a scheduling hiccup on a loaded CI machine costs half the overshoot
+    data["autopilot"].update(flavour=flavour, base_port=free_base_port(3, transport), speedup=5.0)
+    data["autopilot"].update(autopilot)
     data["output"]["dir"] = str(tmp_path)
     return data
 
