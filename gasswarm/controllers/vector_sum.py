@@ -7,6 +7,7 @@ import numpy as np
 from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.bridge.vehicle_state import VehicleState
 from gasswarm.controllers.base import Controller
+from gasswarm.controllers.batch import BatchCommand, BatchObservation
 from gasswarm.controllers.command import Command
 from gasswarm.controllers.stopping import StoppingRule
 
@@ -30,6 +31,17 @@ def vector_sum(values: np.ndarray, basis: np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     centred = values - values.mean(axis=-1, keepdims=True)
     return np.einsum("...n,...nk->...k", centred, np.asarray(basis, dtype=float))
+
+
+def masked_vector_sum(values: np.ndarray, valid: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """vector_sum over the valid sensors only, batched: (..., N), (..., N), (..., N, 2) ->
+    (M (..., 2), number of valid sensors (...))."""
+    valid = np.asarray(valid, dtype=bool)
+    count = valid.sum(axis=-1)
+    v = np.where(valid, values, 0.0)
+    mean = v.sum(axis=-1, keepdims=True) / np.maximum(count, 1)[..., None]
+    centred = np.where(valid, v - mean, 0.0)
+    return np.einsum("...n,...nk->...k", centred, np.asarray(basis, dtype=float)), count
 
 
 def check_geometry(geometry: SensorGeometry, allow_unbalanced: bool = False) -> None:
@@ -84,3 +96,11 @@ class VectorSumController(Controller):
             return Command.stop("no gradient across the sensors: holding")
         v = self.speed_mps * m / norm
         return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason="following M")
+
+    def decide_batch(self, obs: BatchObservation) -> BatchCommand:
+        """The same law for E x R robots at once (the stopping rule is per vehicle: not applied)."""
+        m, count = masked_vector_sum(obs.values, obs.valid, obs.basis_ned_m)
+        norm = np.linalg.norm(m, axis=-1)
+        hold = (count < MIN_SENSORS) | (norm <= self.min_gradient)
+        vel = np.where(hold[..., None], 0.0, self.speed_mps * m / np.where(hold, 1.0, norm)[..., None])
+        return BatchCommand(vel, hold)

@@ -12,6 +12,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from gasswarm.bridge.calibration import Eq2Calibration
+
 # Briggs (1973) rural dispersion coefficients, x in metres: (ay, az, bz, pz) with
 # sigma_y = ay x (1 + 1e-4 x)^-1/2 and sigma_z = az x (1 + bz x)^pz.
 BRIGGS_RURAL = {
@@ -36,6 +38,9 @@ class PlumeModel(ABC):
     def distance_to_source(self, points_ne_m: np.ndarray) -> np.ndarray:
         return np.linalg.norm(np.asarray(points_ne_m, dtype=float) - self.source_ne_m, axis=-1)
 
+    def advance(self, dt_s: float) -> None:
+        """Let `dt_s` seconds pass (a steady field ignores it)."""
+
 
 class SqrtDistancePlume(PlumeModel):
     """The paper's Eq. 2: s = alpha * sqrt(beta - d) + gamma, d the distance to the source (m).
@@ -46,19 +51,15 @@ class SqrtDistancePlume(PlumeModel):
 
     def __init__(self, source_ne_m=(0.0, 0.0), alpha: float = 173.741, beta: float = 55.0,
                  gamma: float = -288.49) -> None:
-        if alpha <= 0 or beta <= 0:
-            raise ValueError(f"alpha and beta must be > 0, got alpha={alpha}, beta={beta}")
         self.source_ne_m = np.asarray(source_ne_m, dtype=float)
-        self.alpha, self.beta, self.gamma = float(alpha), float(beta), float(gamma)
+        self.fit = Eq2Calibration(alpha, beta, gamma)
 
     def concentration(self, points_ne_m, height_m=0.0):
-        d = self.distance_to_source(points_ne_m)
-        return self.alpha * np.sqrt(np.clip(self.beta - d, 0.0, None)) + self.gamma
+        return self.fit.value(self.distance_to_source(points_ne_m))
 
     def distance_from_value(self, value) -> np.ndarray:
         """Eq. 2 inverted: the sensor-to-source distance (m) a reading implies, clipped to [0, beta]."""
-        root = np.clip((np.asarray(value, dtype=float) - self.gamma) / self.alpha, 0.0, np.sqrt(self.beta))
-        return self.beta - root**2
+        return self.fit.distance(value)
 
 
 class GaussianPlume(PlumeModel):
