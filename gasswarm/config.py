@@ -10,14 +10,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from gasswarm.bridge.calibration import Eq2Calibration
 from gasswarm.bridge.local_frame import LocalFrame
 from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.controllers.base import Controller
+from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry
+from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
+from gasswarm.sim.puff_plume import PuffPlume
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NEPoint = tuple[float, float]
@@ -72,6 +78,34 @@ class GaussianPlumeConfig(Strict):
                              self.wind_speed_mps, self.wind_from_deg, self.stability, self.sigma0_m)
 
 
+class PuffPlumeConfig(Strict):
+    """Time-varying plume of Gaussian puffs (after Farrell et al. 2002), in mg/m^3."""
+
+    kind: Literal["puff"]
+    source_ne_m: NEPoint = (0.0, 0.0)
+    source_height_m: float = Field(5.0, ge=0)
+    emission_rate_gps: PositiveFloat = 1.0
+    release_rate_hz: PositiveFloat = 10.0
+    wind_speed_mps: float = Field(1.0, ge=0)
+    wind_from_deg: float = Field(270.0, ge=0, le=360)
+    meander_sigma_mps: float = Field(0.3, ge=0)
+    meander_tau_s: PositiveFloat = 5.0
+    puff_walk_mps: float = Field(0.1, ge=0)
+    sigma0_m: PositiveFloat = 0.1
+    diffusivity_m2ps: float = Field(0.05, ge=0)
+    max_age_s: PositiveFloat = 120.0
+    warm_up_s: float = Field(60.0, ge=0)  # run before the flight so the plume is established
+    seed: int = 0
+
+    def build(self) -> PlumeModel:
+        plume = PuffPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps, self.release_rate_hz,
+                         self.wind_speed_mps, self.wind_from_deg, self.meander_sigma_mps, self.meander_tau_s,
+                         self.puff_walk_mps, self.sigma0_m, self.diffusivity_m2ps, self.max_age_s,
+                         rng=np.random.default_rng(self.seed))
+        plume.warm_up(self.warm_up_s)
+        return plume
+
+
 class RingGeometryConfig(Strict):
     """The paper's standard model: `count` sensors equally spaced on a circle."""
 
@@ -94,11 +128,23 @@ class CustomGeometryConfig(Strict):
         return SensorGeometry(self.positions_body_m)
 
 
+class MoxDynamicsConfig(Strict):
+    """Metal-oxide sensor response: first-order lag, separate rise and decay (TGS2620 defaults)."""
+
+    kind: Literal["mox"]
+    tau_rise_s: PositiveFloat = TGS2620_RISE_S
+    tau_decay_s: PositiveFloat = TGS2620_DECAY_S
+
+    def build(self) -> MoxSensorModel:
+        return MoxSensorModel(self.tau_rise_s, self.tau_decay_s)
+
+
 class SimulatedSensorsConfig(Strict):
     kind: Literal["simulated"] = "simulated"
     geometry: Annotated[Union[RingGeometryConfig, CustomGeometryConfig], Field(discriminator="kind")] = \
         RingGeometryConfig(kind="ring")
     noise_sigma: float = Field(0.0, ge=0)
+    dynamics: MoxDynamicsConfig | None = None  # None: the sensors read the field instantly
 
 
 class StoppingConfig(Strict):
@@ -123,6 +169,34 @@ class VectorSumConfig(Strict):
     def build(self, geometry: SensorGeometry) -> VectorSumController:
         return VectorSumController(geometry, self.speed_gain_mps, self.max_speed_mps, self.stopping.build(),
                                    self.allow_unbalanced_geometry)
+
+
+class CalibrationConfig(Strict):
+    """The Eq. 2 fit s = alpha sqrt(beta - d) + gamma of the sensors (defaults: 1000 .. 100 over 0 .. 50 m)."""
+
+    alpha: PositiveFloat = 173.741
+    beta: PositiveFloat = 55.0
+    gamma: float = -288.49
+
+    def build(self) -> Eq2Calibration:
+        return Eq2Calibration(self.alpha, self.beta, self.gamma)
+
+
+class SourceEstimatorConfig(Strict):
+    """Fits Eq. 2 to every reading along the path and flies to the estimated source."""
+
+    kind: Literal["source_estimator"]
+    speed_mps: float = Field(1.5, gt=0, le=20)
+    calibration: CalibrationConfig = CalibrationConfig()
+    history: int = Field(400, ge=10, le=100_000)
+    approach_gain_per_s: PositiveFloat = 1.0
+    arrive_m: PositiveFloat = 0.2
+    stopping: StoppingConfig | None = None
+
+    def build(self, geometry: SensorGeometry) -> Controller:
+        return SourceEstimatorController(self.calibration.build(), self.speed_mps, self.history,
+                                         arrive_m=self.arrive_m, approach_gain_per_s=self.approach_gain_per_s,
+                                         geometry=geometry, stopping=self.stopping.build() if self.stopping else None)
 
 
 class MockAutopilotConfig(Strict):
@@ -168,9 +242,10 @@ class ScenarioConfig(Strict):
     name: str = "scenario"
     seed: int = 0
     origin: OriginConfig
-    plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig], Field(discriminator="kind")]
+    plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig, PuffPlumeConfig], Field(discriminator="kind")]
     sensors: SimulatedSensorsConfig = SimulatedSensorsConfig()
-    controller: VectorSumConfig = VectorSumConfig()
+    controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig], Field(discriminator="kind")] = \
+        VectorSumConfig()
     autopilot: Annotated[Union[MockAutopilotConfig, ExternalAutopilotConfig], Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)
     flight: FlightConfig = FlightConfig()
@@ -195,6 +270,11 @@ class ScenarioConfig(Strict):
         return self
 
 
+# the discriminator tags pydantic puts in the location of a tagged union
+UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "external", "vector_sum",
+              "source_estimator"}
+
+
 def _format_loc(loc: tuple) -> str:
     out = ""
     for part in loc:
@@ -205,8 +285,7 @@ def _format_loc(loc: tuple) -> str:
 def _format_validation(path: Path, err: ValidationError) -> str:
     lines = [f"{path}: invalid configuration ({err.error_count()} problem{'s' if err.error_count() > 1 else ''})"]
     for e in err.errors(include_url=False):
-        # drop the discriminator tags pydantic puts in the location of a tagged union
-        loc = tuple(p for p in e["loc"] if p not in {"gaussian", "sqrt_distance", "ring", "custom", "mock", "external"})
+        loc = tuple(p for p in e["loc"] if p not in UNION_TAGS)
         value = e.get("input")
         shown = "" if e["type"] in ("missing",) or isinstance(value, dict) else f" (got {value!r})"
         lines.append(f"  {_format_loc(loc)}: {e['msg']}{shown}")
@@ -224,7 +303,8 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
         raise ConfigError(_format_validation(path, e)) from None
     try:
         geometry = cfg.sensors.geometry.build()
-        check_geometry(geometry, cfg.controller.allow_unbalanced_geometry)
+        if cfg.controller.kind == "vector_sum":
+            check_geometry(geometry, cfg.controller.allow_unbalanced_geometry)
     except (GeometryError, ValueError) as e:
         raise ConfigError(f"{path}: sensors.geometry: {e}") from None
     return cfg

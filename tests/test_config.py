@@ -13,7 +13,7 @@ def demo_dict() -> dict:
     return yaml.safe_load((CONFIGS / "demo.yaml").read_text())
 
 
-@pytest.mark.parametrize("name", ["demo.yaml", "sitl_ardupilot.yaml", "sitl_px4.yaml"])
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
 def test_shipped_configs_load(name):
     cfg = load_scenario(CONFIGS / name)
     assert len(cfg.vehicles) == 3
@@ -106,3 +106,27 @@ def test_cli_prints_config_errors_without_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "flight.altitude_m" in err and "less than or equal to 120" in err and "(got 500)" in err
     assert "Traceback" not in err
+
+
+def test_source_estimator_accepts_an_unbalanced_geometry():
+    data = demo_dict()
+    data["sensors"]["geometry"] = {"kind": "custom", "positions_body_m": [[0.2, 0], [0, 0.2], [-0.2, 0]]}
+    data["controller"] = {"kind": "source_estimator", "calibration": {"alpha": 100.0, "beta": 60.0, "gamma": 0.0}}
+    cfg = parse_scenario(data)
+    ctl = cfg.controller.build(cfg.sensors.geometry.build())
+    assert ctl.calibration.beta == 60.0
+
+
+def test_puff_plume_and_mox_dynamics_build():
+    data = demo_dict()
+    data["plume"] = {"kind": "puff", "warm_up_s": 20.0, "seed": 4}
+    data["sensors"]["dynamics"] = {"kind": "mox"}
+    cfg = parse_scenario(data)
+    plume = cfg.plume.build()
+    assert plume.time_s == pytest.approx(20.0) and len(plume.ages_s) > 100
+    assert cfg.sensors.dynamics.build().tau_decay_s == pytest.approx(15.71)
+
+
+def test_unknown_controller_kind_lists_the_choices(tmp_path):
+    msg = errors_for(lambda d: d.update(controller={"kind": "magic"}), tmp_path)
+    assert "controller" in msg and "'vector_sum', 'source_estimator'" in msg

@@ -90,6 +90,39 @@ def _mock_autopilot(args) -> int:
     return 0
 
 
+def _experiment_sensors(args) -> int:
+    import time
+
+    from gasswarm.experiments import sensor_count as sc
+
+    try:
+        settings = sc.Settings(counts=tuple(int(x) for x in args.counts.split(",")), episodes=args.episodes,
+                               steps=args.steps, radius_m=args.radius_m, noise_sigma=args.noise_sigma,
+                               speed_mps=args.speed_mps, beta=args.beta, seed=args.seed,
+                               controllers=tuple(args.controllers.split(",")))
+    except ValueError as e:
+        print(f"gasswarm experiment sensors: {e}", file=sys.stderr)
+        return 2
+    say = (lambda *a: None) if args.json else (lambda text: print(text, file=sys.stderr, flush=True))
+    rows = sc.run(settings, progress=lambda r: say(f"  {r.controller:>16} N={r.sensors:<4} mean {r.mean_m:7.2f} m"))
+    sweep_rows = None
+    if args.sweep:
+        say("sweep (vector-sum):")
+        sweep_rows = sc.sweep(settings, progress=lambda r: say(f"  {r['parameter']} = {r['value']:g}: {r}"))
+    out = Path(args.out) if args.out else Path("runs") / f"experiment-sensors-{time.strftime('%Y%m%d-%H%M%S')}"
+    files = sc.write_outputs(rows, settings, out, sweep_rows)
+    if args.json:
+        print(json.dumps({"settings": sc.asdict(settings), "rows": [r.public() for r in rows],
+                          "sweep": sweep_rows, "files": files}, indent=2))
+    else:
+        print(sc.markdown_table(rows))
+        if sweep_rows:
+            print()
+            print(sc.sweep_table(sweep_rows))
+        print(f"\nwrote {files['csv']}, {files['markdown']}, {files['plot']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gasswarm", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -101,6 +134,23 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
         sp.add_argument("--no-live", action="store_true", help="no live terminal view")
         sp.add_argument("--out", help="directory for run outputs (default: the config's output.dir)")
+
+    exp = sub.add_parser("experiment", help="reproduce an experiment of the paper")
+    exp_sub = exp.add_subparsers(dest="experiment", required=True)
+    sens = exp_sub.add_parser("sensors", help="Sect. 4.1: remaining distance by number of sensors (Fig. 5)")
+    sens.add_argument("--counts", default="3,10,30,100,300,500", help="sensor counts, comma-separated")
+    sens.add_argument("--episodes", type=int, default=200)
+    sens.add_argument("--steps", type=int, default=100, help="steps per episode (the paper does not say)")
+    sens.add_argument("--radius-m", type=float, default=0.025, help="frame radius (the paper does not say)")
+    sens.add_argument("--noise-sigma", type=float, default=2.0)
+    sens.add_argument("--speed-mps", type=float, default=1.0, help="metres per step")
+    sens.add_argument("--beta", type=float, default=55.0,
+                      help="Eq. 2 beta (m); alpha and gamma refit for 1000 at the source, 100 at 50 m")
+    sens.add_argument("--controllers", default="vector_sum,source_estimator")
+    sens.add_argument("--seed", type=int, default=0)
+    sens.add_argument("--sweep", action="store_true", help="also show how vector-sum moves with radius, steps, beta")
+    sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
+    sens.add_argument("--json", action="store_true")
 
     m = sub.add_parser("mock-autopilot", help="serve simulated vehicles over MAVLink on loopback")
     m.add_argument("--vehicles", type=int, default=1)
@@ -126,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
             return _fly(_find_demo_config(), args)
         if args.command == "mock-autopilot":
             return _mock_autopilot(args)
+        if args.command == "experiment" and args.experiment == "sensors":
+            return _experiment_sensors(args)
     except ConfigError as e:
         print(f"gasswarm: {e}", file=sys.stderr)
         return 2

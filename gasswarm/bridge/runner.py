@@ -104,7 +104,9 @@ class SwarmRunner:
         seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log)
-            array = SimulatedSensorArray(geometry, self.plume, cfg.sensors.noise_sigma, np.random.default_rng(seed))
+            dynamics = cfg.sensors.dynamics.build() if cfg.sensors.dynamics else None
+            array = SimulatedSensorArray(geometry, self.plume, cfg.sensors.noise_sigma, np.random.default_rng(seed),
+                                         dynamics)
             self.runs.append(VehicleRun(vcfg.name, link, array, cfg.controller.build(geometry)))
 
     # ------------------------------------------------------------------ flight

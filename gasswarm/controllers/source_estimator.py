@@ -35,7 +35,7 @@ from gasswarm.controllers.vector_sum import masked_vector_sum
 class SourceEstimatorController(Controller):
     def __init__(self, calibration: Eq2Calibration, speed_mps: float = 1.0, history: int = 400,
                  iterations: int = 6, damping: float = 1e-3, arrive_m: float = 0.05,
-                 approach_gain_per_s: float | None = None, geometry: SensorGeometry | None = None, stopping: StoppingRule | None = None) -> None:
+                 approach_gain_per_s: float | None = None, first_dt_s: float = 0.1, geometry: SensorGeometry | None = None, stopping: StoppingRule | None = None) -> None:
         if speed_mps <= 0 or history < 2 or iterations < 1:
             raise ValueError(f"need speed_mps > 0, history >= 2, iterations >= 1; got {speed_mps}, {history}, {iterations}")
         self.calibration = calibration
@@ -47,6 +47,7 @@ class SourceEstimatorController(Controller):
         # None: arrive in one tick (kinematic robots); a real vehicle with a velocity lag wants
         # a gentler approach, e.g. 1 /s
         self.approach_gain_per_s = approach_gain_per_s
+        self.first_dt_s = float(first_dt_s)  # decide(): the tick length before two frames give one
         self.geometry = geometry  # for decide(): the array's body-frame layout
         self.stopping = stopping
         self.reset()
@@ -144,7 +145,7 @@ class SourceEstimatorController(Controller):
     # ------------------------------------------------------------------ one vehicle
     def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
         geometry = self.geometry or frame.geometry
-        dt = 0.1 if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
+        dt = self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
         self._last_time_s = frame.time_s
         obs = BatchObservation(frame.values[None, None], frame.valid[None, None],
                                geometry.rotate_to_ned(state.yaw_rad)[None, None], state.pos_ne_m[None, None], dt)

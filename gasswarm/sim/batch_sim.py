@@ -75,52 +75,56 @@ class BatchSimulator:
         """(d_min, theta_min), each (E, R): distance from the frame's edge to the nearest obstacle
         or robot surface, clipped to ranging_max_m, and its bearing in radians (atan2(east, north));
         theta 0 when nothing is in range."""
-        rel_parts, gap_parts = [], []
+        shape = self.pos.shape[:2]
+        best = np.full(shape, np.inf)
+        vec_n, vec_e = np.zeros(shape), np.zeros(shape)
+        pn, pe = self.pos[..., 0], self.pos[..., 1]
+        # component arrays and one argmin per kind of neighbour: this is the hot path at scale
+        candidates = []
         if self.obstacles.shape[1]:
-            rel_o = self.obstacles[:, None, :, :2] - self.pos[:, :, None, :]  # (E, R, K, 2)
-            gap_o = np.linalg.norm(rel_o, axis=-1) - self.obstacles[:, None, :, 2] - self.robot_radius_m
-            gap_o = np.where(self.obstacles[:, None, :, 2] > 0, gap_o, np.inf)
-            rel_parts.append(rel_o)
-            gap_parts.append(gap_o)
+            on, oe, orad = (self.obstacles[:, None, :, k] for k in range(3))
+            dn, de = on - pn[..., None], oe - pe[..., None]
+            gap = np.where(orad > 0, np.sqrt(dn * dn + de * de) - orad - self.robot_radius_m, np.inf)
+            candidates.append((gap, dn, de))
         if self.n_robots > 1:
-            rel_r = self.pos[:, None, :, :] - self.pos[:, :, None, :]  # (E, R, R, 2): j relative to i
-            gap_r = np.linalg.norm(rel_r, axis=-1) - 2 * self.robot_radius_m
-            gap_r[:, np.arange(self.n_robots), np.arange(self.n_robots)] = np.inf
-            rel_parts.append(rel_r)
-            gap_parts.append(gap_r)
-        if not gap_parts:
-            return np.full(self.pos.shape[:2], self.ranging_max_m), np.zeros(self.pos.shape[:2])
-        rel = np.concatenate(rel_parts, axis=2)
-        gap = np.concatenate(gap_parts, axis=2)
-        nearest = np.argmin(gap, axis=2)
-        d_min = np.take_along_axis(gap, nearest[..., None], axis=2)[..., 0]
-        vec = np.take_along_axis(rel, nearest[..., None, None], axis=2)[:, :, 0, :]
-        in_range = d_min < self.ranging_max_m
-        theta = np.where(in_range, np.arctan2(vec[..., 1], vec[..., 0]), 0.0)
-        return np.clip(d_min, 0.0, self.ranging_max_m), theta
+            dn, de = pn[:, None, :] - pn[..., None], pe[:, None, :] - pe[..., None]
+            gap = np.sqrt(dn * dn + de * de) - 2 * self.robot_radius_m
+            gap[:, np.arange(self.n_robots), np.arange(self.n_robots)] = np.inf
+            candidates.append((gap, dn, de))
+        for gap, dn, de in candidates:
+            k = np.argmin(gap, axis=2)[..., None]
+            g = np.take_along_axis(gap, k, axis=2)[..., 0]
+            closer = g < best
+            best = np.where(closer, g, best)
+            vec_n = np.where(closer, np.take_along_axis(dn, k, axis=2)[..., 0], vec_n)
+            vec_e = np.where(closer, np.take_along_axis(de, k, axis=2)[..., 0], vec_e)
+        in_range = best < self.ranging_max_m
+        theta = np.where(in_range, np.arctan2(vec_e, vec_n), 0.0)
+        return np.clip(best, 0.0, self.ranging_max_m), theta
 
     # ------------------------------------------------------------------ motion
     def step(self, vel_ne_mps: np.ndarray) -> StepResult:
         """Move every active robot by vel x dt unless that collides; returns what happened."""
         proposed = self.pos + np.where(self.active[..., None], vel_ne_mps * self.dt_s, 0.0)
         r = self.robot_radius_m
+        qn, qe = proposed[..., 0], proposed[..., 1]
         hit_obstacle = np.zeros(self.pos.shape[:2], dtype=bool)
         if self.obstacles.shape[1]:
-            d = np.linalg.norm(proposed[:, :, None, :] - self.obstacles[:, None, :, :2], axis=-1)
-            hit_obstacle = ((d < self.obstacles[:, None, :, 2] + r) & (self.obstacles[:, None, :, 2] > 0)).any(axis=2)
+            on, oe, orad = (self.obstacles[:, None, :, k] for k in range(3))
+            dn, de = qn[..., None] - on, qe[..., None] - oe
+            hit_obstacle = ((dn * dn + de * de < (orad + r) ** 2) & (orad > 0)).any(axis=2)
         hit_robot = np.zeros_like(hit_obstacle)
         if self.n_robots > 1:
             # against the others' proposed and current positions: whichever of them is kept,
             # an accepted move cannot overlap it, so one pass needs no iteration
-            eye = np.eye(self.n_robots, dtype=bool)
-            for others in (proposed, self.pos):
-                d = np.linalg.norm(proposed[:, :, None, :] - others[:, None, :, :], axis=-1)
-                hit_robot |= ((d < 2 * r) & ~eye).any(axis=2)
+            not_self = ~np.eye(self.n_robots, dtype=bool)
+            for other in (proposed, self.pos):
+                dn, de = qn[..., None] - other[:, None, :, 0], qe[..., None] - other[:, None, :, 1]
+                hit_robot |= ((dn * dn + de * de < (2 * r) ** 2) & not_self).any(axis=2)
         left_map = np.zeros_like(hit_obstacle)
         if self.map_bounds_m is not None:
             n0, n1, e0, e1 = self.map_bounds_m
-            left_map = ((proposed[..., 0] < n0 + r) | (proposed[..., 0] > n1 - r)
-                        | (proposed[..., 1] < e0 + r) | (proposed[..., 1] > e1 - r))
+            left_map = (qn < n0 + r) | (qn > n1 - r) | (qe < e0 + r) | (qe > e1 - r)
         collided = (hit_obstacle | hit_robot | left_map) & self.active
         moved = self.active & ~collided
         self.pos = np.where(moved[..., None], proposed, self.pos)

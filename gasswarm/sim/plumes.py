@@ -36,10 +36,14 @@ class PlumeModel(ABC):
         """Field value at points (..., 2) [north, east] in metres, at `height_m` above ground."""
 
     def distance_to_source(self, points_ne_m: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(np.asarray(points_ne_m, dtype=float) - self.source_ne_m, axis=-1)
+        rel = np.asarray(points_ne_m, dtype=float) - self.source_ne_m
+        return np.hypot(rel[..., 0], rel[..., 1])
 
     def advance(self, dt_s: float) -> None:
         """Let `dt_s` seconds pass (a steady field ignores it)."""
+
+    def advance_to(self, time_s: float) -> None:
+        """Bring the field to `time_s` (s since it started), if it is behind; never backwards."""
 
 
 class SqrtDistancePlume(PlumeModel):

@@ -15,6 +15,8 @@ ground reflection.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from gasswarm.sim.plumes import PlumeModel
@@ -49,6 +51,8 @@ class PuffPlume(PlumeModel):
         self.released_g = 0.0
         self.removed_g = 0.0
         self._since_release_s = self.release_period_s  # the first puff leaves at t = 0
+        self._lock = threading.Lock()  # the live bridge samples one plume from every vehicle's thread
+        self._warmup_s = 0.0
 
     @property
     def airborne_g(self) -> float:
@@ -58,7 +62,23 @@ class PuffPlume(PlumeModel):
     def wind_ne_mps(self) -> np.ndarray:
         return self.mean_wind_ne + self.meander_ne
 
+    def warm_up(self, duration_s: float) -> None:
+        """Run the plume for `duration_s` before time zero, so it is established when a flight
+        starts; advance_to() then counts from the end of the warm-up."""
+        self.advance(duration_s)
+        self._warmup_s += duration_s
+
+    def advance_to(self, time_s: float) -> None:
+        with self._lock:
+            target = time_s + self._warmup_s
+            if target > self.time_s:
+                self._advance(target - self.time_s)
+
     def advance(self, dt_s: float) -> None:
+        with self._lock:
+            self._advance(dt_s)
+
+    def _advance(self, dt_s: float) -> None:
         remaining = float(dt_s)
         while remaining > 1e-12:
             h = min(self.substep_s, remaining)
@@ -96,12 +116,13 @@ class PuffPlume(PlumeModel):
         flat = pts.reshape(-1, 2)
         z = np.broadcast_to(np.asarray(height_m, dtype=float), shape).reshape(-1)
         out = np.zeros(len(flat))
-        if not len(self.ages_s):
+        with self._lock:
+            puffs, sig2 = self.puffs.copy(), self.puff_sigmas_m() ** 2
+        if not len(sig2):
             return out.reshape(shape)
-        sig2 = self.puff_sigmas_m() ** 2
         norm = self.puff_mass_g * 1e3 / (2.0 * np.pi * sig2) ** 1.5
         for i in range(0, len(flat), chunk):  # bounded memory for many points x many puffs
-            d2 = ((flat[i:i + chunk, None, :] - self.puffs[None, :, :2]) ** 2).sum(axis=-1)
-            d2 += (z[i:i + chunk, None] - self.puffs[None, :, 2]) ** 2
+            d2 = ((flat[i:i + chunk, None, :] - puffs[None, :, :2]) ** 2).sum(axis=-1)
+            d2 += (z[i:i + chunk, None] - puffs[None, :, 2]) ** 2
             out[i:i + chunk] = (norm * np.exp(-d2 / (2.0 * sig2))).sum(axis=1)
         return out.reshape(shape)
