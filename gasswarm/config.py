@@ -15,6 +15,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gasswarm.bridge.calibration import Eq2Calibration
+from gasswarm.bridge.can_array import CanSensorSpec
+from gasswarm.bridge.can_protocol import DEFAULT_DBC, GasArrayProtocol
 from gasswarm.bridge.local_frame import LocalFrame
 from gasswarm.bridge.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
@@ -146,6 +148,69 @@ class SimulatedSensorsConfig(Strict):
     noise_sigma: float = Field(0.0, ge=0)
     dynamics: MoxDynamicsConfig | None = None  # None: the sensors read the field instantly
 
+    def build_geometry(self) -> SensorGeometry:
+        return self.geometry.build()
+
+
+class CanBusConfig(Strict):
+    """A python-can bus, configured the python-can way: interface, channel, bitrate, and any
+    further keyword arguments of that interface in `options`."""
+
+    interface: str = Field(min_length=1)  # socketcan, pcan, slcan, kvaser, virtual, udp_multicast, ...
+    channel: str | int | None = None
+    bitrate: int | None = Field(None, gt=0)
+    options: dict = Field(default_factory=dict)
+
+    def kwargs(self, channel: str | int | None = None) -> dict:
+        out = {"interface": self.interface, **self.options}
+        chan = self.channel if channel is None else channel
+        if chan is not None:
+            out["channel"] = chan
+        if self.bitrate is not None:
+            out["bitrate"] = self.bitrate
+        return out
+
+
+class CanSensorConfig(Strict):
+    """One sensor of a CAN array: its index on the bus, position and calibration."""
+
+    index: int = Field(ge=0, le=255)
+    position_body_m: NEPoint
+    gain: float = 0.1  # concentration = gain * raw + offset
+    offset: float = 0.0
+    raw_min: float = Field(1.0, ge=0, le=65535)
+    raw_max: float = Field(65534.0, ge=0, le=65535)
+    eq2: "CalibrationConfig | None" = None
+
+    def build(self) -> CanSensorSpec:
+        return CanSensorSpec(self.index, self.position_body_m, self.gain, self.offset, self.raw_min, self.raw_max,
+                             self.eq2.build() if self.eq2 else None)
+
+
+class CanSensorsConfig(Strict):
+    """A gas-sensor array on a CAN bus (protocol in configs/gas_sensor_array.dbc)."""
+
+    kind: Literal["can"]
+    bus: CanBusConfig
+    dbc: str = "gas_sensor_array.dbc"  # relative to the config file's folder, then to configs/
+    node_id: int = Field(1, ge=0, le=127)  # vehicles may override it (can_node_id)
+    measurement_base_id: int = Field(0x300, ge=0, le=0x7FF)
+    status_base_id: int = Field(0x700, ge=0, le=0x7FF)
+    stale_s: PositiveFloat = 0.3
+    stuck_s: PositiveFloat | None = None
+    board_timeout_s: PositiveFloat | None = 3.0
+    sensors: list[CanSensorConfig] = Field(min_length=1)
+    # for `gasswarm can-sim`, the emulated board:
+    rate_hz: PositiveFloat = 50.0
+    noise_sigma: float = Field(0.0, ge=0)
+
+    def build_geometry(self) -> SensorGeometry:
+        return SensorGeometry([s.position_body_m for s in self.sensors])
+
+    def protocol(self, node_id: int | None = None) -> GasArrayProtocol:
+        return GasArrayProtocol(self.dbc, self.node_id if node_id is None else node_id,
+                                self.measurement_base_id, self.status_base_id)
+
 
 class StoppingConfig(Strict):
     """When a vehicle ends its search, from its own readings (see controllers/stopping.py)."""
@@ -222,6 +287,8 @@ class VehicleConfig(Strict):
     sysid: int = Field(1, ge=1, le=254)
     connection: str | None = None  # pymavlink connection string; set by the runner for the mock
     start_ne_m: NEPoint | None = None  # spawn position on the mock autopilot
+    can_node_id: int | None = Field(None, ge=0, le=127)  # this vehicle's sensor board, if not sensors.node_id
+    can_channel: str | int | None = None  # this vehicle's CAN channel, if not sensors.bus.channel
 
 
 class FlightConfig(Strict):
@@ -229,6 +296,9 @@ class FlightConfig(Strict):
     control_rate_hz: float = Field(10.0, ge=1, le=50)
     setpoint_rate_hz: float = Field(10.0, ge=10, le=50)  # margin over ArduPilot (>= 5 Hz) and PX4 (> 2 Hz)
     max_flight_time_s: PositiveFloat = 300.0
+    # timer: decide at control_rate_hz; sensor: decide on every complete sensor frame (CAN
+    # arrays), and at least at control_rate_hz
+    control_trigger: Literal["timer", "sensor"] = "timer"
     altitude_gain_per_s: PositiveFloat = 1.0
     max_climb_mps: PositiveFloat = 1.0
 
@@ -243,7 +313,8 @@ class ScenarioConfig(Strict):
     seed: int = 0
     origin: OriginConfig
     plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig, PuffPlumeConfig], Field(discriminator="kind")]
-    sensors: SimulatedSensorsConfig = SimulatedSensorsConfig()
+    sensors: Annotated[Union[SimulatedSensorsConfig, CanSensorsConfig], Field(discriminator="kind")] = \
+        SimulatedSensorsConfig()
     controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig], Field(discriminator="kind")] = \
         VectorSumConfig()
     autopilot: Annotated[Union[MockAutopilotConfig, ExternalAutopilotConfig], Field(discriminator="kind")]
@@ -272,7 +343,7 @@ class ScenarioConfig(Strict):
 
 # the discriminator tags pydantic puts in the location of a tagged union
 UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "external", "vector_sum",
-              "source_estimator"}
+              "source_estimator", "simulated", "can"}
 
 
 def _format_loc(loc: tuple) -> str:
@@ -301,13 +372,26 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
         cfg = ScenarioConfig.model_validate(data)
     except ValidationError as e:
         raise ConfigError(_format_validation(path, e)) from None
+    if cfg.sensors.kind == "can":
+        cfg = cfg.model_copy(update={"sensors": cfg.sensors.model_copy(update={"dbc": str(_find_dbc(cfg.sensors.dbc, path))})})
+        indices = [s.index for s in cfg.sensors.sensors]
+        if len(set(indices)) != len(indices):
+            raise ConfigError(f"{path}: sensors.sensors: sensor indices must be unique, got {indices}")
     try:
-        geometry = cfg.sensors.geometry.build()
+        geometry = cfg.sensors.build_geometry()
         if cfg.controller.kind == "vector_sum":
             check_geometry(geometry, cfg.controller.allow_unbalanced_geometry)
     except (GeometryError, ValueError) as e:
         raise ConfigError(f"{path}: sensors.geometry: {e}") from None
     return cfg
+
+
+def _find_dbc(name: str, config_path: Path) -> Path:
+    p = Path(name)
+    for candidate in ([p] if p.is_absolute() else [config_path.parent / p, DEFAULT_DBC.parent / p]):
+        if candidate.is_file():
+            return candidate.resolve()
+    raise ConfigError(f"{config_path}: sensors.dbc: file {name!r} not found next to the config or in configs/")
 
 
 def load_scenario(path: str | Path) -> ScenarioConfig:
@@ -323,3 +407,6 @@ def load_scenario(path: str | Path) -> ScenarioConfig:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise ConfigError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
     return parse_scenario(data, path)
+
+
+CanSensorConfig.model_rebuild()

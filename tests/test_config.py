@@ -17,7 +17,7 @@ def demo_dict() -> dict:
 def test_shipped_configs_load(name):
     cfg = load_scenario(CONFIGS / name)
     assert len(cfg.vehicles) == 3
-    assert cfg.controller.build(cfg.sensors.geometry.build()) is not None
+    assert cfg.controller.build(cfg.sensors.build_geometry()) is not None
 
 
 def test_sitl_configs_use_the_sitl_port_numbering():
@@ -113,7 +113,7 @@ def test_source_estimator_accepts_an_unbalanced_geometry():
     data["sensors"]["geometry"] = {"kind": "custom", "positions_body_m": [[0.2, 0], [0, 0.2], [-0.2, 0]]}
     data["controller"] = {"kind": "source_estimator", "calibration": {"alpha": 100.0, "beta": 60.0, "gamma": 0.0}}
     cfg = parse_scenario(data)
-    ctl = cfg.controller.build(cfg.sensors.geometry.build())
+    ctl = cfg.controller.build(cfg.sensors.build_geometry())
     assert ctl.calibration.beta == 60.0
 
 

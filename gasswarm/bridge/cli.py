@@ -8,7 +8,11 @@ import signal
 import sys
 from pathlib import Path
 
+from can import CanError
+
+from gasswarm.bridge.vehicle_link import LinkError
 from gasswarm.config import ConfigError, load_scenario
+from gasswarm.sim.mock_process import MockProcessError
 
 DEMO_CONFIG = "configs/demo.yaml"
 
@@ -123,6 +127,14 @@ def _experiment_sensors(args) -> int:
     return 0
 
 
+def _dropouts(args):
+    from gasswarm.sim.can_board import SensorDropout
+
+    if not args.drop:
+        return ()
+    return (SensorDropout(tuple(int(x) for x in args.drop.split(",")), args.drop_at, args.drop_for),)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gasswarm", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -152,6 +164,19 @@ def build_parser() -> argparse.ArgumentParser:
     sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
     sens.add_argument("--json", action="store_true")
 
+    cb = sub.add_parser("can-bench", help="live view of a CAN gas-sensor array, with the heading it implies")
+    cb.add_argument("config", type=Path)
+    cb.add_argument("--record", type=Path, help="record the bus (.asc, .blf, .log: python-can's formats)")
+    cb.add_argument("--duration", type=float, default=None, help="seconds, default until Ctrl-C")
+    cb.add_argument("--no-live", action="store_true")
+    cb.add_argument("--json", action="store_true", help="print the final state as JSON")
+    cs = sub.add_parser("can-sim", help="emulate each vehicle's sensor board on CAN from the plume and telemetry")
+    cs.add_argument("config", type=Path)
+    cs.add_argument("--drop", help="sensor indices to silence, comma-separated (fault injection)")
+    cs.add_argument("--drop-at", type=float, default=10.0, help="vehicle seconds after start")
+    cs.add_argument("--drop-for", type=float, default=5.0, help="vehicle seconds")
+    cs.add_argument("--duration", type=float, default=None, help="wall seconds, default until Ctrl-C")
+
     m = sub.add_parser("mock-autopilot", help="serve simulated vehicles over MAVLink on loopback")
     m.add_argument("--vehicles", type=int, default=1)
     m.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
@@ -178,9 +203,20 @@ def main(argv: list[str] | None = None) -> int:
             return _mock_autopilot(args)
         if args.command == "experiment" and args.experiment == "sensors":
             return _experiment_sensors(args)
+        if args.command in ("can-bench", "can-sim"):
+            from gasswarm.bridge import can_tools
+
+            cfg = load_scenario(args.config)
+            if args.command == "can-bench":
+                live = not args.no_live and not args.json and sys.stderr.isatty()
+                return can_tools.bench(cfg, args.record, args.duration, live, args.json)
+            return can_tools.simulate(cfg, _dropouts(args), args.duration)
     except ConfigError as e:
         print(f"gasswarm: {e}", file=sys.stderr)
         return 2
+    except (LinkError, MockProcessError, CanError) as e:
+        print(f"gasswarm: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("gasswarm: interrupted", file=sys.stderr)
         return 130

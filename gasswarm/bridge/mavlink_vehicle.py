@@ -247,10 +247,14 @@ class MavlinkVehicle(VehicleLink):
                    float(vel[0]), float(vel[1]), float(vel[2]), 0, 0, 0, 0, 0)
         self.counters.setpoints_sent += 1
 
-    def command_velocity(self, vel_ned_mps: np.ndarray) -> None:
+    def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False) -> None:
+        """Set the streamed velocity; `send_now` sends it at once instead of at the next period
+        (for sensor-triggered control: the setpoint follows the frame without waiting)."""
         with self._lock:
             self._cmd_vel = np.asarray(vel_ned_mps, dtype=float).copy()
             self._cmd_time_s = self.clock.now()
+        if send_now and self._streaming:
+            self._wake.set()
 
     # ------------------------------------------------------------------ commands
     def command(self, command: int, *params: float, timeout_s: float | None = None) -> None:

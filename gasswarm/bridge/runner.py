@@ -17,8 +17,10 @@ from typing import Callable
 
 import numpy as np
 
+from gasswarm.bridge.can_array import CanSensorArray
 from gasswarm.bridge.flight_log import FlightLog
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.sensor_array import SensorArray
 from gasswarm.bridge.simulated_array import SimulatedSensorArray
 from gasswarm.bridge.trajectory_plot import plot_trajectories
 from gasswarm.bridge.vehicle_link import LinkError
@@ -35,7 +37,7 @@ class VehicleRun:
 
     name: str
     link: MavlinkVehicle
-    array: SimulatedSensorArray
+    array: SensorArray
     controller: Controller
     phase: str = "waiting"
     outcome: str = ""
@@ -45,6 +47,7 @@ class VehicleRun:
     last_reason: str = ""
     path_length_m: float = 0.0
     seek_time_s: float = 0.0
+    holding: bool = False
     track: list = field(default_factory=list)
 
     def summary(self, source_ne_m: np.ndarray) -> dict:
@@ -56,6 +59,7 @@ class VehicleRun:
                 "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
                 "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
                 "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
+                "sensor_counters": getattr(self.array, "counters", None),
                 "error": self.error or None}
 
 
@@ -99,15 +103,22 @@ class SwarmRunner:
 
     def _build_runs(self, connections: list[tuple[str, int]]) -> None:
         cfg = self.cfg
-        geometry = cfg.sensors.geometry.build()
+        geometry = cfg.sensors.build_geometry()
         settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz)
         seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log)
-            dynamics = cfg.sensors.dynamics.build() if cfg.sensors.dynamics else None
-            array = SimulatedSensorArray(geometry, self.plume, cfg.sensors.noise_sigma, np.random.default_rng(seed),
-                                         dynamics)
-            self.runs.append(VehicleRun(vcfg.name, link, array, cfg.controller.build(geometry)))
+            self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
+                                        cfg.controller.build(geometry)))
+
+    def _sensor_array(self, vcfg, geometry, seed) -> SensorArray:
+        sens = self.cfg.sensors
+        if sens.kind == "can":
+            return CanSensorArray(sens.bus.kwargs(vcfg.can_channel), sens.protocol(vcfg.can_node_id),
+                                  [s.build() for s in sens.sensors], self.clock, sens.stale_s, sens.stuck_s,
+                                  sens.board_timeout_s, log=self.log, name=f"{vcfg.name} sensors")
+        dynamics = sens.dynamics.build() if sens.dynamics else None
+        return SimulatedSensorArray(geometry, self.plume, sens.noise_sigma, np.random.default_rng(seed), dynamics)
 
     # ------------------------------------------------------------------ flight
     def run(self) -> dict:
@@ -134,6 +145,7 @@ class SwarmRunner:
                 t.join(timeout=self.clock.wall(60) + 5)
             for r in self.runs:
                 r.link.close()
+                r.array.close()
             self.flight_log.close()
             if mock is not None:
                 mock.stop()
@@ -204,6 +216,7 @@ class SwarmRunner:
     def _control_loop(self, r: VehicleRun) -> None:
         f = self.cfg.flight
         period = 1.0 / f.control_rate_hz
+        sensor_triggered = f.control_trigger == "sensor"
         start = self.clock.now()
         next_tick = start
         prev = None
@@ -221,7 +234,11 @@ class SwarmRunner:
             cmd = r.controller.decide(frame, state)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             vel = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
-            r.link.command_velocity(vel)
+            r.link.command_velocity(vel, send_now=sensor_triggered)
+            if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
+                r.holding = cmd.hold
+                if not cmd.done:
+                    self.log(f"{r.name}: {'holding: ' + cmd.reason if cmd.hold else 'resuming: ' + cmd.reason}")
             if prev is not None:
                 r.path_length_m += float(np.linalg.norm(state.pos_ne_m - prev))
             prev = state.pos_ne_m
@@ -234,7 +251,11 @@ class SwarmRunner:
                 self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
                 return
             next_tick += period
-            self.clock.sleep(next_tick - self.clock.now())
+            if sensor_triggered:  # act on each complete sensor frame, at least at the control rate
+                r.array.wait_new_frame(max(next_tick - self.clock.now(), 0.0))
+                next_tick = max(next_tick, self.clock.now())
+            else:
+                self.clock.sleep(next_tick - self.clock.now())
 
     def _record(self, name, now, state, frame, vel, cmd) -> dict:
         return {"t_s": round(now - self.t0, 3), "vehicle": name, "boot_s": state.boot_time_s,

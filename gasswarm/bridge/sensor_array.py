@@ -31,15 +31,21 @@ class SensorArray(ABC):
 
     def read(self, state: VehicleState, time_s: float) -> SensorFrame:
         """The latest reading of every sensor, with the vehicle at `state`, stamped `time_s`."""
-        raw, valid = self._sample(state, time_s)
+        raw, valid, *extra = self._sample(state, time_s)
         raw = np.asarray(raw, dtype=float)
         valid = np.asarray(valid, dtype=bool) & np.isfinite(raw)
         return SensorFrame(time_s=time_s, raw=raw, values=self.calibration(raw), valid=valid,
-                           geometry=self.geometry)
+                           geometry=self.geometry, **(extra[0] if extra else {}))
 
     @abstractmethod
-    def _sample(self, state: VehicleState, time_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Raw values (N,) and validity (N,) of the sensors now."""
+    def _sample(self, state: VehicleState, time_s: float) -> tuple:
+        """(raw (N,), valid (N,)) of the sensors now, optionally with a dict of further
+        SensorFrame fields (age_s, distance_m)."""
+
+    def wait_new_frame(self, timeout_s: float) -> bool:
+        """Block until the array has a fresh reading of its sensors or `timeout_s` (vehicle s)
+        has passed; True if fresh. Backends that are sampled on demand have no such event."""
+        return False
 
     def close(self) -> None:
         """Release the hardware, if any."""

@@ -61,7 +61,9 @@ class SensorFrame:
 
     time_s: vehicle time of the reading (s). raw: values as the sensors report them.
     values: calibrated values (concentration units of the backend). valid: per-sensor validity;
-    an invalid sensor's value must not be used.
+    an invalid sensor's value must not be used. age_s: per-sensor time since its reading was
+    taken, when the backend knows it. distance_m: per-sensor sensor-to-source distance from the
+    sensor's own Eq. 2 calibration, when the backend has one.
     """
 
     time_s: float
@@ -69,6 +71,8 @@ class SensorFrame:
     values: np.ndarray
     valid: np.ndarray
     geometry: SensorGeometry = field(repr=False)
+    age_s: np.ndarray | None = None
+    distance_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.geometry.count
@@ -78,6 +82,9 @@ class SensorFrame:
                 raise ValueError(f"SensorFrame.{name} must have shape ({n},), got {a.shape}")
         object.__setattr__(self, "raw", _frozen(self.raw))
         object.__setattr__(self, "values", _frozen(self.values))
+        for name in ("age_s", "distance_m"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _frozen(getattr(self, name)))
         valid = np.array(self.valid, dtype=bool)
         valid.setflags(write=False)
         object.__setattr__(self, "valid", valid)

@@ -46,8 +46,9 @@ class VehicleLink(ABC):
         follows velocity setpoints, with the setpoint stream running."""
 
     @abstractmethod
-    def command_velocity(self, vel_ned_mps: np.ndarray) -> None:
-        """Set the velocity the setpoint stream sends (local NED, m/s)."""
+    def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False) -> None:
+        """Set the velocity the setpoint stream sends (local NED, m/s); send_now: don't wait for
+        the stream's next period."""
 
     @abstractmethod
     def land(self, wait: bool = True) -> None:

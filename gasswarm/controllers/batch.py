@@ -20,6 +20,7 @@ class BatchObservation:
     basis_ned_m: np.ndarray
     pos_ne_m: np.ndarray
     dt_s: float
+    distances_m: np.ndarray | None = None  # (E, R, N) per-sensor Eq. 2 distances, if calibrated per sensor
 
 
 @dataclass(frozen=True)

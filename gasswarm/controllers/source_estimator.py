@@ -109,7 +109,7 @@ class SourceEstimatorController(Controller):
         shape = obs.values.shape[:2]
         if self._shape != shape:
             self._allocate(shape)
-        d = self.calibration.distance(obs.values)
+        d = self.calibration.distance(obs.values) if obs.distances_m is None else np.nan_to_num(obs.distances_m, nan=-1.0)
         # a clipped reading (at or beyond the fit's ends) says little: leave it out
         w = obs.valid & (d > 1e-6) & (d < self.calibration.beta - 1e-6)
         n = w.sum(axis=-1)
@@ -148,7 +148,8 @@ class SourceEstimatorController(Controller):
         dt = self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
         self._last_time_s = frame.time_s
         obs = BatchObservation(frame.values[None, None], frame.valid[None, None],
-                               geometry.rotate_to_ned(state.yaw_rad)[None, None], state.pos_ne_m[None, None], dt)
+                               geometry.rotate_to_ned(state.yaw_rad)[None, None], state.pos_ne_m[None, None], dt,
+                               None if frame.distance_m is None else frame.distance_m[None, None])
         cmd = self.decide_batch(obs)
         est = self.estimate[0, 0]
         if self.stopping is not None:
