@@ -196,3 +196,31 @@ def test_can_flight_reaches_the_source_and_holds_through_a_sensor_dropout(tmp_pa
     assert any("holding: 2 valid sensors" in m for m in messages) and any("resuming" in m for m in messages)
     assert any("sensor 0 invalid: stale" in m for m in messages)
     assert v["sensor_counters"]["stale"] >= 4
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".blf", ".log"])
+def test_can_bench_shows_the_array_and_records_the_bus(tmp_path, suffix):
+    kw = udp_bus_kwargs()
+    data = yaml.safe_load((ROOT / "configs" / "can_demo.yaml").read_text())
+    data["sensors"]["bus"] = {"interface": "udp_multicast", "channel": kw["channel"], "options": {"port": kw["port"]}}
+    path = tmp_path / "bench.yaml"
+    path.write_text(yaml.safe_dump(data))
+    clock = ScaledClock(1.0)
+    board_bus = can.Bus(**kw)
+    board = EmulatedGasBoard(board_bus, GasArrayProtocol(node_id=1), SPECS, GaussianPlume(), pose_at(0.0, 12.0),
+                             clock, rate_hz=50).start()
+    record = tmp_path / f"bus{suffix}"
+    try:
+        out = subprocess.run([sys.executable, "-m", "gasswarm", "can-bench", str(path), "--duration", "2.5", "--json",
+                              "--record", str(record)], capture_output=True, text=True, timeout=60)
+    finally:
+        board.stop()
+        board_bus.shutdown()
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["headings"] > 30 and all(s["valid"] for s in result["sensors"])
+    assert all(40 < s["rate_hz"] < 60 for s in result["sensors"])
+    assert result["heading"].split()[0] == "←"  # on the plume axis, 12 m downwind: due west
+    frames = list(can.LogReader(str(record)))
+    assert len(frames) >= 6 * 50 and {f.arbitration_id for f in frames} == {0x301, 0x701}
+    assert result["counters"]["frames"] >= len(frames) - 10

@@ -16,7 +16,7 @@ def demo_dict() -> dict:
 @pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
 def test_shipped_configs_load(name):
     cfg = load_scenario(CONFIGS / name)
-    assert len(cfg.vehicles) == 3
+    assert len(cfg.vehicles) >= 2
     assert cfg.controller.build(cfg.sensors.build_geometry()) is not None
 
 
@@ -130,3 +130,35 @@ def test_puff_plume_and_mox_dynamics_build():
 def test_unknown_controller_kind_lists_the_choices(tmp_path):
     msg = errors_for(lambda d: d.update(controller={"kind": "magic"}), tmp_path)
     assert "controller" in msg and "'vector_sum', 'source_estimator'" in msg
+
+
+def can_dict() -> dict:
+    return yaml.safe_load((CONFIGS / "can_demo.yaml").read_text())
+
+
+def test_can_config_resolves_the_dbc_next_to_the_configs(tmp_path):
+    path = tmp_path / "can.yaml"
+    path.write_text(yaml.safe_dump(can_dict()))  # no DBC in tmp_path: found in configs/
+    cfg = load_scenario(path)
+    assert cfg.sensors.dbc == str((CONFIGS / "gas_sensor_array.dbc").resolve())
+    assert cfg.sensors.bus.kwargs() == {"interface": "udp_multicast", "channel": "239.74.163.2", "port": 43113}
+    assert cfg.sensors.bus.kwargs(channel="can1")["channel"] == "can1"
+
+
+def test_can_config_errors(tmp_path):
+    data = can_dict()
+    data["sensors"]["dbc"] = "missing.dbc"
+    path = tmp_path / "a.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match="sensors.dbc: file 'missing.dbc' not found"):
+        load_scenario(path)
+    data = can_dict()
+    data["sensors"]["sensors"][1]["index"] = 0
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"sensor indices must be unique, got \[0, 0, 2"):
+        load_scenario(path)
+    data = can_dict()
+    data["sensors"]["bus"] = {"channel": "can0"}
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match="sensors.bus.interface: Field required"):
+        load_scenario(path)

@@ -11,6 +11,7 @@ fails is reopened with a bounded backoff while the sensors go stale, so the cont
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -63,6 +64,7 @@ class CanSensorArray(SensorArray):
         self._closed = threading.Event()
         self._reasons: tuple[str, ...] = ("",) * len(self.specs)
         self._complete: Snapshot | None = None
+        self.complete_wall_s = 0.0
         self._bus = bus if bus is not None else self._open_bus()
         self._thread = threading.Thread(target=self._read_loop, name=f"{name}-can", daemon=True)
         self._thread.start()
@@ -98,6 +100,7 @@ class CanSensorArray(SensorArray):
                         # keep the frame as it was when its last reading arrived: a reader
                         # that comes a little later still gets one coherent board cycle
                         self._complete = self.validator.snapshot(self.clock.now())
+                        self.complete_wall_s = time.perf_counter()  # for latency measurements
                         self._new_frame.set()
             if self.recorder is not None:
                 self.recorder.on_message_received(msg)

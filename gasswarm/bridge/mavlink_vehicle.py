@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
@@ -91,6 +92,7 @@ class MavlinkVehicle(VehicleLink):
         self._cmd_vel = np.zeros(3)
         self._cmd_time_s = -math.inf
         self._stale = False
+        self.last_setpoint_wall_s = 0.0
 
     # ------------------------------------------------------------------ link
     def connect(self) -> None:
@@ -246,6 +248,7 @@ class MavlinkVehicle(VehicleLink):
                    M.MAV_FRAME_LOCAL_NED, VELOCITY_TYPE_MASK, 0, 0, 0,
                    float(vel[0]), float(vel[1]), float(vel[2]), 0, 0, 0, 0, 0)
         self.counters.setpoints_sent += 1
+        self.last_setpoint_wall_s = time.perf_counter()  # for latency measurements
 
     def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False) -> None:
         """Set the streamed velocity; `send_now` sends it at once instead of at the next period
