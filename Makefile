@@ -11,7 +11,9 @@ env: $(STAMP)
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet -e '.[dev]'
+	# the CPU build from the machine's local file; an unpinned torch would pull a CUDA build
+	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet -e '.[dev,rl]'
 	touch $(STAMP)
 
 demo: $(STAMP)

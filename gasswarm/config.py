@@ -264,6 +264,24 @@ class SourceEstimatorConfig(Strict):
                                          geometry=geometry, stopping=self.stopping.build() if self.stopping else None)
 
 
+class PolicyConfig(Strict):
+    """The REINFORCE policy (numpy inference): `path` to an exported .npz, default the shipped one."""
+
+    kind: Literal["policy"]
+    path: str | None = None
+    speed_mps: float = Field(1.5, gt=0, le=20)
+    # the RL world's Eq. 2 fit (gas_world.eq2_fit): 1000 at the source, 100 at 50 m, to 100 m
+    calibration: CalibrationConfig = CalibrationConfig(alpha=307.279, beta=100.0, gamma=-2072.792)
+    stopping: StoppingConfig | None = None
+
+    def build(self, geometry: SensorGeometry) -> Controller:
+        from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy, PolicyController
+
+        policy = NumpyPolicy.load(self.path or DEFAULT_POLICY)
+        return PolicyController(policy, self.calibration.build(), self.speed_mps, geometry.radius_m,
+                                self.stopping.build() if self.stopping else None)
+
+
 class MockAutopilotConfig(Strict):
     """The runner starts the mock autopilot itself, one socket per vehicle."""
 
@@ -315,7 +333,7 @@ class ScenarioConfig(Strict):
     plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig, PuffPlumeConfig], Field(discriminator="kind")]
     sensors: Annotated[Union[SimulatedSensorsConfig, CanSensorsConfig], Field(discriminator="kind")] = \
         SimulatedSensorsConfig()
-    controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig], Field(discriminator="kind")] = \
+    controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig, PolicyConfig], Field(discriminator="kind")] = \
         VectorSumConfig()
     autopilot: Annotated[Union[MockAutopilotConfig, ExternalAutopilotConfig], Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)
@@ -343,7 +361,7 @@ class ScenarioConfig(Strict):
 
 # the discriminator tags pydantic puts in the location of a tagged union
 UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "external", "vector_sum",
-              "source_estimator", "simulated", "can"}
+              "source_estimator", "policy", "simulated", "can"}
 
 
 def _format_loc(loc: tuple) -> str:
@@ -353,7 +371,7 @@ def _format_loc(loc: tuple) -> str:
     return out or "(top level)"
 
 
-def _format_validation(path: Path, err: ValidationError) -> str:
+def format_validation_error(path: Path, err: ValidationError) -> str:
     lines = [f"{path}: invalid configuration ({err.error_count()} problem{'s' if err.error_count() > 1 else ''})"]
     for e in err.errors(include_url=False):
         loc = tuple(p for p in e["loc"] if p not in UNION_TAGS)
@@ -371,12 +389,23 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
     try:
         cfg = ScenarioConfig.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(_format_validation(path, e)) from None
+        raise ConfigError(format_validation_error(path, e)) from None
     if cfg.sensors.kind == "can":
         cfg = cfg.model_copy(update={"sensors": cfg.sensors.model_copy(update={"dbc": str(_find_dbc(cfg.sensors.dbc, path))})})
         indices = [s.index for s in cfg.sensors.sensors]
         if len(set(indices)) != len(indices):
             raise ConfigError(f"{path}: sensors.sensors: sensor indices must be unique, got {indices}")
+    if cfg.controller.kind == "policy":
+        from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
+
+        try:
+            policy = NumpyPolicy.load(cfg.controller.path or DEFAULT_POLICY)
+        except ValueError as e:
+            raise ConfigError(f"{path}: controller.path: {e}") from None
+        n = policy.meta.get("n_sensors")
+        if n != len(cfg.sensors.build_geometry().positions_body_m):
+            raise ConfigError(f"{path}: controller: the policy was trained with {n} sensors, the array has "
+                              f"{len(cfg.sensors.build_geometry().positions_body_m)}")
     try:
         geometry = cfg.sensors.build_geometry()
         if cfg.controller.kind == "vector_sum":
@@ -394,7 +423,8 @@ def _find_dbc(name: str, config_path: Path) -> Path:
     raise ConfigError(f"{config_path}: sensors.dbc: file {name!r} not found next to the config or in configs/")
 
 
-def load_scenario(path: str | Path) -> ScenarioConfig:
+def read_yaml(path: str | Path) -> dict:
+    """A YAML file as a mapping; ConfigError naming the file, and the line, on any problem."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -406,7 +436,22 @@ def load_scenario(path: str | Path) -> ScenarioConfig:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise ConfigError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
-    return parse_scenario(data, path)
+    return data
+
+
+def load_model(path: str | Path, model: type[BaseModel]) -> BaseModel:
+    """Any config model from a YAML file, with the same error messages as scenarios."""
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(Path(path), e)) from None
+
+
+def load_scenario(path: str | Path) -> ScenarioConfig:
+    return parse_scenario(read_yaml(path), Path(path))
 
 
 CanSensorConfig.model_rebuild()

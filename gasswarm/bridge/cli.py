@@ -127,6 +127,55 @@ def _experiment_sensors(args) -> int:
     return 0
 
 
+def _train(args) -> int:
+    from gasswarm.config import load_model
+    from gasswarm.controllers.reinforce import TrainArgs, train
+
+    targs = load_model(args.config, TrainArgs)
+    updates = {k: v for k, v in (("total_episodes", args.episodes), ("seed", args.seed), ("out_dir", args.out))
+               if v is not None}
+    targs = targs.model_copy(update=updates)
+    summary = train(targs, progress=not args.no_progress and sys.stderr.isatty())
+    print(json.dumps(summary, indent=2) if args.json else
+          f"trained {summary['episodes']} episodes in {summary['seconds']} s "
+          f"({summary['episodes_per_s']} episodes/s); policy: {summary['policy']}")
+    return 0
+
+
+def _evaluate(args) -> int:
+    from gasswarm.experiments.evaluate import evaluate, plot_trajectories
+    from gasswarm.sim.gas_world import WorldConfig
+
+    try:
+        world = WorldConfig(n_robots=args.robots, n_obstacles=args.obstacles, mu_noise=args.mu_noise,
+                            formation=args.formation)
+        ev = evaluate(args.controller, world, args.episodes, args.seed, keep_trajectories=6 if args.plot else 0,
+                      sample=not args.greedy)
+    except ValueError as e:
+        print(f"gasswarm evaluate: {e}", file=sys.stderr)
+        return 2
+    result = ev.public()
+    if args.plot:
+        result["plot"] = str(plot_trajectories(ev, Path(args.plot), f"{args.controller}: {args.robots} robot(s), "
+                                                                      f"{args.obstacles} obstacles"))
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for k, v in result.items():
+            print(f"{k:>34}: {v}")
+    return 0
+
+
+def _experiment_rl(args) -> int:
+    from gasswarm.experiments import rl
+
+    result = rl.run(args.experiment, args.episodes, args.eval_episodes, args.seed, Path(args.out) if args.out else None,
+                    progress=False, log=lambda m: print(m, file=sys.stderr, flush=True))
+    print(json.dumps(result, indent=2) if args.json else (Path(result["out"]) / "results.md").read_text()
+          + f"\nplots in {result['out']}")
+    return 0
+
+
 def _dropouts(args):
     from gasswarm.sim.can_board import SensorDropout
 
@@ -163,6 +212,34 @@ def build_parser() -> argparse.ArgumentParser:
     sens.add_argument("--sweep", action="store_true", help="also show how vector-sum moves with radius, steps, beta")
     sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
     sens.add_argument("--json", action="store_true")
+    for name, text in (("rl-formation", "Fig. 6: uniform vs random sensor formation"),
+                       ("rl-noise", "Fig. 7: mu_noise 0 .. 1.0"), ("rl-obstacles", "Fig. 8-9: 20 obstacles vs none"),
+                       ("rl-swarm", "Fig. 10-11: 20 and 30 robots sharing one policy")):
+        e = exp_sub.add_parser(name, help=text)
+        e.add_argument("--episodes", type=int, default=10_000, help="training budget per variant")
+        e.add_argument("--eval-episodes", type=int, default=1000)
+        e.add_argument("--seed", type=int, default=1)
+        e.add_argument("--out", default=None)
+        e.add_argument("--json", action="store_true")
+
+    tr = sub.add_parser("train", help="train the REINFORCE policy (paper Sect. 3.2) from a YAML config")
+    tr.add_argument("config", type=Path)
+    tr.add_argument("--episodes", type=int, default=None, help="override total_episodes")
+    tr.add_argument("--seed", type=int, default=None)
+    tr.add_argument("--out", default=None, help="override out_dir")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.add_argument("--json", action="store_true")
+    ev = sub.add_parser("evaluate", help="success rate, collisions, steps and path efficiency on held-out maps")
+    ev.add_argument("--controller", default="policy", help="policy | policy:PATH | vector-sum | source-estimator")
+    ev.add_argument("--episodes", type=int, default=1000)
+    ev.add_argument("--robots", type=int, default=1)
+    ev.add_argument("--obstacles", type=int, default=0)
+    ev.add_argument("--mu-noise", type=float, default=0.0)
+    ev.add_argument("--formation", choices=("uniform", "random"), default="uniform")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--greedy", action="store_true", help="the policy's most likely action instead of sampling")
+    ev.add_argument("--plot", help="write trajectory plots (PNG) of the first episodes here")
+    ev.add_argument("--json", action="store_true")
 
     cb = sub.add_parser("can-bench", help="live view of a CAN gas-sensor array, with the heading it implies")
     cb.add_argument("config", type=Path)
@@ -203,6 +280,12 @@ def main(argv: list[str] | None = None) -> int:
             return _mock_autopilot(args)
         if args.command == "experiment" and args.experiment == "sensors":
             return _experiment_sensors(args)
+        if args.command == "experiment":
+            return _experiment_rl(args)
+        if args.command == "train":
+            return _train(args)
+        if args.command == "evaluate":
+            return _evaluate(args)
         if args.command in ("can-bench", "can-sim"):
             from gasswarm.bridge import can_tools
 

@@ -31,7 +31,7 @@ class BatchSimulator:
                  obstacles: np.ndarray | None = None, robot_radius_m: float = 0.25, dt_s: float = 1.0,
                  noise_sigma: float = 0.0, map_bounds_m: tuple[float, float, float, float] | None = None,
                  ranging_max_m: float = 5.0, rng: np.random.Generator | None = None,
-                 source_offsets_ne_m: np.ndarray | None = None) -> None:
+                 source_offsets_ne_m: np.ndarray | None = None, ranging_walls: bool = False) -> None:
         """start_ne_m: (E, R, 2). sensors_body_m: (N, 2) for all robots or (E, R, N, 2) per robot.
         source_offsets_ne_m: (E, 2) shift of the plume per episode (its source is then at
         plume.source_ne_m + offset), so one plume model serves episodes with different sources.
@@ -49,11 +49,14 @@ class BatchSimulator:
         self.noise_sigma = float(noise_sigma)
         self.map_bounds_m = map_bounds_m
         self.ranging_max_m = float(ranging_max_m)
+        self.ranging_walls = ranging_walls  # the map's edges count as surfaces for d_min
         self.rng = rng if rng is not None else np.random.default_rng()
         self.offsets = np.zeros((self.n_envs, 2)) if source_offsets_ne_m is None else \
             np.asarray(source_offsets_ne_m, dtype=float).reshape(self.n_envs, 2)
         self.time_s = 0.0
         self.active = np.ones((self.n_envs, self.n_robots), dtype=bool)  # finished robots stop moving
+        # robots no longer on the map (e.g. landed at the source) are not obstacles to the others
+        self.present = np.ones((self.n_envs, self.n_robots), dtype=bool)
 
     # ------------------------------------------------------------------ sensing
     def sensor_positions(self) -> np.ndarray:
@@ -90,7 +93,15 @@ class BatchSimulator:
             dn, de = pn[:, None, :] - pn[..., None], pe[:, None, :] - pe[..., None]
             gap = np.sqrt(dn * dn + de * de) - 2 * self.robot_radius_m
             gap[:, np.arange(self.n_robots), np.arange(self.n_robots)] = np.inf
+            gap = np.where(self.present[:, None, :], gap, np.inf)
             candidates.append((gap, dn, de))
+        if self.map_bounds_m is not None and self.ranging_walls:
+            n0, n1, e0, e1 = self.map_bounds_m
+            r = self.robot_radius_m
+            walls = np.stack([pn - n0 - r, n1 - pn - r, pe - e0 - r, e1 - pe - r], axis=-1)  # (E, R, 4)
+            wdn = np.stack([n0 - pn, n1 - pn, np.zeros_like(pn), np.zeros_like(pn)], axis=-1)
+            wde = np.stack([np.zeros_like(pe), np.zeros_like(pe), e0 - pe, e1 - pe], axis=-1)
+            candidates.append((walls, wdn, wde))
         for gap, dn, de in candidates:
             k = np.argmin(gap, axis=2)[..., None]
             g = np.take_along_axis(gap, k, axis=2)[..., 0]
@@ -118,6 +129,7 @@ class BatchSimulator:
             # against the others' proposed and current positions: whichever of them is kept,
             # an accepted move cannot overlap it, so one pass needs no iteration
             not_self = ~np.eye(self.n_robots, dtype=bool)
+            not_self = not_self & self.present[:, None, :]
             for other in (proposed, self.pos):
                 dn, de = qn[..., None] - other[:, None, :, 0], qe[..., None] - other[:, None, :, 1]
                 hit_robot |= ((dn * dn + de * de < (2 * r) ** 2) & not_self).any(axis=2)

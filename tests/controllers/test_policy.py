@@ -1,0 +1,119 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gasswarm.bridge.calibration import Eq2Calibration
+from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy, PolicyController
+from gasswarm.sim.gas_world import WorldConfig, eq2_fit
+from tests.helpers import state_at
+
+torch = pytest.importorskip("torch")
+
+
+def test_numpy_forward_matches_torch():
+    from gasswarm.controllers.reinforce import TrainArgs, export, make_network, obs_scale
+
+    world = WorldConfig()
+    torch.manual_seed(0)
+    net = make_network(TrainArgs(hidden=[16, 16]), world)
+    policy = export(net, world, {})
+    x = np.random.default_rng(0).normal(size=(500, 7)) * [1, 1, 1, 1, 1, 3, 2]
+    with torch.no_grad():
+        expected = net(torch.as_tensor(x * obs_scale(world), dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(policy.logits(x), expected, atol=1e-5)
+    assert (policy.act(x) == expected.argmax(axis=1)).mean() > 0.999
+
+
+def test_save_and_load_round_trip(tmp_path):
+    from gasswarm.controllers.reinforce import TrainArgs, export, make_network
+
+    world = WorldConfig()
+    policy = export(make_network(TrainArgs(hidden=[8]), world), world, {"note": "x"})
+    policy.save(tmp_path / "p.npz")
+    again = NumpyPolicy.load(tmp_path / "p.npz")
+    x = np.random.default_rng(1).normal(size=(20, 7))
+    np.testing.assert_array_equal(again.logits(x), policy.logits(x))
+    assert again.meta["note"] == "x" and again.meta["n_actions"] == 36
+
+
+def test_the_shipped_policy_says_how_it_was_made():
+    policy = NumpyPolicy.load(DEFAULT_POLICY)
+    trained = policy.meta["trained"]
+    assert trained["algorithm"] == "reinforce" and "seed" in trained and "command" in policy.meta
+    assert [w.shape for w, _ in policy.weights] == [(7, 16), (16, 16), (16, 36)]
+
+
+def test_shipped_policy_finds_the_source_on_open_maps():
+    from gasswarm.experiments.evaluate import evaluate
+
+    ev = evaluate("policy", WorldConfig(), episodes=200, seed=5)
+    assert ev.success_rate >= 0.9
+
+
+def frame_for(geometry, source, centre, yaw, cal):
+    pts = geometry.positions_ned_m(np.array(centre), yaw)
+    values = cal.value(np.linalg.norm(pts - source, axis=1))
+    return SensorFrame(0.0, values, values, np.ones(geometry.count, bool), geometry)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.0, -2.5])
+@pytest.mark.parametrize("radius", [0.5, 0.25])
+def test_policy_controller_heads_for_the_source_whatever_the_yaw_and_frame(yaw, radius):
+    cal = eq2_fit()
+    ctl = PolicyController(NumpyPolicy.load(DEFAULT_POLICY), cal, speed_mps=1.0)
+    g = SensorGeometry.ring(6, radius)
+    hits = 0
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        centre, source = rng.uniform(5, 45, 2), rng.uniform(5, 45, 2)
+        cmd = ctl.decide(frame_for(g, source, centre, yaw, cal), state_at(*centre, yaw_rad=yaw))
+        to = (source - centre) / np.linalg.norm(source - centre)
+        hits += float(np.dot(cmd.vel_ne_mps, to)) > 0.7
+    assert hits >= 40
+
+
+def test_policy_controller_holds_without_all_its_sensors():
+    ctl = PolicyController(NumpyPolicy.load(DEFAULT_POLICY), Eq2Calibration(), speed_mps=1.0)
+    g = SensorGeometry.ring(6, 0.5)
+    f = SensorFrame(0.0, np.ones(6), np.ones(6) * 500, [True] * 5 + [False], g)
+    assert ctl.decide(f, state_at(0, 0)).hold
+
+
+def test_train_cli_smoke(tmp_path):
+    cfg = tmp_path / "t.yaml"
+    cfg.write_text("seed: 3\ntotal_episodes: 64\nbatch_episodes: 32\nworld: {n_obstacles: 5}\ncheckpoint_every: 1\n")
+    out = subprocess.run([sys.executable, "-m", "gasswarm", "train", str(cfg), "--out", str(tmp_path), "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    run = tmp_path / summary["run_dir"].split("/")[-1]
+    assert run.name.startswith("reinforce__3__")
+    assert (run / "config.json").exists() and (run / "checkpoints" / "final.pt").exists()
+    assert len(list((run / "checkpoints").glob("update_*.pt"))) == 2
+    assert len((run / "episodic_rewards.csv").read_text().splitlines()) == 65
+    assert list(run.glob("events.out.tfevents.*"))
+    assert NumpyPolicy.load(run / "policy.npz").meta["trained"]["episodes"] == 64
+
+
+def test_train_cli_reports_config_errors(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("total_episodes: -5\n")
+    out = subprocess.run([sys.executable, "-m", "gasswarm", "train", str(cfg)], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 2 and "total_episodes" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_reinforce_learns_on_a_small_budget():
+    """Random actions almost never reach the source in 100 steps; 3,000 episodes do."""
+    from gasswarm.controllers.reinforce import TrainArgs, train
+    from gasswarm.experiments.evaluate import evaluate
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = train(TrainArgs(seed=2, total_episodes=3000, out_dir=tmp), progress=False)
+        ev = evaluate(f"policy:{summary['policy']}", WorldConfig(), episodes=200, seed=9)
+    assert ev.success_rate > 0.6
