@@ -20,6 +20,14 @@ class Eq2Calibration:
     beta: float = 55.0
     gamma: float = -288.49
 
+    @classmethod
+    def spanning(cls, beta: float, near: float = 1000.0, far: float = 100.0, far_m: float = 50.0) -> "Eq2Calibration":
+        """The fit with this beta that reads `near` at the source and `far` at `far_m` metres."""
+        if beta <= far_m:
+            raise ValueError(f"beta must exceed {far_m} m to cover it, got {beta}")
+        alpha = (near - far) / (np.sqrt(beta) - np.sqrt(beta - far_m))
+        return cls(float(alpha), float(beta), float(near - alpha * np.sqrt(beta)))
+
     def __post_init__(self) -> None:
         if not (self.alpha > 0 and self.beta > 0):
             raise ValueError(f"alpha and beta must be > 0, got alpha={self.alpha}, beta={self.beta}")

@@ -45,6 +45,8 @@ class CanSensorSpec:
 
 
 class CanSensorArray(SensorArray):
+    supports_frame_events = True
+
     def __init__(self, bus_kwargs: dict, protocol: GasArrayProtocol, sensors: list[CanSensorSpec],
                  clock: ScaledClock, stale_s: float = 0.2, stuck_s: float | None = None,
                  board_timeout_s: float | None = 3.0, recorder: can.Listener | None = None,

@@ -216,7 +216,8 @@ class SwarmRunner:
     def _control_loop(self, r: VehicleRun) -> None:
         f = self.cfg.flight
         period = 1.0 / f.control_rate_hz
-        sensor_triggered = f.control_trigger == "sensor"
+        # on-demand arrays (simulated) have no frame events: they run on the timer
+        sensor_triggered = f.control_trigger == "sensor" and r.array.supports_frame_events
         start = self.clock.now()
         next_tick = start
         prev = None

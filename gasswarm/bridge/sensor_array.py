@@ -42,6 +42,8 @@ class SensorArray(ABC):
         """(raw (N,), valid (N,)) of the sensors now, optionally with a dict of further
         SensorFrame fields (age_s, distance_m)."""
 
+    supports_frame_events = False  # True where wait_new_frame() really waits for the hardware
+
     def wait_new_frame(self, timeout_s: float) -> bool:
         """Block until the array has a fresh reading of its sensors or `timeout_s` (vehicle s)
         has passed; True if fresh. Backends that are sampled on demand have no such event."""

@@ -34,12 +34,9 @@ PAPER_REMAINING_M = {3: 41.48, 10: 31.05, 30: 4.03, 100: 1.09, 300: 0.61}
 CONTROLLERS = ("vector_sum", "source_estimator")
 
 
-def fit_for_beta(beta: float, near: float = 1000.0, far: float = 100.0, far_m: float = 50.0) -> Eq2Calibration:
-    """The Eq. 2 fit with this beta that reads `near` at the source and `far` at far_m."""
-    if beta <= far_m:
-        raise ValueError(f"beta must exceed {far_m} m to cover the start, got {beta}")
-    alpha = (near - far) / (np.sqrt(beta) - np.sqrt(beta - far_m))
-    return Eq2Calibration(alpha, beta, near - alpha * np.sqrt(beta))
+def fit_for_beta(beta: float) -> Eq2Calibration:
+    """The Eq. 2 fit with this beta reading 1000 at the source and 100 at 50 m (the start)."""
+    return Eq2Calibration.spanning(beta)
 
 
 @dataclass(frozen=True)

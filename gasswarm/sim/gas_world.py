@@ -31,8 +31,7 @@ from gasswarm.sim.sensor_layouts import random_layout, uniform_layout
 def eq2_fit(beta: float = 100.0) -> Eq2Calibration:
     """The Eq. 2 fit reading 1000 at the source and 100 at 50 m, valid out to beta (the map's
     diagonal is 71 m, beyond the 55 m of the sensor-count study's default)."""
-    alpha = 900.0 / (np.sqrt(beta) - np.sqrt(beta - 50.0))
-    return Eq2Calibration(alpha, beta, 1000.0 - alpha * np.sqrt(beta))
+    return Eq2Calibration.spanning(beta)
 
 
 @dataclass(frozen=True)

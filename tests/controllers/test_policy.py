@@ -44,7 +44,8 @@ def test_the_shipped_policy_says_how_it_was_made():
     policy = NumpyPolicy.load(DEFAULT_POLICY)
     trained = policy.meta["trained"]
     assert trained["algorithm"] == "reinforce" and "seed" in trained and "command" in policy.meta
-    assert [w.shape for w, _ in policy.weights] == [(7, 16), (16, 16), (16, 36)]
+    hidden = trained["config"]["hidden"]
+    assert [w.shape for w, _ in policy.weights] == list(zip([7, *hidden], [*hidden, 36]))
 
 
 def test_shipped_policy_finds_the_source_on_open_maps():
