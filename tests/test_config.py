@@ -13,7 +13,7 @@ def demo_dict() -> dict:
     return yaml.safe_load((CONFIGS / "demo.yaml").read_text())
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("train_")))
 def test_shipped_configs_load(name):
     cfg = load_scenario(CONFIGS / name)
     assert len(cfg.vehicles) >= 2
@@ -162,3 +162,12 @@ def test_can_config_errors(tmp_path):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match="sensors.bus.interface: Field required"):
         load_scenario(path)
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("train_*.yaml")))
+def test_shipped_training_configs_load(name):
+    from gasswarm.config import load_model
+    from gasswarm.controllers.reinforce import TrainArgs
+
+    args = load_model(CONFIGS / name, TrainArgs)
+    assert args.total_episodes >= 10_000 and args.world.build() is not None
