@@ -47,6 +47,18 @@ flight:
   setpoint_rate_hz: 10.0
   max_flight_time_s: 120.0
 
+safety:
+  # vector-sum has no collision avoidance: without this layer the three meet at the source
+  # (0.12 m apart, measured on the mock)
+  min_separation_m: 2.0
+  max_speed_mps: 3.0
+  max_accel_mps2: 6.0       # above the airframe's own 4 m/s^2: a lower limit adds lag, and with
+                            # link latency vector-sum then weaves across the plume
+  geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
+  alt_min_m: 2.0
+  alt_max_m: 15.0
+  safe_action: land
+
 output:
   dir: runs
   log_format: jsonl

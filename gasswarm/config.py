@@ -18,11 +18,14 @@ from gasswarm.bridge.calibration import Eq2Calibration
 from gasswarm.bridge.can_array import CanSensorSpec
 from gasswarm.bridge.can_protocol import DEFAULT_DBC, GasArrayProtocol
 from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.bridge.mavlink_dialect import signing_key
+from gasswarm.bridge.safety_envelope import CircleFence, EnvelopeLimits, Geofence, PolygonFence
 from gasswarm.bridge.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry
+from gasswarm.sim.link_faults import LinkFaults
 from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
 from gasswarm.sim.puff_plume import PuffPlume
@@ -291,6 +294,7 @@ class MockAutopilotConfig(Strict):
     transport: Literal["tcp", "udp"] | None = None
     base_port: int | None = Field(None, ge=1024, le=65000)
     ekf_ready_s: float = Field(5.0, ge=0)
+    faults: LinkFaults = LinkFaults()  # fault injection (sim/link_faults.py)
 
 
 class ExternalAutopilotConfig(Strict):
@@ -300,6 +304,22 @@ class ExternalAutopilotConfig(Strict):
     speedup: float = Field(1.0, gt=0, le=100)
 
 
+class SigningConfig(Strict):
+    """MAVLink 2 signing with this vehicle: one of key_hex (64 hex digits) or passphrase."""
+
+    key_hex: str | None = Field(None, pattern=r"^[0-9a-fA-F]{64}$")
+    passphrase: str | None = Field(None, min_length=8)
+
+    @model_validator(mode="after")
+    def _one(self) -> "SigningConfig":
+        if (self.key_hex is None) == (self.passphrase is None):
+            raise ValueError("give exactly one of key_hex (64 hex digits) or passphrase (8 characters or more)")
+        return self
+
+    def key(self) -> bytes:
+        return signing_key(self.key_hex, self.passphrase)
+
+
 class VehicleConfig(Strict):
     name: str = Field(min_length=1, max_length=32)
     sysid: int = Field(1, ge=1, le=254)
@@ -307,6 +327,7 @@ class VehicleConfig(Strict):
     start_ne_m: NEPoint | None = None  # spawn position on the mock autopilot
     can_node_id: int | None = Field(None, ge=0, le=127)  # this vehicle's sensor board, if not sensors.node_id
     can_channel: str | int | None = None  # this vehicle's CAN channel, if not sensors.bus.channel
+    signing: SigningConfig | None = None
 
 
 class FlightConfig(Strict):
@@ -319,6 +340,59 @@ class FlightConfig(Strict):
     control_trigger: Literal["timer", "sensor"] = "timer"
     altitude_gain_per_s: PositiveFloat = 1.0
     max_climb_mps: PositiveFloat = 1.0
+    # link supervision: no position for telemetry_timeout_s -> hold and mark the link lost; lost
+    # for longer than link_lost_abort_s -> give the vehicle up to its own failsafe
+    telemetry_timeout_s: PositiveFloat = 1.0
+    link_lost_abort_s: PositiveFloat = 30.0
+    # PX4 drops to HOLD when offboard setpoints stop; re-enter OFFBOARD when the link is back
+    resume_after_failsafe: bool = True
+
+
+class CircleFenceConfig(Strict):
+    kind: Literal["circle"]
+    centre_ne_m: NEPoint = (0.0, 0.0)
+    radius_m: PositiveFloat
+
+    def build(self) -> Geofence:
+        return CircleFence(tuple(self.centre_ne_m), self.radius_m)
+
+
+class PolygonFenceConfig(Strict):
+    kind: Literal["polygon"]
+    vertices_ne_m: list[NEPoint] = Field(min_length=3)
+
+    def build(self) -> Geofence:
+        return PolygonFence(tuple(tuple(v) for v in self.vertices_ne_m))
+
+
+class SafetyConfig(Strict):
+    """The envelope every setpoint passes (bridge/safety_envelope.py) and the safe state."""
+
+    max_speed_mps: PositiveFloat = 5.0
+    max_climb_mps: PositiveFloat = 1.5
+    max_accel_mps2: PositiveFloat = 5.0
+    min_separation_m: PositiveFloat | None = None  # None: no separation layer
+    separation_gain_per_s: PositiveFloat = 0.5
+    separation_buffer_m: float = Field(1.0, ge=0)  # kept on top of min_separation_m (telemetry lags)
+    geofence: Annotated[Union[CircleFenceConfig, PolygonFenceConfig], Field(discriminator="kind")] | None = None
+    fence_gain_per_s: PositiveFloat = 0.5
+    alt_min_m: float | None = Field(None, ge=0)
+    alt_max_m: float | None = Field(None, gt=0)
+    # what every vehicle still flying is told on an abort (Ctrl-C, SIGTERM, internal error)
+    safe_action: Literal["land", "rtl"] = "land"
+
+    @model_validator(mode="after")
+    def _band(self) -> "SafetyConfig":
+        if self.alt_min_m is not None and self.alt_max_m is not None and self.alt_min_m >= self.alt_max_m:
+            raise ValueError(f"alt_min_m ({self.alt_min_m:g}) must be below alt_max_m ({self.alt_max_m:g})")
+        return self
+
+    def build(self) -> EnvelopeLimits:
+        return EnvelopeLimits(self.max_speed_mps, self.max_climb_mps, self.max_accel_mps2, self.min_separation_m,
+                              self.separation_gain_per_s, separation_buffer_m=self.separation_buffer_m,
+                              fence=self.geofence.build() if self.geofence else None,
+                              fence_gain_per_s=self.fence_gain_per_s, alt_min_m=self.alt_min_m,
+                              alt_max_m=self.alt_max_m)
 
 
 class OutputConfig(Strict):
@@ -338,6 +412,7 @@ class ScenarioConfig(Strict):
     autopilot: Annotated[Union[MockAutopilotConfig, ExternalAutopilotConfig], Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)
     flight: FlightConfig = FlightConfig()
+    safety: SafetyConfig = SafetyConfig()
     output: OutputConfig = OutputConfig()
 
     @model_validator(mode="after")
@@ -356,12 +431,18 @@ class ScenarioConfig(Strict):
                 if v.start_ne_m is None:
                     raise ValueError(f"vehicles[{i}] ({v.name}): 'start_ne_m' (spawn point) is required "
                                      "with the mock autopilot")
+                if self.safety.geofence is not None and not self.safety.geofence.build().inside(v.start_ne_m):
+                    raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is outside "
+                                     "safety.geofence")
+        if self.safety.alt_max_m is not None and self.flight.altitude_m > self.safety.alt_max_m:
+            raise ValueError(f"flight.altitude_m ({self.flight.altitude_m:g}) is above safety.alt_max_m "
+                             f"({self.safety.alt_max_m:g})")
         return self
 
 
 # the discriminator tags pydantic puts in the location of a tagged union
 UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "external", "vector_sum",
-              "source_estimator", "policy", "simulated", "can"}
+              "source_estimator", "policy", "simulated", "can", "circle", "polygon"}
 
 
 def _format_loc(loc: tuple) -> str:

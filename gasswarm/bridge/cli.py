@@ -40,8 +40,11 @@ def _fly(config_path: Path, args) -> int:
     cfg = load_scenario(config_path)
     live = not args.no_live and sys.stderr.isatty()
     runner = SwarmRunner(cfg, Path(args.out) if args.out else None, live=live)
-    # SIGTERM lands the swarm like Ctrl-C does, instead of leaving vehicles to their failsafes
-    signal.signal(signal.SIGTERM, _interrupt)
+    # SIGTERM and SIGHUP (terminal gone) land the swarm like Ctrl-C does, instead of leaving the
+    # vehicles to their failsafes; SIGINT is set too, since a parent (a background job of a
+    # script) may have left it ignored
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _interrupt)
     summary = runner.run()
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -74,12 +77,16 @@ def _mock_autopilot(args) -> int:
     origin = LocalFrame(*args.origin) if args.origin else DEFAULT_ORIGIN
     sysids = [int(x) for x in args.sysids.split(",")] if args.sysids else None
     try:
+        faults = _faults_from_args(args)
         mock = MockAutopilot(args.vehicles, args.flavour, args.speedup, args.transport, args.base_port, origin,
                              [tuple(s) for s in args.spawn] or None, MockVehicleParams(ekf_ready_s=args.ekf_ready_s),
-                             sysids)
+                             sysids, faults=faults, signing_keys=_signing_keys(args.signing_keys))
     except OSError as e:
         print(f"gasswarm mock-autopilot: cannot open its sockets: {e}", file=sys.stderr)
         return 1
+    except ConfigError as e:
+        print(f"gasswarm mock-autopilot: {e}", file=sys.stderr)
+        return 2
     except ValueError as e:
         print(f"gasswarm mock-autopilot: {e}", file=sys.stderr)
         return 2
@@ -91,7 +98,59 @@ def _mock_autopilot(args) -> int:
         mock.run()
     except KeyboardInterrupt:
         pass
+    print("STATS " + json.dumps(mock.stats()), flush=True)  # for fault campaigns and benchmarks
     return 0
+
+
+def _signing_keys(text: str | None) -> dict[int, bytes] | None:
+    """'SYSID:HEX64,...' -> {sysid: key}."""
+    if not text:
+        return None
+    from gasswarm.bridge.mavlink_dialect import signing_key
+
+    keys = {}
+    for item in text.split(","):
+        sysid, _, key_hex = item.partition(":")
+        if not sysid.strip().isdigit():
+            raise ValueError(f"--signing-keys: expected SYSID:HEX64, got {item!r}")
+        keys[int(sysid)] = signing_key(key_hex.strip())
+    return keys
+
+
+def _add_fault_flags(parser: argparse.ArgumentParser) -> None:
+    """One flag per LinkFaults field (--loss-pct 20, --link-drop-at-s 10, --deny-commands A,B)."""
+    from gasswarm.sim.link_faults import LinkFaults
+
+    g = parser.add_argument_group("fault injection (sim seconds; timed faults count from the vehicle's arming)")
+    for name, field in LinkFaults.model_fields.items():
+        g.add_argument(_fault_flag(name), dest=f"fault_{name}", default=None, metavar="V",
+                       help=f"default {field.default!r}")
+    g.add_argument("--faults-json", default=None, help="all of them as one JSON object")
+
+
+def _fault_flag(name: str) -> str:
+    # 'vehicles' and 'seed' would clash with the mock's own flags
+    return "--" + ("fault-" if name in ("vehicles", "seed") else "") + name.replace("_", "-")
+
+
+def _faults_from_args(args):
+    from pydantic import ValidationError
+
+    from gasswarm.config import format_validation_error
+    from gasswarm.sim.link_faults import LinkFaults
+
+    data = json.loads(args.faults_json) if args.faults_json else {}
+    for name, field in LinkFaults.model_fields.items():
+        value = getattr(args, f"fault_{name}")
+        if value is not None:
+            data[name] = [x for x in value.split(",") if x] if "tuple" in str(field.annotation) else value
+    try:
+        return LinkFaults.model_validate(data)
+    except ValidationError as e:
+        text = format_validation_error(Path("command line"), e)
+        for name in LinkFaults.model_fields:
+            text = text.replace(f"\n  {name}:", f"\n  {_fault_flag(name)}:")
+        raise ConfigError(text) from None
 
 
 def _experiment_sensors(args) -> int:
@@ -266,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--spawn", type=lambda t: _pair(t, 2, "--spawn"), action="append", default=[],
                    help="NORTH,EAST spawn point in metres from the origin, once per vehicle")
     m.add_argument("--sysids", default=None, help="comma-separated sysids (default 1..N)")
+    m.add_argument("--signing-keys", default=None, metavar="SYSID:HEX64,...",
+                   help="MAVLink 2 signing per vehicle: sign all, reject unsigned input")
+    _add_fault_flags(m)
     return p
 
 

@@ -24,6 +24,9 @@ class Flavour:
     takeoff_alt_amsl: bool
     # MAV_RESULT an autopilot gives when arming or a mode switch is refused.
     refusal_result: int
+    # how long it keeps flying the last velocity setpoint when they stop (default parameters:
+    # ArduPilot GUID_TIMEOUT, PX4 COM_OF_LOSS_T), so how far a vehicle we lost may have gone
+    setpoint_timeout_s: float
 
     def mode_name(self, custom_mode: int) -> str:
         for name, value in self.modes.items():
@@ -67,6 +70,7 @@ ARDUPILOT = Flavour(
     land_mode="LAND",
     takeoff_alt_amsl=False,
     refusal_result=mavlink.MAV_RESULT_FAILED,
+    setpoint_timeout_s=3.0,
 )
 
 PX4 = Flavour(
@@ -79,6 +83,7 @@ PX4 = Flavour(
     land_mode="LAND",
     takeoff_alt_amsl=True,
     refusal_result=mavlink.MAV_RESULT_TEMPORARILY_REJECTED,
+    setpoint_timeout_s=1.0,
 )
 
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}

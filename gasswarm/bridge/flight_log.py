@@ -10,7 +10,7 @@ from pathlib import Path
 
 COLUMNS = ("t_s", "vehicle", "boot_s", "pos_n_m", "pos_e_m", "pos_d_m", "alt_rel_m", "vel_n_mps", "vel_e_mps",
            "vel_d_mps", "yaw_rad", "mode", "armed", "values", "valid", "cmd_vn_mps", "cmd_ve_mps", "cmd_vd_mps",
-           "hold", "reason")
+           "hold", "reason", "limits")
 
 
 class FlightLog:
@@ -33,8 +33,8 @@ class FlightLog:
                 return
             if self._csv is not None:
                 row = dict(record)
-                for key in ("values", "valid"):
-                    row[key] = ";".join(str(x) for x in row[key])
+                for key in ("values", "valid", "limits"):
+                    row[key] = ";".join(str(x) for x in row.get(key, ()))
                 self._csv.writerow(row)
             else:
                 self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
@@ -56,6 +56,9 @@ def read_log(path: Path) -> list[dict]:
         for r in rows:
             for k in COLUMNS:
                 if k in ("vehicle", "mode", "reason"):
+                    continue
+                if k == "limits":
+                    r[k] = [x for x in r[k].split(";") if x]
                     continue
                 if k in ("values", "valid"):
                     r[k] = [json.loads(x.lower()) for x in r[k].split(";") if x]

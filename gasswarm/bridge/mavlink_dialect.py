@@ -6,8 +6,15 @@ import os
 # for signing and for the extension fields of COMMAND_ACK and SYSTEM_TIME).
 os.environ.setdefault("MAVLINK20", "1")
 
+import functools  # noqa: E402
+import sys  # noqa: E402
+
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+# pymavlink print()s link events ("EOF on TCP socket", "Attempting reconnect") to stdout, which
+# would corrupt `gasswarm fly --json`: send them to stderr (a module global shadows the builtin)
+mavutil.print = functools.partial(print, file=sys.stderr)
 
 MAV_RESULT_NAMES = {k: v.name for k, v in mavlink.enums["MAV_RESULT"].items()}
 MAV_CMD_NAMES = {k: v.name for k, v in mavlink.enums["MAV_CMD"].items()}
@@ -15,6 +22,36 @@ MAV_CMD_NAMES = {k: v.name for k, v in mavlink.enums["MAV_CMD"].items()}
 # SET_POSITION_TARGET_LOCAL_NED type_mask: use vx, vy, vz; ignore position, acceleration, yaw,
 # yaw rate (0x0DC7, checked against ArduCopter SITL, see shared/PROTOCOLS.md).
 VELOCITY_TYPE_MASK = 0x0DC7
+
+
+SIGNING_EPOCH_UNIX_S = 1420070400  # MAVLink 2 signing timestamps count 10 us from 2015-01-01
+
+
+def signing_key(key_hex: str | None = None, passphrase: str | None = None) -> bytes:
+    """The 32-byte secret: given as 64 hex digits, or the SHA-256 of a passphrase (as MAVProxy's
+    `signing setup PASSPHRASE` derives it)."""
+    if key_hex is not None:
+        key = bytes.fromhex(key_hex)
+        if len(key) != 32:
+            raise ValueError(f"a signing key is 32 bytes (64 hex digits), got {len(key)} bytes")
+        return key
+    if passphrase:
+        import hashlib
+
+        return hashlib.sha256(passphrase.encode()).digest()
+    raise ValueError("a signing key needs key_hex or passphrase")
+
+
+def enable_signing(mav, key: bytes, on_unsigned=None, link_id: int = 0) -> None:
+    """Sign what `mav` sends and reject unsigned or wrongly signed input (pymavlink's checks);
+    `on_unsigned(mav, msg_id)` is told of each rejected unsigned message and must return False."""
+    import time
+
+    mav.signing.secret_key = key
+    mav.signing.sign_outgoing = True
+    mav.signing.link_id = link_id
+    mav.signing.allow_unsigned_callback = on_unsigned
+    mav.signing.timestamp = int((max(time.time(), SIGNING_EPOCH_UNIX_S) - SIGNING_EPOCH_UNIX_S) * 100_000)
 
 
 def result_name(result: int) -> str:
@@ -25,4 +62,5 @@ def command_name(command: int) -> str:
     return MAV_CMD_NAMES.get(command, f"MAV_CMD({command})")
 
 
-__all__ = ["mavutil", "mavlink", "VELOCITY_TYPE_MASK", "result_name", "command_name"]
+__all__ = ["mavutil", "mavlink", "VELOCITY_TYPE_MASK", "result_name", "command_name", "signing_key",
+           "enable_signing"]

@@ -6,11 +6,16 @@ sends the GCS heartbeat at 1 Hz and streams velocity setpoints at `setpoint_rate
 writer sends zero velocity when the controller's last command is older than
 `command_max_age_s`, so a stalled control loop stops the vehicle instead of flying it blind.
 Every wait is bounded and measured on the shared (speed-up) clock.
+
+Only messages from the configured sysid/compid count; the rest are counted and named once in
+the log. With a signing key (MAVLink 2 signing, pymavlink's implementation) every outgoing
+message is signed and unsigned or wrongly signed telemetry is rejected and counted.
 """
 
 from __future__ import annotations
 
 import math
+import select
 import threading
 import time
 from collections import deque
@@ -28,6 +33,9 @@ from gasswarm.clock import ScaledClock
 
 M = mavlink
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
+READ_WAIT_S = 0.05  # the reader's longest wait, so it notices close()
+ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
+TRIGGERED_BACKSTOP = 1.2  # periods after a triggered setpoint before the stream sends again
 
 
 @dataclass
@@ -35,8 +43,10 @@ class LinkSettings:
     """Timings in vehicle seconds, rates in Hz of vehicle time."""
 
     heartbeat_timeout_s: float = 15.0
-    ack_timeout_s: float = 3.0
-    ack_attempts: int = 3  # a command without an ACK is sent again, this many times in all
+    ack_timeout_s: float = 1.5
+    # a command without an ACK, or answered TEMPORARILY_REJECTED, is sent again, this many times
+    # in all: on a lossy radio (20 % each way) one attempt in three gets no ACK
+    ack_attempts: int = 8
     position_timeout_s: float = 90.0  # ArduPilot sends no position until its EKF has one (~40 s)
     arm_attempts: int = 30
     arm_retry_s: float = 2.0
@@ -47,6 +57,8 @@ class LinkSettings:
     command_max_age_s: float = 0.5
     offboard_warmup_s: float = 1.5  # PX4 wants > 2 Hz setpoints for 1 s before OFFBOARD
     gcs_sysid: int = 255
+    signing_key: bytes | None = None  # 32 bytes: sign everything, accept only signed telemetry
+    timesync_period_s: float = 1.0  # TIMESYNC round trips measure the link's latency
 
 
 @dataclass
@@ -55,7 +67,19 @@ class LinkCounters:
     foreign: int = 0  # from another sysid/compid than the configured vehicle
     setpoints_sent: int = 0
     stale_commands: int = 0  # setpoints sent as zero because the controller was silent
+    unsigned_rejected: int = 0
+    bad_signature: int = 0
+    reboots: int = 0  # the autopilot's boot time went backwards
+    command_retries: int = 0
+    bad_position: int = 0  # GLOBAL_POSITION_INT without a fix or off the globe, dropped
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
+    # wall seconds from a decision's inputs (or command_velocity()) to its setpoint leaving the socket
+    command_to_setpoint_s: deque = field(default_factory=lambda: deque(maxlen=100_000))
+
+    def public(self) -> dict:
+        return {k: getattr(self, k) for k in ("messages", "foreign", "setpoints_sent", "stale_commands",
+                                               "unsigned_rejected", "bad_signature", "reboots", "command_retries",
+                                               "bad_position")}
 
 
 class MavlinkVehicle(VehicleLink):
@@ -88,22 +112,31 @@ class MavlinkVehicle(VehicleLink):
         self._yaw_rad = 0.0
         self._boot_s = 0.0
         self._pos_time_s = -math.inf
+        self._pos_boot_ms = 0
         self._streaming = False
         self._cmd_vel = np.zeros(3)
         self._cmd_time_s = -math.inf
         self._stale = False
+        self._cmd_wall_s: float | None = None  # set by command_velocity, cleared when sent
+        self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
+        self._foreign_seen: set[tuple[int, int]] = set()
+        self._rtts_s: deque = deque(maxlen=9)
+        self._latency_s = 0.0
         self.last_setpoint_wall_s = 0.0
 
     # ------------------------------------------------------------------ link
     def connect(self) -> None:
         s = self.settings
         try:
+            # autoreconnect: a TCP autopilot (SITL) that restarts closes the socket; connect again
             self._conn = mavutil.mavlink_connection(self.connection, source_system=s.gcs_sysid,
                                                     source_component=GCS_COMPONENT, retries=10,
-                                                    reconnect_delay=0.5)
+                                                    reconnect_delay=0.5, autoreconnect=True)
         except (OSError, ValueError) as e:
             raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None
         self._conn.mav.robust_parsing = True
+        if s.signing_key is not None:
+            self._conn.setup_signing(s.signing_key, sign_outgoing=True, allow_unsigned_callback=self._unsigned)
         for target, tname in ((self._read_loop, "reader"), (self._write_loop, "writer")):
             t = threading.Thread(target=target, name=f"{self.name}-{tname}", daemon=True)
             t.start()
@@ -131,24 +164,66 @@ class MavlinkVehicle(VehicleLink):
     def seconds_since_heartbeat(self) -> float:
         return self.clock.now() - self._last_heartbeat_s
 
+    @property
+    def seconds_since_position(self) -> float:
+        return self.clock.now() - self._pos_time_s
+
+    @property
+    def latency_s(self) -> float:
+        """One-way link latency (vehicle seconds): half the median TIMESYNC round trip, 0 until
+        measured. Telemetry is this old when it arrives; a setpoint takes this long to act."""
+        return self._latency_s
+
+    def _unsigned(self, mav, msg_id: int) -> bool:
+        """pymavlink asks whether to accept an unsigned (or badly signed) message: never."""
+        self.counters.unsigned_rejected += 1
+        return False
+
     # ------------------------------------------------------------------ reader
     def _read_loop(self) -> None:
         while not self._closed.is_set():
             try:
-                msg = self._conn.recv_match(blocking=True, timeout=0.05)
+                messages = self._read_some()
             except (OSError, ValueError) as e:  # a socket error must not kill the reader
                 self.log(f"{self.name}: link read error: {e}")
                 self._closed.wait(0.1)
                 continue
-            if msg is not None:
+            for msg in messages:
                 self._on_message(msg)
+
+    def _read_some(self) -> list:
+        """Whatever has arrived, decoded. On TCP and UDP it reads whole chunks and parses them
+        at once: pymavlink's recv_match reads a TCP stream a few bytes at a time, two system
+        calls and a loop per message, which at 50 vehicles costs a third of the bridge's CPU.
+        Other links (serial) go through recv_match."""
+        conn = self._conn
+        if isinstance(conn, mavutil.mavtcp):
+            port = conn.port
+            if port is not None and not select.select([port], [], [], READ_WAIT_S)[0]:
+                return []
+            data = conn.recv(65536)  # reconnects when the autopilot closed the socket
+        elif isinstance(conn, mavutil.mavudp):
+            if not select.select([conn.port], [], [], READ_WAIT_S)[0]:
+                return []
+            data = conn.recv()  # one datagram; keeps pymavlink's list of UDP peers
+        else:
+            msg = conn.recv_match(blocking=True, timeout=READ_WAIT_S)
+            return [] if msg is None else [msg]
+        return (conn.mav.parse_buffer(data) or []) if data else []
 
     def _on_message(self, msg) -> None:
         kind = msg.get_type()
         if kind == "BAD_DATA":
+            if self.settings.signing_key is not None:
+                self.counters.bad_signature = self._conn.mav.signing.badsig_count
             return
-        if msg.get_srcSystem() != self.sysid or msg.get_srcComponent() != self.compid:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if src != (self.sysid, self.compid):
             self.counters.foreign += 1
+            if src not in self._foreign_seen and src[0] != self.settings.gcs_sysid:
+                self._foreign_seen.add(src)
+                self.log(f"{self.name}: ignoring {kind} and everything else from sysid {src[0]} compid {src[1]} "
+                         f"(this link expects sysid {self.sysid} compid {self.compid})")
             return
         self.counters.messages += 1
         now = self.clock.now()
@@ -163,6 +238,12 @@ class MavlinkVehicle(VehicleLink):
                 self._last_heartbeat_s = now
             self._heartbeat_seen.set()
         elif kind == "GLOBAL_POSITION_INT":
+            if (msg.lat == 0 and msg.lon == 0) or abs(msg.lat) > 900_000_000 or abs(msg.lon) > 1_800_000_000:
+                self.counters.bad_position += 1  # no fix (0, 0) or not a place on Earth
+                return
+            if 0 < self._pos_boot_ms - msg.time_boot_ms < 1000:
+                return  # overtaken by a newer one (a reordering link): keep the newer
+            self._pos_boot_ms = msg.time_boot_ms
             alt_amsl = msg.alt / 1000.0
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, alt_amsl)
             with self._lock:
@@ -170,7 +251,7 @@ class MavlinkVehicle(VehicleLink):
                 self._vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
                 self._alt_rel_m = msg.relative_alt / 1000.0
                 self._home_amsl_m = alt_amsl - self._alt_rel_m
-                self._boot_s = msg.time_boot_ms / 1000.0
+                self._boot_time(msg.time_boot_ms / 1000.0)
                 self._pos_time_s = now
             self._position_seen.set()
         elif kind == "ATTITUDE":
@@ -178,16 +259,29 @@ class MavlinkVehicle(VehicleLink):
                 self._yaw_rad = float(msg.yaw)
         elif kind == "SYSTEM_TIME":
             with self._lock:
-                self._boot_s = msg.time_boot_ms / 1000.0
+                self._boot_time(msg.time_boot_ms / 1000.0)
         elif kind == "COMMAND_ACK":
             with self._ack_cond:
                 gen = self._acks.get(msg.command, (0, 0))[0] + 1
                 self._acks[msg.command] = (gen, msg.result)
                 self._ack_cond.notify_all()
+        elif kind == "TIMESYNC":
+            if msg.tc1 != 0 and 0 < msg.ts1:  # the answer to ours: ts1 is our send time (ns)
+                rtt = now - msg.ts1 / 1e9
+                if 0 <= rtt < 10.0:
+                    self._rtts_s.append(rtt)
+                    self._latency_s = float(np.median(self._rtts_s)) / 2.0  # read every tick: keep it
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             self.counters.statustexts.append((now, msg.severity, text))
             self.log(f"{self.name}: autopilot says: {text}")
+
+    def _boot_time(self, boot_s: float) -> None:
+        """Keep the autopilot's boot time (caller holds the lock); it only runs backwards on a reboot."""
+        if boot_s + 1.0 < self._boot_s:
+            self.counters.reboots += 1
+            self.log(f"{self.name}: the autopilot rebooted (boot time {self._boot_s:.1f} s -> {boot_s:.1f} s)")
+        self._boot_s = boot_s
 
     def state(self) -> VehicleState | None:
         if not self._position_seen.is_set():
@@ -213,7 +307,7 @@ class MavlinkVehicle(VehicleLink):
 
     def _write_loop(self) -> None:
         s = self.settings
-        next_hb = next_sp = self.clock.now()
+        next_hb = next_ts = self._next_sp_s = self.clock.now()
         period = 1.0 / s.setpoint_rate_hz
         while not self._closed.is_set():
             now = self.clock.now()
@@ -221,21 +315,25 @@ class MavlinkVehicle(VehicleLink):
                 if now >= next_hb:
                     self._send("heartbeat_send", M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
                     next_hb = max(next_hb + 1.0, now)
-                if self._streaming and now >= next_sp:
+                if now >= next_ts:
+                    self._send("timesync_send", 0, max(int(now * 1e9), 1))
+                    next_ts = max(next_ts + s.timesync_period_s, now)
+                if self._streaming and now >= self._next_sp_s:
                     self._send_setpoint(now)
-                    next_sp = max(next_sp + period, now)
+                    self._next_sp_s = max(self._next_sp_s + period, now)
             except OSError as e:
                 self.log(f"{self.name}: link write error: {e}")
-            wake = min(next_hb, next_sp if self._streaming else next_hb)
+            wake = min(next_hb, next_ts, self._next_sp_s if self._streaming else next_hb)
             self._wake.wait(self.clock.wall(max(wake - self.clock.now(), 0.0005)))
-            if self._wake.is_set():  # the stream was just started (or the link closed): go now
+            if self._wake.is_set():  # a new stream (or close): its first setpoint goes now
                 self._wake.clear()
-                next_sp = self.clock.now()
+                self._next_sp_s = self.clock.now()
 
     def _send_setpoint(self, now: float) -> None:
         with self._lock:
-            vel, age = self._cmd_vel.copy(), now - self._cmd_time_s
-        if age > self.settings.command_max_age_s:
+            vel, age, cmd_wall = self._cmd_vel.copy(), now - self._cmd_time_s, self._cmd_wall_s
+            self._cmd_wall_s = None
+        if age > self.settings.command_max_age_s and np.any(vel):  # a stale stop is still a stop
             vel = np.zeros(3)
             if not self._stale:
                 self._stale = True
@@ -249,33 +347,59 @@ class MavlinkVehicle(VehicleLink):
                    float(vel[0]), float(vel[1]), float(vel[2]), 0, 0, 0, 0, 0)
         self.counters.setpoints_sent += 1
         self.last_setpoint_wall_s = time.perf_counter()  # for latency measurements
+        if cmd_wall is not None:
+            self.counters.command_to_setpoint_s.append(self.last_setpoint_wall_s - cmd_wall)
 
-    def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False) -> None:
+    def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False,
+                         input_wall_s: float | None = None) -> None:
         """Set the streamed velocity; `send_now` sends it at once instead of at the next period
-        (for sensor-triggered control: the setpoint follows the frame without waiting)."""
+        (the setpoint follows the decision without waiting). `input_wall_s`: perf_counter() time
+        the decision's inputs were read, for the sensor-to-setpoint latency counter."""
         with self._lock:
             self._cmd_vel = np.asarray(vel_ned_mps, dtype=float).copy()
             self._cmd_time_s = self.clock.now()
+            self._cmd_wall_s = time.perf_counter() if input_wall_s is None else input_wall_s
         if send_now and self._streaming:
-            self._wake.set()
+            # sent from the caller's thread: waking the writer would cost a GIL hand-over (up to
+            # the 5 ms switch interval per busy thread). The periodic stream is the backstop:
+            # quiet while fresh commands arrive on time, it keeps setpoints flowing if they stop
+            now = self.clock.now()
+            try:
+                self._send_setpoint(now)
+            except OSError as e:
+                self.log(f"{self.name}: link write error: {e}")
+            self._next_sp_s = now + TRIGGERED_BACKSTOP / self.settings.setpoint_rate_hz
 
     # ------------------------------------------------------------------ commands
-    def command(self, command: int, *params: float, timeout_s: float | None = None) -> None:
-        """COMMAND_LONG, waiting for its COMMAND_ACK; raises CommandRefused or LinkTimeout."""
+    def command(self, command: int, *params: float, timeout_s: float | None = None,
+                retry_rejected: bool = True) -> None:
+        """COMMAND_LONG, waiting for its COMMAND_ACK; raises CommandRefused or LinkTimeout.
+
+        Sent again (bounded by ack_attempts) when no ACK comes or the autopilot answers
+        TEMPORARILY_REJECTED ("try again later"); every command we send is idempotent."""
         s = self.settings
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
         name = command_name(command)
         timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
+        rejected = False
         for attempt in range(s.ack_attempts):
+            if attempt:
+                self.counters.command_retries += 1
             with self._ack_cond:
                 gen = self._acks.get(command, (0, 0))[0]
-            self._send("command_long_send", self.sysid, self.compid, command, attempt, *p)
+            self._send("command_long_send", self.sysid, self.compid, command, min(attempt, 255), *p)
             result = self._wait_ack(command, gen, timeout_s)
             if result is None:
                 continue
             if result == M.MAV_RESULT_ACCEPTED:
                 return
+            if result == M.MAV_RESULT_TEMPORARILY_REJECTED and retry_rejected:
+                rejected = True
+                self.clock.sleep(0.5)
+                continue
             raise CommandRefused(self.name, name, result_name(result), self._recent_statustext())
+        if rejected:
+            raise CommandRefused(self.name, name, "MAV_RESULT_TEMPORARILY_REJECTED", self._recent_statustext())
         raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "
                           f"of {timeout_s:g} s")
 
@@ -307,14 +431,24 @@ class MavlinkVehicle(VehicleLink):
         self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode))
         self._wait_for(lambda: self._mode == mode, 5.0, f"mode {mode} in HEARTBEAT")
 
-    def request_streams(self) -> None:
+    def request_streams(self, wait: bool = True) -> None:
+        """SET_MESSAGE_INTERVAL for every stream the bridge needs; wait=False sends them once
+        without waiting for the ACKs (asking again while supervising a silent vehicle)."""
         fast_us = 1e6 / self.settings.telemetry_rate_hz
         for msg_id, interval_us in ((M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, fast_us),
-                                    (M.MAVLINK_MSG_ID_ATTITUDE, fast_us),
-                                    (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, fast_us),
+                                    (M.MAVLINK_MSG_ID_ATTITUDE, 1e6 / ATTITUDE_RATE_HZ),
+                                    # not LOCAL_POSITION_NED: each vehicle's own EKF origin; the
+                                    # shared frame comes from GLOBAL_POSITION_INT
                                     (M.MAVLINK_MSG_ID_SYS_STATUS, 1e6),
                                     (M.MAVLINK_MSG_ID_SYSTEM_TIME, 1e6)):
-            self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+            if wait:
+                self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+            else:
+                try:
+                    self._send("command_long_send", self.sysid, self.compid, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                               msg_id, interval_us, 0, 0, 0, 0, 0)
+                except OSError as e:
+                    self.log(f"{self.name}: link write error: {e}")
 
     def wait_position(self) -> None:
         if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
@@ -326,7 +460,8 @@ class MavlinkVehicle(VehicleLink):
         s = self.settings
         for attempt in range(1, s.arm_attempts + 1):
             try:
-                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+                # arm() has its own, slower retry for an autopilot that is not ready yet
+                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, retry_rejected=False)
             except CommandRefused as e:
                 if attempt == s.arm_attempts:
                     raise
@@ -367,12 +502,45 @@ class MavlinkVehicle(VehicleLink):
         self.takeoff(altitude_m)
         self.start_setpoints()
 
-    def land(self, wait: bool = True) -> None:
+    def stop_setpoints(self) -> None:
+        """Stop streaming (the autopilot's own mode, or its pilot, has the vehicle now)."""
         self._streaming = False
+
+    def resume_velocity_mode(self) -> None:
+        """Back into the setpoint-following mode after an autopilot dropped out of it because
+        setpoints stopped (PX4's offboard-loss HOLD). The stream must run first, as at start."""
+        self.command_velocity(np.zeros(3))
+        self._streaming = True
         if self.flavour is PX4:
-            nan = math.nan
-            self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
-        else:
-            self.set_mode(self.flavour.land_mode)
+            deadline = self.clock.now() + self.settings.offboard_warmup_s
+            while self.clock.now() < deadline:
+                self.command_velocity(np.zeros(3))
+                self.clock.sleep(0.1)
+        self.set_mode(self.flavour.velocity_mode)
+
+    def return_to_launch(self) -> None:
+        # the zero-velocity stream runs until the autopilot has taken the command: stopping it
+        # first would let PX4's offboard-loss failsafe race the RTL on a slow link
+        try:
+            if self.flavour is PX4:
+                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+            else:
+                self.set_mode("RTL")
+        finally:
+            self._streaming = False
+
+    def land(self, wait: bool = True) -> None:
+        try:  # as in return_to_launch: keep streaming zero until LAND is accepted
+            if self.flavour is PX4:
+                nan = math.nan
+                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
+            else:
+                self.set_mode(self.flavour.land_mode)
+        finally:
+            self._streaming = False
         if wait:
-            self._wait_for(lambda: not self._armed, self.settings.land_timeout_s, "landed and disarmed")
+            self.wait_disarmed()
+
+    def wait_disarmed(self, timeout_s: float | None = None) -> None:
+        """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL."""
+        self._wait_for(lambda: not self._armed, timeout_s or self.settings.land_timeout_s, "landed and disarmed")

@@ -2,12 +2,19 @@
 
 Each vehicle's loop sees only its own sensors and its own telemetry (as in the paper); the
 runner only starts them, watches them, and collects the log, the plot and the summary. Any
-failure or interruption puts every vehicle still flying into a safe state (stop, then land).
+failure or interruption puts every vehicle still flying into a safe state (stop, then land or
+RTL per `safety.safe_action`).
+
+Between controller and link every command passes the safety envelope (speed, acceleration,
+separation from the others' shared positions, geofence, altitude band). Each loop supervises
+its link: without fresh telemetry the vehicle is held and marked lost while the rest fly on;
+when telemetry returns its state is read again (armed? which mode?) before setpoints resume.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import threading
 import time
@@ -18,8 +25,10 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.bridge.flavours import PX4
 from gasswarm.bridge.flight_log import FlightLog
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.bridge.sensor_array import SensorArray
 from gasswarm.bridge.simulated_array import SimulatedSensorArray
 from gasswarm.bridge.trajectory_plot import plot_trajectories
@@ -29,6 +38,14 @@ from gasswarm.clock import ScaledClock
 from gasswarm.config import ScenarioConfig
 from gasswarm.controllers.base import Controller
 from gasswarm.sim.mock_process import MockAutopilotProcess
+
+
+# outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
+HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
+HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is 5 s too)
+GIL_SWITCH_INTERVAL_S = 0.002
+POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
+STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
 
 
 @dataclass
@@ -47,7 +64,15 @@ class VehicleRun:
     last_reason: str = ""
     path_length_m: float = 0.0
     seek_time_s: float = 0.0
+    envelope: SafetyEnvelope | None = None
     holding: bool = False
+    link_lost_since_s: float | None = None
+    link_losses: int = 0
+    link_lost_s: float = 0.0
+    streams_requested_s: float = -math.inf
+    violations: dict = field(default_factory=dict)  # breach -> ticks in breach
+    breaching: set = field(default_factory=set)
+    interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
     track: list = field(default_factory=list)
 
     def summary(self, source_ne_m: np.ndarray) -> dict:
@@ -60,6 +85,9 @@ class VehicleRun:
                 "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
                 "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
                 "sensor_counters": getattr(self.array, "counters", None),
+                "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
+                "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
+                "link_counters": self.link.counters.public(),
                 "error": self.error or None}
 
 
@@ -80,6 +108,8 @@ class SwarmRunner:
         self.runs: list[VehicleRun] = []
         self.flight_log: FlightLog | None = None
         self.t0 = 0.0
+        self.mock_stats: dict | None = None
+        self._positions_cache: tuple | None = None
 
     def log(self, text: str) -> None:
         self.messages.append(text)
@@ -97,19 +127,22 @@ class SwarmRunner:
         ap = self.cfg.autopilot
         if ap.kind != "mock":
             return None
+        keys = {v.sysid: v.signing.key() for v in self.cfg.vehicles if v.signing is not None}
         return MockAutopilotProcess(len(self.cfg.vehicles), ap.flavour, ap.speedup,
                                     [v.start_ne_m for v in self.cfg.vehicles], [v.sysid for v in self.cfg.vehicles],
-                                    self.frame, ap.ekf_ready_s, ap.transport, ap.base_port)
+                                    self.frame, ap.ekf_ready_s, ap.transport, ap.base_port, ap.faults, keys)
 
     def _build_runs(self, connections: list[tuple[str, int]]) -> None:
         cfg = self.cfg
         geometry = cfg.sensors.build_geometry()
-        settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz)
         seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
+        limits = cfg.safety.build()
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
+            settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
+                                    signing_key=vcfg.signing.key() if vcfg.signing else None)
             link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log)
             self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
-                                        cfg.controller.build(geometry)))
+                                        cfg.controller.build(geometry), envelope=SafetyEnvelope(limits)))
 
     def _sensor_array(self, vcfg, geometry, seed) -> SensorArray:
         sens = self.cfg.sensors
@@ -128,6 +161,11 @@ class SwarmRunner:
         self.flight_log = FlightLog(log_path, self.cfg.output.log_format)
         mock = self._mock()
         threads: list[threading.Thread] = []
+        # a control loop waiting for the GIL behind a busy reader waits up to the switch
+        # interval (5 ms by default) each time: shorter keeps sensor-to-setpoint latency low
+        # (2 ms: at 50 vehicles 0.5 ms cost more in switching than it saved; bench/swarm_load.py)
+        switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         try:
             self._build_runs(self._connections(mock))
             self.t0 = self.clock.now()
@@ -147,8 +185,10 @@ class SwarmRunner:
                 r.link.close()
                 r.array.close()
             self.flight_log.close()
+            sys.setswitchinterval(switch_interval)
             if mock is not None:
                 mock.stop()
+                self.mock_stats = mock.stats
         return self._finish(log_path)
 
     def _watch(self, threads: list[threading.Thread]) -> None:
@@ -186,10 +226,23 @@ class SwarmRunner:
                 self._control_loop(r)
             else:
                 r.outcome = "aborted"
-            r.phase = "landing"
+            if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
+                r.link.stop_setpoints()
+                r.phase = "handed over"
+                return
             r.link.command_velocity(np.zeros(3))
+            if r.outcome == "link_lost":
+                r.phase = "lost"
+                self._safe_state(r)
+                return
             if r.link.armed:
-                r.link.land(wait=True)
+                if r.outcome == "aborted" and self.cfg.safety.safe_action == "rtl":
+                    r.phase = "returning"
+                    r.link.return_to_launch()
+                else:
+                    r.phase = "landing"
+                    r.link.land(wait=False)
+                r.link.wait_disarmed()
             r.last_state = r.link.state() or r.last_state
             r.phase = "landed"
         except LinkError as e:
@@ -208,8 +261,11 @@ class SwarmRunner:
             state = r.link.state()
             if state is not None and state.armed:
                 r.link.command_velocity(np.zeros(3))
-                r.link.land(wait=False)
-                self.log(f"{r.name}: commanded to land")
+                if self.cfg.safety.safe_action == "rtl":
+                    r.link.return_to_launch()
+                else:
+                    r.link.land(wait=False)
+                self.log(f"{r.name}: commanded to {self.cfg.safety.safe_action}")
         except Exception as e:  # noqa: BLE001 - the link may be the thing that failed
             self.log(f"{r.name}: could not command a safe state: {e}")
 
@@ -231,11 +287,22 @@ class SwarmRunner:
                 self.log(f"{r.name}: no result within max_flight_time_s = {f.max_flight_time_s:g} s")
                 return
             state = r.link.state()
-            frame = r.array.read(state, now)
-            cmd = r.controller.decide(frame, state)
+            if not self._supervise(r, state, now):
+                if r.outcome:
+                    return
+                next_tick = self.clock.now() + period
+                self.clock.sleep(period)
+                continue
+            # telemetry is a link latency old when it arrives: the sensors (on board) and the
+            # safety layers work with where the vehicle is now
+            here = state.extrapolated(now, r.link.latency_s)
+            read_wall_s = time.perf_counter()
+            frame = r.array.read(here, now)
+            cmd = r.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
-            vel = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
-            r.link.command_velocity(vel, send_now=sensor_triggered)
+            wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
+            vel, limits = self._envelope(r, wanted, here, now, period)
+            r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s)
             if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
                 r.holding = cmd.hold
                 if not cmd.done:
@@ -246,7 +313,7 @@ class SwarmRunner:
             r.track.append(state.pos_ne_m)
             r.last_state, r.last_level, r.last_reason = state, frame.mean_valid(), cmd.reason
             r.seek_time_s = now - start
-            self.flight_log.write(self._record(r.name, now, state, frame, vel, cmd))
+            self.flight_log.write(self._record(r.name, now, state, frame, vel, cmd, limits))
             if cmd.done:
                 r.outcome = cmd.outcome
                 self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
@@ -258,7 +325,109 @@ class SwarmRunner:
             else:
                 self.clock.sleep(next_tick - self.clock.now())
 
-    def _record(self, name, now, state, frame, vel, cmd) -> dict:
+    def _neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray]:
+        """Every other vehicle's shared position now (local NED), in whatever phase it is, and
+        whether to give way to it (it is not seeking: landing, taking off, handed over)."""
+        names, positions, settled = self._swarm_positions(now)
+        others = [k for k, name in enumerate(names) if name != r.name]
+        return positions[others], settled[others]
+
+    def _swarm_positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Each vehicle's last report dead-reckoned by its age and link latency. One whose link
+        is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
+        timeout, so it is placed where that leaves it. A disarmed one is on the ground and left
+        out. Shared by all control loops for POSITIONS_REUSE_S: recomputing it per loop per tick
+        is O(N^2) and, at 50 vehicles, most of the bridge's CPU."""
+        cached = self._positions_cache
+        if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
+            return cached[1:]
+        names, out, settled = [], [], []
+        for other in self.runs:
+            link = other.link
+            if not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S:
+                continue  # its heartbeat says disarmed: on the ground (landed, or fell)
+            s = link.state()
+            if s is not None:
+                drift_s = link.flavour.setpoint_timeout_s if link.flavour else 3.0
+                names.append(other.name)
+                out.append(s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
+                settled.append(other.phase != "seeking")
+        positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
+        self._positions_cache = (now, names, positions, settled)
+        return names, positions, settled
+
+    def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
+        neighbours, give_way = self._neighbours(r, now)
+        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way)
+        for layer in result.acted:
+            r.interventions[layer] = r.interventions.get(layer, 0) + 1
+        breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, neighbours)
+        now_breaching = set()
+        for kind, text in breaches:
+            now_breaching.add(kind)
+            if kind not in r.breaching:  # log the first tick of each breach, count them all
+                self.log(f"{r.name}: SAFETY VIOLATION: {text}")
+            r.violations[kind] = r.violations.get(kind, 0) + 1
+        r.breaching = now_breaching
+        return result.vel_ned_mps, result.acted
+
+    def _supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
+        """Link supervision for one tick. False: don't run the controller this tick (link lost,
+        or the vehicle is no longer ours: then r.outcome says why)."""
+        f = self.cfg.flight
+        link = r.link
+        heartbeat_ok = link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
+        heartbeat_recent = link.seconds_since_heartbeat <= 2.0  # not one beat missed
+        if heartbeat_ok and not link.armed:  # the heartbeat tells even when positions stopped
+            r.outcome = "disarmed"
+            self.log(f"{r.name}: disarmed while seeking (autopilot rebooted, or landed by a failsafe)")
+            return False
+        if heartbeat_ok and link.mode in (link.flavour.land_mode, "RTL"):
+            r.outcome = "autopilot_failsafe"
+            self.log(f"{r.name}: the autopilot switched to {link.mode}: giving it control")
+            return False
+        if link.seconds_since_position > f.telemetry_timeout_s or not heartbeat_ok:
+            if r.link_lost_since_s is None:
+                r.link_lost_since_s = now
+                r.link_losses += 1
+                r.envelope.reset()
+                what = ("NO POSITION (heartbeat still coming)" if heartbeat_ok else
+                        f"LINK LOST (no heartbeat for {link.seconds_since_heartbeat:.1f} s)")
+                self.log(f"{r.name}: {what}, no position for {link.seconds_since_position:.1f} s: holding; "
+                         "the others fly on")
+            link.command_velocity(np.zeros(3))  # what the vehicle gets if a setpoint gets through
+            if heartbeat_recent and now - r.streams_requested_s > STREAMS_AGAIN_S \
+                    and now - r.link_lost_since_s > STREAMS_AGAIN_S:
+                # alive but silent: an autopilot that rebooted forgot its streams. Ask again
+                # without waiting for the ACKs: the loop must keep supervising meanwhile
+                if r.streams_requested_s < r.link_lost_since_s:
+                    self.log(f"{r.name}: heartbeat but no position: asking for the telemetry streams again")
+                r.streams_requested_s = now
+                link.request_streams(wait=False)
+            if now - r.link_lost_since_s > f.link_lost_abort_s:
+                r.outcome = "link_lost"
+                self.log(f"{r.name}: link lost for more than link_lost_abort_s = {f.link_lost_abort_s:g} s: "
+                         "left to its own failsafe")
+            return False
+        if r.link_lost_since_s is not None:  # back: read its state again before going on
+            lost_for = now - r.link_lost_since_s
+            r.link_lost_s += lost_for
+            r.link_lost_since_s = None
+            self.log(f"{r.name}: link back after {lost_for:.1f} s: {'armed' if state.armed else 'DISARMED'}, "
+                     f"mode {state.mode}")
+        flavour = link.flavour
+        if state.mode != flavour.velocity_mode:
+            if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe:
+                self.log(f"{r.name}: autopilot fell back to {state.mode} (setpoint loss): re-entering "
+                         f"{flavour.velocity_mode}")
+                link.resume_velocity_mode()
+                return False
+            r.outcome = "autopilot_failsafe" if state.mode in (flavour.land_mode, "RTL") else "mode_changed"
+            self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")
+            return False
+        return True
+
+    def _record(self, name, now, state, frame, vel, cmd, limits=()) -> dict:
         return {"t_s": round(now - self.t0, 3), "vehicle": name, "boot_s": state.boot_time_s,
                 "pos_n_m": round(float(state.pos_ned_m[0]), 3), "pos_e_m": round(float(state.pos_ned_m[1]), 3),
                 "pos_d_m": round(float(state.pos_ned_m[2]), 3), "alt_rel_m": round(state.alt_rel_m, 3),
@@ -267,7 +436,7 @@ class SwarmRunner:
                 "armed": state.armed, "values": [round(float(v), 5) for v in frame.values],
                 "valid": [bool(v) for v in frame.valid], "cmd_vn_mps": round(float(vel[0]), 4),
                 "cmd_ve_mps": round(float(vel[1]), 4), "cmd_vd_mps": round(float(vel[2]), 4),
-                "hold": cmd.hold, "reason": cmd.reason}
+                "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits)}
 
     # ------------------------------------------------------------------ results
     def _finish(self, log_path: Path) -> dict:
@@ -279,6 +448,7 @@ class SwarmRunner:
         summary = {"scenario": self.cfg.name, "run_dir": str(self.run_dir), "flight_log": str(log_path),
                    "log_lines": self.flight_log.lines, "plot": str(plot_path) if plot_path else None,
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
-                   "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs]}
+                   "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
+                   "autopilot": self.mock_stats}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,3 +35,11 @@ class VehicleState:
     @property
     def speed_h_mps(self) -> float:
         return float(np.hypot(self.vel_ned_mps[0], self.vel_ned_mps[1]))
+
+    def extrapolated(self, now_s: float, latency_s: float = 0.0, max_s: float = 1.0) -> "VehicleState":
+        """Where the vehicle is at `now_s`: the report is `latency_s` old when it arrives and
+        `now_s - time_s` older since; dead-reckoned with its own velocity, at most `max_s` ahead
+        (beyond that a stale report is better left stale)."""
+        dt = min(max(now_s - self.time_s + latency_s, 0.0), max_s)
+        return replace(self, pos_ned_m=self.pos_ned_m + self.vel_ned_mps * dt,
+                       alt_rel_m=self.alt_rel_m - float(self.vel_ned_mps[2]) * dt)

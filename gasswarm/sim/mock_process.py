@@ -1,7 +1,9 @@
 """Run the mock autopilot in its own process (its own GIL), as `gasswarm mock-autopilot`.
 
 The child prints one line `READY <json>` once every socket is bound; `start()` waits for it
-(bounded) and returns the connection strings, so nothing races the bind.
+(bounded) and returns the connection strings, so nothing races the bind. On SIGTERM it prints
+`STATS <json>` (what the mock saw: setpoint gaps, failsafes, closest approach); `stop()` keeps
+it in `self.stats`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import sys
 import time
 
 from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.sim.link_faults import LinkFaults
 
 
 class MockProcessError(RuntimeError):
@@ -23,7 +26,8 @@ class MockProcessError(RuntimeError):
 class MockAutopilotProcess:
     def __init__(self, vehicles: int, flavour: str, speedup: float, spawn_ne_m: list[tuple[float, float]],
                  sysids: list[int], origin: LocalFrame, ekf_ready_s: float = 5.0,
-                 transport: str | None = None, base_port: int | None = None) -> None:
+                 transport: str | None = None, base_port: int | None = None,
+                 faults: LinkFaults | None = None, signing_keys: dict[int, bytes] | None = None) -> None:
         self.args = [sys.executable, "-m", "gasswarm", "mock-autopilot", "--vehicles", str(vehicles),
                      "--flavour", flavour, "--speedup", repr(speedup), "--ekf-ready-s", repr(ekf_ready_s),
                      f"--origin={origin.lat_deg!r},{origin.lon_deg!r},{origin.alt_amsl_m!r}",
@@ -34,7 +38,12 @@ class MockAutopilotProcess:
             self.args += ["--transport", transport]
         if base_port:
             self.args += ["--base-port", str(base_port)]
+        if signing_keys:  # on the command line of a local child: loopback test setups only
+            self.args += ["--signing-keys", ",".join(f"{s}:{k.hex()}" for s, k in signing_keys.items())]
+        if faults is not None and faults != LinkFaults():
+            self.args += ["--faults-json", faults.model_dump_json()]
         self.proc: subprocess.Popen | None = None
+        self.stats: dict | None = None
 
     def start(self, timeout_s: float = 20.0) -> list[dict]:
         """Start the child; returns [{'sysid': .., 'connection': ..}, ...] once it is serving."""
@@ -60,14 +69,18 @@ class MockAutopilotProcess:
         raise MockProcessError(f"mock autopilot not ready within {timeout_s:g} s")
 
     def stop(self) -> None:
-        if self.proc is None or self.proc.poll() is not None:
+        if self.proc is None or self.proc.returncode is not None:
             return
-        self.proc.send_signal(signal.SIGTERM)
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
         try:
-            self.proc.wait(timeout=5)
+            out, _ = self.proc.communicate(timeout=5)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            self.proc.wait()
+            out, _ = self.proc.communicate()
+        for line in out.splitlines():
+            if line.startswith("STATS "):
+                self.stats = json.loads(line[6:])
 
     def __enter__(self) -> "MockAutopilotProcess":
         return self

@@ -7,27 +7,54 @@ import selectors
 import socket
 from typing import Callable
 
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.bridge.mavlink_dialect import enable_signing, mavlink
 
 Handler = Callable[[object], None]
 
 
-def _parser() -> "mavlink.MAVLink":
-    p = mavlink.MAVLink(None)
-    p.robust_parsing = True  # garbage on the wire becomes BAD_DATA, not an exception
-    return p
+class InputGuard:
+    """One endpoint's input checks: with a signing key, unsigned and wrongly signed messages
+    are rejected (and counted) before the vehicle sees them."""
 
+    def __init__(self, key: bytes | None = None) -> None:
+        self.key = key
+        self.parsers: list = []
+        self.unsigned_rejected = 0
+        self.bad_data = 0
 
-def _dispatch(parser, data: bytes, handler: Handler) -> None:
-    for msg in parser.parse_buffer(data) or ():
-        if msg.get_type() != "BAD_DATA":
-            handler(msg)
+    def parser(self) -> "mavlink.MAVLink":
+        p = mavlink.MAVLink(None)
+        p.robust_parsing = True  # garbage on the wire becomes BAD_DATA, not an exception
+        if self.key is not None:
+            enable_signing(p, self.key, self._unsigned)
+        self.parsers.append(p)
+        return p
+
+    def _unsigned(self, mav, msg_id: int) -> bool:
+        self.unsigned_rejected += 1
+        return False
+
+    @property
+    def bad_signature(self) -> int:
+        return sum(p.signing.badsig_count for p in self.parsers)
+
+    def dispatch(self, parser, data: bytes, handler: Handler) -> None:
+        for msg in parser.parse_buffer(data) or ():
+            if msg.get_type() == "BAD_DATA":
+                self.bad_data += 1
+            else:
+                handler(msg)
+
+    def stats(self) -> dict:
+        return {"unsigned_rejected": self.unsigned_rejected, "bad_signature": self.bad_signature,
+                "bad_data": self.bad_data}
 
 
 class TcpServerEndpoint:
     """Listens on host:port; every connected client receives everything sent."""
 
-    def __init__(self, host: str, port: int) -> None:
+    def __init__(self, host: str, port: int, guard: InputGuard | None = None) -> None:
+        self.guard = guard or InputGuard()
         self.address = (host, port)
         self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -53,7 +80,7 @@ class TcpServerEndpoint:
             return
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         conn.setblocking(False)
-        self.clients[conn] = _parser()
+        self.clients[conn] = self.guard.parser()
         self._sel.register(conn, selectors.EVENT_READ, lambda c=conn: self._read(c))
 
     def _read(self, conn: socket.socket) -> None:
@@ -66,7 +93,7 @@ class TcpServerEndpoint:
         if not data:
             self._drop(conn)
             return
-        _dispatch(self.clients[conn], data, self._handler)
+        self.guard.dispatch(self.clients[conn], data, self._handler)
 
     def _drop(self, conn: socket.socket) -> None:
         self.clients.pop(conn, None)
@@ -75,6 +102,10 @@ class TcpServerEndpoint:
         except (KeyError, ValueError):
             pass
         conn.close()
+
+    def drop_clients(self) -> None:
+        for conn in list(self.clients):
+            self._drop(conn)
 
     def send(self, buf: bytes) -> None:
         for conn in list(self.clients):
@@ -94,12 +125,13 @@ class TcpServerEndpoint:
 class UdpEndpoint:
     """Bound to host:local_port; sends to host:remote_port and to every peer that wrote to it."""
 
-    def __init__(self, host: str, local_port: int, remote_port: int) -> None:
+    def __init__(self, host: str, local_port: int, remote_port: int, guard: InputGuard | None = None) -> None:
+        self.guard = guard or InputGuard()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, local_port))
         self.sock.setblocking(False)
         self.remote = (host, remote_port)
-        self.peers: dict[tuple, object] = {self.remote: _parser()}
+        self.peers: dict[tuple, object] = {self.remote: self.guard.parser()}
         self._handler: Handler | None = None
 
     @property
@@ -120,8 +152,8 @@ class UdpEndpoint:
                 return
             parser = self.peers.get(addr)
             if parser is None:
-                parser = self.peers[addr] = _parser()
-            _dispatch(parser, data, self._handler)
+                parser = self.peers[addr] = self.guard.parser()
+            self.guard.dispatch(parser, data, self._handler)
 
     def send(self, buf: bytes) -> None:
         for addr in list(self.peers):

@@ -51,6 +51,7 @@ class MockVehicleParams:
     offboard_warmup_s: float = 1.0  # PX4 >= 1.14: setpoints for this long before OFFBOARD
     offboard_min_rate_hz: float = 2.0  # PX4: the stream must run faster than this
     px4_default_takeoff_alt_m: float = 2.5  # MIS_TAKEOFF_ALT, used when param7 is NaN
+    gps_failsafe_s: float = 1.0  # EKF failsafe (FS_EKF_ACTION / PX4 position loss): land after this
     land_speed_mps: float = 0.7
     rtl_speed_mps: float = 3.0
     position_gain_per_s: float = 1.0
@@ -70,7 +71,10 @@ class MockStats:
     setpoints: int = 0
     setpoints_ignored: int = 0
     setpoint_timeouts: int = 0
+    max_setpoint_gap_s: float = 0.0  # while following setpoints in flight
     errors: int = 0
+    reboots: int = 0
+    failsafes: list[str] = field(default_factory=list)
     commands: dict[int, int] = field(default_factory=dict)
 
 
@@ -101,10 +105,18 @@ class MockVehicle:
         self.next_heartbeat_s = start_time_s
         self.last_step_s = start_time_s
         self._warned: set[str] = set()
+        self.first_armed_s: float | None = None  # timed faults count from here
+        self.silent_until_s = -math.inf  # rebooting: deaf and mute
+        self.gps_lost_from_s: float | None = None
+        self.gps_lost_until_s = -math.inf
+        # fault injection: a command id -> MAV_RESULT to answer instead, or None to handle it
+        self.forced_result: Callable[[int], int | None] = lambda command: None
 
     # ------------------------------------------------------------------ inputs
     def handle(self, msg, now_s: float) -> None:
         """Process one message. A message the mock cannot handle is counted, never fatal."""
+        if now_s < self.silent_until_s:
+            return
         try:
             self._handle(msg, now_s)
         except Exception as e:  # noqa: BLE001 - one odd message must not take the vehicle down
@@ -121,11 +133,15 @@ class MockVehicle:
             else:
                 params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
             self.stats.commands[msg.command] = self.stats.commands.get(msg.command, 0) + 1
-            result = self._command(msg.command, params, now_s)
+            result = self.forced_result(msg.command)
+            if result is None:
+                result = self._command(msg.command, params, now_s)
             self.mav.command_ack_send(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             if msg.target_system in (0, self.sysid):
                 self._setpoint(msg, now_s)
+        elif kind == "TIMESYNC" and msg.tc1 == 0:  # a request: answer with our time, echo theirs
+            self.mav.timesync_send(int((now_s - self.boot_s) * 1e9), msg.ts1)
 
     def _command(self, command: int, p: tuple, now_s: float) -> int:
         if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
@@ -169,6 +185,8 @@ class MockVehicle:
             self.statustext(M.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
             return self.flavour.refusal_result
         self.armed = True
+        if self.first_armed_s is None:
+            self.first_armed_s = now_s
         return M.MAV_RESULT_ACCEPTED
 
     def _set_mode(self, mode: str, now_s: float) -> int:
@@ -248,6 +266,8 @@ class MockVehicle:
         if self.mode != self.flavour.velocity_mode:
             self.stats.setpoints_ignored += 1  # ArduPilot follows them only in GUIDED, PX4 in OFFBOARD
             return
+        if self.setpoint is not None and self.armed and not self.dynamics.on_ground:
+            self.stats.max_setpoint_gap_s = max(self.stats.max_setpoint_gap_s, now_s - self.setpoint.time_s)
         self.takeoff_alt_m = None  # a setpoint ends a GUIDED take-off
         body = msg.coordinate_frame in BODY_FRAMES
         rot = _yaw_matrix(self.yaw_rad) if body else np.eye(3)
@@ -265,6 +285,38 @@ class MockVehicle:
         self.guided_timed_out = False
         self.stats.setpoints += 1
 
+    # ------------------------------------------------------------------ faults
+    def reboot(self, now_s: float, silent_s: float) -> None:
+        """Restart the autopilot: motors stop (a multirotor falls), streams and mode are
+        forgotten, and nothing is sent or heard until it has booted `silent_s` later."""
+        self.stats.reboots += 1
+        self.stats.failsafes.append(f"reboot at {now_s:.1f} s")
+        self.armed = False
+        self.dynamics.pos_ned_m[2] = 0.0
+        self.dynamics.vel_ned_mps[:] = 0.0
+        self.mode = "STABILIZE" if self.flavour is ARDUPILOT else "HOLD"
+        self.setpoint = self.takeoff_alt_m = self.yaw_target_rad = None
+        self.stream_start_s = self.last_setpoint_s = None
+        self.intervals_s = dict(PX4_DEFAULT_INTERVALS_S) if self.flavour is PX4 else {}
+        self.next_due_s = {}
+        self.silent_until_s = now_s + silent_s
+        self.boot_s = self.silent_until_s
+        self.next_heartbeat_s = self.silent_until_s
+
+    def lose_gps(self, now_s: float, for_s: float) -> None:
+        self.gps_lost_from_s, self.gps_lost_until_s = now_s, now_s + for_s
+
+    def gps_ok(self, now_s: float) -> bool:
+        return not (self.gps_lost_from_s is not None and now_s < self.gps_lost_until_s)
+
+    def _gps_failsafe(self, now_s: float) -> None:
+        """Both autopilots land when the position estimate is lost in a position-controlled mode."""
+        if (not self.gps_ok(now_s) and now_s - self.gps_lost_from_s >= self.params.gps_failsafe_s
+                and self.armed and self.mode not in ("LAND", "STABILIZE")):
+            self.mode, self.setpoint, self.takeoff_alt_m = "LAND", None, None
+            self.stats.failsafes.append(f"EKF failsafe at {now_s:.1f} s")
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "EKF failsafe: position lost, landing")
+
     # ------------------------------------------------------------------ time
     def step(self, now_s: float) -> None:
         """Advance the vehicle to `now_s` in sub-steps of at most 20 ms sim time."""
@@ -272,6 +324,9 @@ class MockVehicle:
             dt = min(0.02, now_s - self.last_step_s)
             self._physics(dt, self.last_step_s + dt)
             self.last_step_s += dt
+        if now_s < self.silent_until_s:
+            return
+        self._gps_failsafe(now_s)
         self._emit_due(now_s)
 
     def _physics(self, dt: float, now_s: float) -> None:
@@ -341,7 +396,7 @@ class MockVehicle:
 
     def _send_message(self, msg_id: int, now_s: float) -> bool:
         """Send one message now; False if the mock cannot produce it (or not yet)."""
-        if msg_id in POSITION_MESSAGES and not self.ekf_ready(now_s):
+        if msg_id in POSITION_MESSAGES and not (self.ekf_ready(now_s) and self.gps_ok(now_s)):
             return True  # withheld until the EKF has a position, like ArduPilot
         boot_ms = int((now_s - self.boot_s) * 1000) & 0xFFFFFFFF
         dyn, mav = self.dynamics, self.mav

@@ -211,3 +211,42 @@ def test_nan_parameters_do_not_break_the_vehicle(h):
     assert h.command(M.MAV_CMD_DO_SET_MODE, 1, nan, nan) == M.MAV_RESULT_DENIED
     h.run(1.0)
     assert h.v.stats.errors == 0
+
+
+def test_reboot_mid_flight_is_silent_then_boots_disarmed_with_streams_forgotten(h):
+    h.airborne_guided()
+    h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 100_000)
+    h.v.reboot(h.t, silent_s=3.0)
+    h.out.clear()
+    h.run(2.9, every=lambda: h.velocity(1.0, 0.0))
+    assert h.out == [] and h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) is None  # deaf and mute
+    h.run(0.3)
+    beats = h.of("HEARTBEAT")
+    assert beats and not beats[-1].base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert h.v.dynamics.on_ground and h.v.stats.reboots == 1
+    h.out.clear()
+    h.run(2.0)
+    if h.v.flavour is ARDUPILOT:  # ArduPilot streams nothing unasked after a boot
+        assert not h.of("GLOBAL_POSITION_INT")
+    assert h.of("SYSTEM_TIME") == [] or h.of("SYSTEM_TIME")[-1].time_boot_ms < 3000
+
+
+def test_gps_loss_withholds_positions_and_lands_by_the_ekf_failsafe(h):
+    h.airborne_guided()
+    h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 100_000)
+    h.v.lose_gps(h.t, 5.0)
+    h.out.clear()
+    h.run(0.9, every=lambda: h.velocity(1.0, 0.0))
+    assert not h.of("GLOBAL_POSITION_INT") and h.v.mode == h.v.flavour.velocity_mode
+    h.run(0.3, every=lambda: h.velocity(1.0, 0.0))
+    assert h.v.mode == "LAND" and any("EKF failsafe" in m.text for m in h.of("STATUSTEXT"))
+    h.run(5.0)
+    assert h.of("GLOBAL_POSITION_INT")  # the estimate is back, the landing goes on
+    assert h.v.mode == "LAND"
+
+
+def test_forced_results_answer_in_place_of_the_vehicle(h):
+    h.run(3.0)
+    h.v.forced_result = lambda cmd: M.MAV_RESULT_DENIED if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM else None
+    assert h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_DENIED and not h.v.armed
+    assert h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 1e5) == M.MAV_RESULT_ACCEPTED

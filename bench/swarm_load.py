@@ -1,0 +1,129 @@
+"""Load: one bridge process flying a swarm on the mock autopilot (its own process), real time.
+
+For each swarm size (default 5 and 50 vehicles, measured side by side in one run) the vehicles
+take off and seek by vector-sum with the safety envelope on (separation included), 10 Hz control
+and 10 Hz setpoints, for `--seek-s` seconds. Reported per size:
+- achieved setpoint rate per vehicle (setpoints the mock received while following them / time),
+- worst setpoint gap the mock saw in flight (target < 500 ms at 50 vehicles),
+- CPU share of the bridge process and of the mock process (per core: 100 % = one core),
+- sensor-to-setpoint latency percentiles: from the sensor read to the setpoint carrying the
+  decision leaving the socket (target p99 < 20 ms at 50 vehicles).
+
+Run: `python bench/swarm_load.py [--sizes 5,50] [--seek-s 40]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.config import parse_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+TICKS_PER_S = os.sysconf("SC_CLK_TCK")
+
+
+def scenario(n: int, seek_s: float, out_dir: str) -> dict:
+    data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
+    cols = int(np.ceil(np.sqrt(n)))
+    # a grid 8 m apart downwind of the source; the fence is widened to hold it
+    data["vehicles"] = [{"name": f"v{i:02d}", "sysid": i + 1,
+                         "start_ne_m": [8.0 * (i % cols) - 4.0 * (cols - 1), 30.0 + 8.0 * (i // cols)]}
+                        for i in range(n)]
+    data["autopilot"].update(speedup=1.0, ekf_ready_s=2.0)
+    data["flight"]["max_flight_time_s"] = seek_s
+    data["safety"]["geofence"] = {"kind": "circle", "centre_ne_m": [0.0, 40.0], "radius_m": 40.0 + 8.0 * cols}
+    data["output"]["dir"] = out_dir
+    return data
+
+
+def _cpu_s(pid: int | None = None) -> float:
+    if pid is None:
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S  # utime, stime
+
+
+class _Sampler(SwarmRunner):
+    """The runner, with CPU sampled over the seek phase only (take-off excluded)."""
+
+    def _watch(self, threads):
+        mock_pid = getattr(self, "_mock_pid", None)
+        while not all(r.phase in ("seeking", "failed", "landed", "lost", "handed over") for r in self.runs):
+            time.sleep(0.05)
+        t0, c0 = time.monotonic(), _cpu_s()
+        m0 = _cpu_s(mock_pid) if mock_pid else 0.0
+        while any(r.phase == "seeking" for r in self.runs):
+            time.sleep(0.1)
+            t1, c1 = time.monotonic(), _cpu_s()
+            m1 = _cpu_s(mock_pid) if mock_pid else 0.0
+        self.cpu = {"seconds": t1 - t0, "bridge": (c1 - c0) / (t1 - t0), "mock": (m1 - m0) / (t1 - t0)}
+        super()._watch(threads)
+
+    def _mock(self):
+        mock = super()._mock()
+        original = mock.start
+
+        def start(*a, **kw):
+            ports = original(*a, **kw)
+            self._mock_pid = mock.proc.pid
+            return ports
+        mock.start = start
+        return mock
+
+
+def measure(n: int, seek_s: float) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = parse_scenario(scenario(n, seek_s, tmp), f"{n}-vehicle load")
+        runner = _Sampler(cfg, live=False, log=lambda m: None)
+        summary = runner.run()
+    ap = summary["autopilot"]
+    lat = np.concatenate([np.fromiter(r.link.counters.command_to_setpoint_s, float) for r in runner.runs]) * 1e3
+    seek = np.array([v["time_s"] for v in summary["vehicles"]])
+    setpoints = np.array([v["setpoints"] for v in ap["vehicles"]])
+    errors = [v["error"] for v in summary["vehicles"] if v["error"]]
+    return {"vehicles": n, "errors": len(errors), "first_error": errors[0] if errors else None,
+            "setpoint_rate_hz": float(np.median(setpoints / np.maximum(seek, 1e-9))),
+            "setpoint_rate_min_hz": float(np.min(setpoints / np.maximum(seek, 1e-9))),
+            "worst_gap_ms": 1e3 * max(v["max_setpoint_gap_s"] for v in ap["vehicles"]),
+            "gaps_over_timeout": sum(v["setpoint_timeouts"] for v in ap["vehicles"]),
+            "cpu_bridge_pct": 100 * runner.cpu["bridge"], "cpu_mock_pct": 100 * runner.cpu["mock"],
+            "latency_p50_ms": float(np.percentile(lat, 50)), "latency_p99_ms": float(np.percentile(lat, 99)),
+            "latency_max_ms": float(lat.max()), "latency_samples": int(lat.size),
+            "closest_approach_m": ap["min_separation"]["distance_m"]}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", default="5,50")
+    p.add_argument("--seek-s", type=float, default=40.0)
+    args = p.parse_args()
+    rows = [measure(int(n), args.seek_s) for n in args.sizes.split(",")]
+    print(f"{'vehicles':>8} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'CPU mock':>9} "
+          f"{'lat p50':>8} {'p99':>7} {'max':>7} {'closest':>8} errors")
+    for r in rows:
+        print(f"{r['vehicles']:>8} {r['setpoint_rate_hz']:>10.1f}Hz {r['setpoint_rate_min_hz']:>6.1f} "
+              f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_mock_pct']:>8.0f}% "
+              f"{r['latency_p50_ms']:>6.2f}ms {r['latency_p99_ms']:>5.2f}ms {r['latency_max_ms']:>5.1f}ms "
+              f"{r['closest_approach_m']:>7}m {r['errors']}" + (f" ({r['first_error']})" if r["errors"] else ""))
+    if len(rows) > 1:
+        a, b = rows[0], rows[-1]
+        print(f"{b['vehicles']} vs {a['vehicles']} vehicles: bridge CPU x{b['cpu_bridge_pct'] / a['cpu_bridge_pct']:.1f}, "
+              f"p99 latency x{b['latency_p99_ms'] / a['latency_p99_ms']:.1f}, "
+              f"worst gap x{b['worst_gap_ms'] / a['worst_gap_ms']:.1f}")
+    targets = rows[-1]
+    print(f"targets at {targets['vehicles']} vehicles: worst gap {targets['worst_gap_ms']:.0f} ms (< 500), "
+          f"p99 latency {targets['latency_p99_ms']:.1f} ms (< 20)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+import math
+
+import numpy as np
+import pytest
+
+from gasswarm.bridge.safety_envelope import CircleFence, EnvelopeLimits, PolygonFence, SafetyEnvelope
+
+DT = 0.1
+
+
+def fly(envelope: SafetyEnvelope, wanted, pos, steps=400, lag_s=0.3, delay_ticks=2, neighbours=lambda p: []):
+    """A point vehicle with first-order velocity lag whose position reaches the envelope
+    `delay_ticks` late (telemetry latency): returns the positions flown."""
+    pos = np.array(pos, dtype=float)
+    vel = np.zeros(3)
+    seen = [pos.copy()] * (delay_ticks + 1)
+    track = []
+    for _ in range(steps):
+        p_seen = seen[-(delay_ticks + 1)]
+        cmd = envelope.apply(np.asarray(wanted(p_seen), dtype=float), p_seen, -p_seen[2], np.array(neighbours(p_seen)).reshape(-1, 3), DT).vel_ned_mps
+        vel += (cmd - vel) * min(DT / lag_s, 1.0)
+        pos = pos + vel * DT
+        seen.append(pos.copy())
+        track.append(pos.copy())
+    return np.array(track)
+
+
+def test_speed_and_acceleration_limits():
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=2.0, max_climb_mps=0.5, max_accel_mps2=1.0))
+    r = env.apply(np.array([10.0, 0.0, -3.0]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
+    assert np.hypot(*r.vel_ned_mps[:2]) == pytest.approx(2.0) and r.vel_ned_mps[2] == pytest.approx(-0.5)
+    assert "speed" in r.acted
+    r = env.apply(np.array([-2.0, 0.0, -0.5]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
+    # from (2, 0, -0.5) towards (-2, 0, -0.5): at most 1 m/s^2 * 0.1 s of change
+    np.testing.assert_allclose(r.vel_ned_mps, [1.9, 0.0, -0.5], atol=1e-9)
+    assert r.acted == ("accel",)
+
+
+def test_a_command_inside_every_limit_passes_untouched():
+    env = SafetyEnvelope(EnvelopeLimits(min_separation_m=2.0, fence=CircleFence((0.0, 0.0), 100.0),
+                                        alt_min_m=1.0, alt_max_m=20.0))
+    r = env.apply(np.array([1.0, 0.5, 0.0]), np.array([0.0, 0.0, -5.0]), 5.0, np.array([[40.0, 0.0, -5.0]]), DT)
+    np.testing.assert_allclose(r.vel_ned_mps, [1.0, 0.5, 0.0])
+    assert r.acted == ()
+
+
+@pytest.mark.parametrize("fence", [CircleFence((0.0, 0.0), 30.0),
+                                   PolygonFence(((-30.0, -30.0), (30.0, -30.0), (30.0, 30.0), (-30.0, 30.0)))])
+def test_full_speed_at_the_fence_slows_down_and_never_crosses(fence):
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=5.0, max_accel_mps2=3.0, fence=fence))
+    track = fly(env, lambda p: [5.0, 1.0, 0.0], [0.0, 0.0, -5.0])
+    assert all(fence.inside(p[:2]) for p in track)
+    assert all(min(b for b, _ in fence.boundary(p[:2])) > 0.5 for p in track)  # stand-off 1 m
+    assert track[-1][0] > 25.0  # it did go most of the way, just not across
+    speeds = np.linalg.norm(np.diff(track, axis=0), axis=1) / DT
+    assert speeds[-50:].max() < 1.2  # slid along / stopped at the fence, not through it
+
+
+def test_outside_the_fence_is_sent_back_in():
+    fence = CircleFence((0.0, 0.0), 10.0)
+    env = SafetyEnvelope(EnvelopeLimits(fence=fence))
+    r = env.apply(np.array([2.0, 0.0, 0.0]), np.array([12.0, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT)
+    assert r.vel_ned_mps[0] <= -0.99 and "fence" in r.acted
+    assert [k for k, _ in env.violations(np.array([12.0, 0.0, -5.0]), 5.0, np.empty((0, 3)))] == ["geofence"]
+
+
+def test_polygon_fence_inside_and_boundary_normals():
+    fence = PolygonFence(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)))
+    assert fence.inside((5.0, 5.0)) and not fence.inside((11.0, 5.0))
+    b, n = min(fence.boundary(np.array([9.0, 5.0])), key=lambda x: x[0])
+    assert b == pytest.approx(1.0) and n == pytest.approx([1.0, 0.0])
+    b, n = min(fence.boundary(np.array([12.0, 5.0])), key=lambda x: abs(x[0]))
+    assert b == pytest.approx(-2.0) and n == pytest.approx([1.0, 0.0])
+    with pytest.raises(ValueError, match="at least 3 vertices"):
+        PolygonFence(((0.0, 0.0), (1.0, 1.0)))
+
+
+def test_two_vehicles_flying_head_on_keep_their_separation():
+    """Both run the layer, each seeing the other's position two ticks late."""
+    limits = EnvelopeLimits(max_speed_mps=3.0, min_separation_m=3.0, separation_buffer_m=1.0)
+    envs = [SafetyEnvelope(limits), SafetyEnvelope(limits)]
+    pos = [np.array([0.0, 0.0, -5.0]), np.array([30.0, 0.2, -5.0])]
+    vel = [np.zeros(3), np.zeros(3)]
+    hist = [[p.copy()] * 3 for p in pos]
+    closest = math.inf
+    for _ in range(300):
+        for i in (0, 1):
+            me, other = hist[i][-3], hist[1 - i][-3]
+            target = np.array([30.0 if i == 0 else 0.0, 0.0, -5.0])  # they swap places
+            cmd = envs[i].apply(np.clip(target - me, -3, 3), me, 5.0, other[None, :], DT).vel_ned_mps
+            vel[i] += (cmd - vel[i]) * (DT / 0.3)
+        for i in (0, 1):
+            pos[i] = pos[i] + vel[i] * DT
+            hist[i].append(pos[i].copy())
+        closest = min(closest, float(np.linalg.norm(pos[0] - pos[1])))
+    assert closest >= 3.0
+
+
+def test_too_close_moves_apart_and_boxed_in_stops():
+    env = SafetyEnvelope(EnvelopeLimits(min_separation_m=3.0))
+    me = np.array([0.0, 0.0, -5.0])
+    r = env.apply(np.array([1.0, 0.0, 0.0]), me, 5.0, np.array([[1.0, 0.0, -5.0]]), DT)
+    assert r.vel_ned_mps[0] < -0.4 and "separation" in r.acted
+    kinds = [k for k, _ in env.violations(me, 5.0, np.array([[1.0, 0.0, -5.0]]))]
+    assert kinds == ["separation"]
+    env.reset()
+    # neighbours at the kept distance (3 m + 1 m buffer) ahead and on both forward diagonals:
+    # no way forward is left
+    ring = np.array([[4.0, 0.0, -5.0], [2.83, 2.83, -5.0], [2.83, -2.83, -5.0]])
+    r = env.apply(np.array([3.0, 0.0, 0.0]), me, 5.0, ring, DT)
+    assert r.vel_ned_mps[0] <= 0.05
+
+
+def test_altitude_band_limits_climb_and_descent():
+    env = SafetyEnvelope(EnvelopeLimits(alt_min_m=2.0, alt_max_m=10.0, max_climb_mps=2.0))
+    climb_at_9 = -env.apply(np.array([0.0, 0.0, -2.0]), np.array([0.0, 0.0, -9.0]), 9.0, np.empty((0, 3)), DT).vel_ned_mps[2]
+    assert climb_at_9 == pytest.approx(0.5)
+    env.reset()
+    down_at_2_5 = env.apply(np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.0, -2.5]), 2.5, np.empty((0, 3)), DT).vel_ned_mps[2]
+    assert down_at_2_5 == pytest.approx(0.25)
+    env.reset()
+    assert env.apply(np.zeros(3), np.array([0.0, 0.0, -12.0]), 12.0, np.empty((0, 3)), DT).vel_ned_mps[2] > 0.9
+
+
+def test_slides_past_a_peer_but_waits_behind_one_it_gives_way_to():
+    env = SafetyEnvelope(EnvelopeLimits(min_separation_m=3.0, separation_buffer_m=1.0, max_accel_mps2=100.0))
+    me = np.array([0.0, 0.0, -5.0])
+    side = np.array([4.0, 1.0, 0.0]) / np.hypot(4.0, 1.0)
+    ahead = (me + 4.0 * side)[None, :]  # at the kept distance (3 + 1 m), a little to the right
+    slid = env.apply(np.array([2.0, 0.0, 0.0]), me, 5.0, ahead, DT, give_way=np.array([False])).vel_ned_mps
+    n = ahead[0] / np.linalg.norm(ahead[0])
+    assert np.dot(slid, n) <= 1e-9 and np.linalg.norm(slid) > 0.4  # moving on, round it
+    env.reset()
+    waited = env.apply(np.array([2.0, 0.0, 0.0]), me, 5.0, ahead, DT, give_way=np.array([True])).vel_ned_mps
+    assert np.linalg.norm(waited) < 1e-9  # stopped behind it
