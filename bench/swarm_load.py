@@ -57,7 +57,7 @@ class _Sampler(SwarmRunner):
     """The runner, with CPU sampled over the seek phase only (take-off excluded)."""
 
     def _watch(self, threads):
-        mock_pid = getattr(self, "_mock_pid", None)
+        mock_pid = self.mock_process.proc.pid if self.mock_process else None
         while not all(r.phase in ("seeking", "failed", "landed", "lost", "handed over") for r in self.runs):
             time.sleep(0.05)
         t0, c0 = time.monotonic(), _cpu_s()
@@ -68,17 +68,6 @@ class _Sampler(SwarmRunner):
             m1 = _cpu_s(mock_pid) if mock_pid else 0.0
         self.cpu = {"seconds": t1 - t0, "bridge": (c1 - c0) / (t1 - t0), "mock": (m1 - m0) / (t1 - t0)}
         super()._watch(threads)
-
-    def _mock(self):
-        mock = super()._mock()
-        original = mock.start
-
-        def start(*a, **kw):
-            ports = original(*a, **kw)
-            self._mock_pid = mock.proc.pid
-            return ports
-        mock.start = start
-        return mock
 
 
 def measure(n: int, seek_s: float) -> dict:

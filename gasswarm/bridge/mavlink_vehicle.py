@@ -482,7 +482,8 @@ class MavlinkVehicle(VehicleLink):
                        f"take-off altitude {altitude_m:g} m")
 
     def start_setpoints(self) -> None:
-        """Start the setpoint stream at zero velocity and enter the velocity-following mode."""
+        """Start the setpoint stream at zero velocity and enter the velocity-following mode
+        (PX4: after the warm-up it needs). Also the way back in after PX4's offboard-loss HOLD."""
         self.command_velocity(np.zeros(3))
         self._streaming = True
         self._wake.set()
@@ -505,18 +506,6 @@ class MavlinkVehicle(VehicleLink):
     def stop_setpoints(self) -> None:
         """Stop streaming (the autopilot's own mode, or its pilot, has the vehicle now)."""
         self._streaming = False
-
-    def resume_velocity_mode(self) -> None:
-        """Back into the setpoint-following mode after an autopilot dropped out of it because
-        setpoints stopped (PX4's offboard-loss HOLD). The stream must run first, as at start."""
-        self.command_velocity(np.zeros(3))
-        self._streaming = True
-        if self.flavour is PX4:
-            deadline = self.clock.now() + self.settings.offboard_warmup_s
-            while self.clock.now() < deadline:
-                self.command_velocity(np.zeros(3))
-                self.clock.sleep(0.1)
-        self.set_mode(self.flavour.velocity_mode)
 
     def return_to_launch(self) -> None:
         # the zero-velocity stream runs until the autopilot has taken the command: stopping it

@@ -109,6 +109,7 @@ class SwarmRunner:
         self.flight_log: FlightLog | None = None
         self.t0 = 0.0
         self.mock_stats: dict | None = None
+        self.mock_process: MockAutopilotProcess | None = None  # while a run has one
         self._positions_cache: tuple | None = None
 
     def log(self, text: str) -> None:
@@ -159,7 +160,7 @@ class SwarmRunner:
         (self.run_dir / "config.json").write_text(self.cfg.model_dump_json(indent=2))
         log_path = self.run_dir / f"flight_log.{self.cfg.output.log_format}"
         self.flight_log = FlightLog(log_path, self.cfg.output.log_format)
-        mock = self._mock()
+        mock = self.mock_process = self._mock()
         threads: list[threading.Thread] = []
         # a control loop waiting for the GIL behind a busy reader waits up to the switch
         # interval (5 ms by default) each time: shorter keeps sensor-to-setpoint latency low
@@ -236,12 +237,10 @@ class SwarmRunner:
                 self._safe_state(r)
                 return
             if r.link.armed:
-                if r.outcome == "aborted" and self.cfg.safety.safe_action == "rtl":
-                    r.phase = "returning"
-                    r.link.return_to_launch()
-                else:
-                    r.phase = "landing"
-                    r.link.land(wait=False)
+                # a finished search lands where it is; an aborted one takes the configured action
+                action = self.cfg.safety.safe_action if r.outcome == "aborted" else "land"
+                r.phase = "returning" if action == "rtl" else "landing"
+                self._send_away(r, action)
                 r.link.wait_disarmed()
             r.last_state = r.link.state() or r.last_state
             r.phase = "landed"
@@ -261,13 +260,18 @@ class SwarmRunner:
             state = r.link.state()
             if state is not None and state.armed:
                 r.link.command_velocity(np.zeros(3))
-                if self.cfg.safety.safe_action == "rtl":
-                    r.link.return_to_launch()
-                else:
-                    r.link.land(wait=False)
+                self._send_away(r, self.cfg.safety.safe_action)
                 self.log(f"{r.name}: commanded to {self.cfg.safety.safe_action}")
         except Exception as e:  # noqa: BLE001 - the link may be the thing that failed
             self.log(f"{r.name}: could not command a safe state: {e}")
+
+    @staticmethod
+    def _send_away(r: VehicleRun, action: str) -> None:
+        """LAND where it is, or RTL; without waiting for the touchdown."""
+        if action == "rtl":
+            r.link.return_to_launch()
+        else:
+            r.link.land(wait=False)
 
     def _control_loop(self, r: VehicleRun) -> None:
         f = self.cfg.flight
@@ -420,7 +424,7 @@ class SwarmRunner:
             if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe:
                 self.log(f"{r.name}: autopilot fell back to {state.mode} (setpoint loss): re-entering "
                          f"{flavour.velocity_mode}")
-                link.resume_velocity_mode()
+                link.start_setpoints()
                 return False
             r.outcome = "autopilot_failsafe" if state.mode in (flavour.land_mode, "RTL") else "mode_changed"
             self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")

@@ -69,9 +69,10 @@ class FaultyLink:
     """Both directions of one vehicle's link, through a delay queue flushed by the mock's loop."""
 
     def __init__(self, faults: LinkFaults, rng: np.random.Generator, send_raw: Callable[[bytes], None],
-                 deliver: Callable[[object, float], None]) -> None:
+                 deliver: Callable[[object, float], None] | None) -> None:
         self.faults, self.rng = faults, rng
-        self._out, self._in = send_raw, deliver
+        self._out = send_raw
+        self.deliver = deliver  # set after construction where the receiver needs this link first
         self._queue: list = []
         self._seq = itertools.count()
         self._last_release = {"out": 0.0, "in": 0.0}
@@ -127,4 +128,4 @@ class FaultyLink:
             if direction == "out":
                 self._out(item)
             else:
-                self._in(item, now_s)
+                self.deliver(item, now_s)

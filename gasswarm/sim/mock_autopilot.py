@@ -87,7 +87,7 @@ class MockAutopilot:
                 if key is not None:
                     enable_signing(vehicle.mav, key)
                 if link is not None:
-                    link._in = vehicle.handle
+                    link.deliver = vehicle.handle
                 if self.faults.refuse_pct or denied:
                     vehicle.forced_result = self._refusals(rngs[i], denied)
                 self.vehicles.append(vehicle)
