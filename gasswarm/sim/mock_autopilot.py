@@ -27,6 +27,7 @@ DEFAULT_TRANSPORT = {"ardupilot": "tcp", "px4": "udp"}
 DEFAULT_BASE_PORT = {"tcp": 5760, "udp": 14540}
 PORT_STRIDE = {"tcp": 10, "udp": 1}
 PX4_LOCAL_PORT_OFFSET = 40  # PX4 SITL sends from 14580 + i to 14540 + i
+SEPARATION_SAMPLE_S = 0.01  # sim s: at 6 m/s closing that misses at most 6 cm of the closest approach
 # ArduPilot SITL's default home (CMAC, Canberra).
 DEFAULT_ORIGIN = LocalFrame(-35.363261, 149.165230, 584.0)
 
@@ -65,6 +66,7 @@ class MockAutopilot:
         self.links: list[FaultyLink | None] = []
         self._offsets_ned_m = np.array([[n, e, 0.0] for n, e in spawn])  # each vehicle's home in the shared frame
         self.min_separation = {"distance_m": math.inf, "sysids": None, "time_s": None}
+        self._next_separation_s = -math.inf
         rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(self.faults.seed).spawn(vehicles)]
         try:
             for i in range(vehicles):
@@ -153,9 +155,12 @@ class MockAutopilot:
             fired.append(f"link down at {now:.1f} s for {f.link_drop_s:g} s")
 
     def _watch_separation(self, now: float) -> None:
-        """Ground truth for the safety layer: the closest two airborne vehicles ever came."""
-        if len(self.vehicles) < 2:
+        """Ground truth for the safety layer: the closest two airborne vehicles ever came.
+        Sampled every SEPARATION_SAMPLE_S, not every loop pass (~500 Hz): at 50 vehicles the
+        all-pairs distances every pass were a sizeable share of the mock's CPU."""
+        if len(self.vehicles) < 2 or now < self._next_separation_s:
             return
+        self._next_separation_s = now + SEPARATION_SAMPLE_S
         pos = self._offsets_ned_m + np.array([v.dynamics.pos_ned_m for v in self.vehicles])
         flying = np.flatnonzero(pos[:, 2] < -0.5)
         if len(flying) < 2:
