@@ -5,7 +5,8 @@ take off and seek by vector-sum with the safety envelope on (separation included
 and 10 Hz setpoints, for `--seek-s` seconds. Reported per size:
 - achieved setpoint rate per vehicle (setpoints the mock received while following them / time),
 - worst setpoint gap the mock saw in flight (target < 500 ms at 50 vehicles),
-- CPU share of the bridge process and of the mock process (per core: 100 % = one core),
+- CPU share of the bridge process and of the mock process (per core: 100 % = one core), and
+  of the bridge's two loops (the I/O loop of every link, the control loop of every decision),
 - sensor-to-setpoint latency percentiles: from the sensor read to the setpoint carrying the
   decision leaving the socket (target p99 < 20 ms at 50 vehicles).
 
@@ -62,11 +63,15 @@ class _Sampler(SwarmRunner):
             time.sleep(0.05)
         t0, c0 = time.monotonic(), _cpu_s()
         m0 = _cpu_s(mock_pid) if mock_pid else 0.0
+        io0, ctl0 = self.io.call(time.thread_time), self.control.call(time.thread_time)
         while any(r.phase == "seeking" for r in self.runs):
             time.sleep(0.1)
             t1, c1 = time.monotonic(), _cpu_s()
             m1 = _cpu_s(mock_pid) if mock_pid else 0.0
-        self.cpu = {"seconds": t1 - t0, "bridge": (c1 - c0) / (t1 - t0), "mock": (m1 - m0) / (t1 - t0)}
+            io1, ctl1 = self.io.call(time.thread_time), self.control.call(time.thread_time)
+        dt = t1 - t0
+        self.cpu = {"seconds": dt, "bridge": (c1 - c0) / dt, "mock": (m1 - m0) / dt,
+                    "io_loop": (io1 - io0) / dt, "control_loop": (ctl1 - ctl0) / dt}
         super()._watch(threads)
 
 
@@ -86,6 +91,7 @@ def measure(n: int, seek_s: float) -> dict:
             "worst_gap_ms": 1e3 * max(v["max_setpoint_gap_s"] for v in ap["vehicles"]),
             "gaps_over_timeout": sum(v["setpoint_timeouts"] for v in ap["vehicles"]),
             "cpu_bridge_pct": 100 * runner.cpu["bridge"], "cpu_mock_pct": 100 * runner.cpu["mock"],
+            "cpu_io_pct": 100 * runner.cpu["io_loop"], "cpu_control_pct": 100 * runner.cpu["control_loop"],
             "latency_p50_ms": float(np.percentile(lat, 50)), "latency_p99_ms": float(np.percentile(lat, 99)),
             "latency_max_ms": float(lat.max()), "latency_samples": int(lat.size),
             "closest_approach_m": ap["min_separation"]["distance_m"]}
@@ -97,11 +103,13 @@ def main() -> None:
     p.add_argument("--seek-s", type=float, default=40.0)
     args = p.parse_args()
     rows = [measure(int(n), args.seek_s) for n in args.sizes.split(",")]
-    print(f"{'vehicles':>8} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'CPU mock':>9} "
+    print(f"{'vehicles':>8} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'I/O':>5} "
+          f"{'ctl':>5} {'CPU mock':>9} "
           f"{'lat p50':>8} {'p99':>7} {'max':>7} {'closest':>8} errors")
     for r in rows:
         print(f"{r['vehicles']:>8} {r['setpoint_rate_hz']:>10.1f}Hz {r['setpoint_rate_min_hz']:>6.1f} "
-              f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_mock_pct']:>8.0f}% "
+              f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_io_pct']:>4.0f}% "
+              f"{r['cpu_control_pct']:>4.0f}% {r['cpu_mock_pct']:>8.0f}% "
               f"{r['latency_p50_ms']:>6.2f}ms {r['latency_p99_ms']:>5.2f}ms {r['latency_max_ms']:>5.1f}ms "
               f"{r['closest_approach_m']:>7}m {r['errors']}" + (f" ({r['first_error']})" if r["errors"] else ""))
     if len(rows) > 1:

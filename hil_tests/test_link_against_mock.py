@@ -51,7 +51,8 @@ def test_full_flight_moves_the_commanded_way(mock_factory, flavour):
 
 
 def test_arming_retries_until_ekf_ready_and_shows_the_reason(mock_factory):
-    mock = mock_factory("ardupilot", ekf_ready_s=4.0)
+    # 1.5 s of wall time before the EKF is ready: a loaded machine must not reach it first
+    mock = mock_factory("ardupilot", ekf_ready_s=15.0)
     seen = []
     link = link_to(mock, LinkSettings(arm_retry_s=1.0), log=seen.append)
     try:

@@ -63,6 +63,7 @@ class CanSensorArray(SensorArray):
         self.last_snapshot: Snapshot | None = None
         self._lock = threading.Lock()
         self._new_frame = threading.Event()
+        self._frame_listeners: list[Callable[[], None]] = []
         self._closed = threading.Event()
         self._reasons: tuple[str, ...] = ("",) * len(self.specs)
         self._complete: Snapshot | None = None
@@ -104,6 +105,8 @@ class CanSensorArray(SensorArray):
                         self._complete = self.validator.snapshot(self.clock.now())
                         self.complete_wall_s = time.perf_counter()  # for latency measurements
                         self._new_frame.set()
+                        for fn in self._frame_listeners:
+                            fn()
             if self.recorder is not None:
                 self.recorder.on_message_received(msg)
 
@@ -136,6 +139,9 @@ class CanSensorArray(SensorArray):
             self._new_frame.clear()
             return True
         return False
+
+    def add_frame_listener(self, fn: Callable[[], None]) -> None:
+        self._frame_listeners.append(fn)
 
     def _sample(self, state: VehicleState, time_s: float):
         """The last complete board cycle, with validity and ages as of now (a sensor that has

@@ -1,11 +1,12 @@
 """MavlinkVehicle: a pymavlink link to one ArduPilot or PX4 vehicle.
 
-Two threads per link: a reader that drains the connection continuously and keeps the latest
-state (a one-read-per-tick loop acts on stale positions, see PROTOCOLS.md), and a writer that
-sends the GCS heartbeat at 1 Hz and streams velocity setpoints at `setpoint_rate_hz`. The
-writer sends zero velocity when the controller's last command is older than
-`command_max_age_s`, so a stalled control loop stops the vehicle instead of flying it blind.
-Every wait is bounded and measured on the shared (speed-up) clock.
+The link's I/O runs on a LoopThread (one event loop, shared by every link of a swarm): the
+socket is read as data arrives and the latest state kept (a one-read-per-tick loop acts on
+stale positions, see PROTOCOLS.md), and a timer sends the GCS heartbeat at 1 Hz, TIMESYNC at
+1 Hz and streams velocity setpoints at `setpoint_rate_hz`. The stream sends zero velocity when
+the controller's last command is older than `command_max_age_s`, so a stalled control loop
+stops the vehicle instead of flying it blind. Every wait is bounded and measured on the shared
+(speed-up) clock. A link made without an I/O loop runs its own.
 
 Only messages from the configured sysid/compid count; the rest are counted and named once in
 the log. With a signing key (MAVLink 2 signing, pymavlink's implementation) every outgoing
@@ -15,7 +16,6 @@ message is signed and unsigned or wrongly signed telemetry is rejected and count
 from __future__ import annotations
 
 import math
-import select
 import threading
 import time
 from collections import deque
@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge.flavours import ARDUPILOT, PX4, Flavour, flavour_for_autopilot
+from gasswarm.bridge.loop_thread import LoopError, LoopThread
 from gasswarm.bridge.local_frame import LocalFrame
 from gasswarm.bridge.mavlink_dialect import VELOCITY_TYPE_MASK, command_name, mavlink, mavutil, result_name
 from gasswarm.bridge.vehicle_link import CommandRefused, LinkError, LinkTimeout, VehicleLink
@@ -33,7 +34,9 @@ from gasswarm.clock import ScaledClock
 
 M = mavlink
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
-READ_WAIT_S = 0.05  # the reader's longest wait, so it notices close()
+READ_WAIT_S = 0.05  # a serial reader thread's longest wait, so it notices close()
+UDP_BATCH = 64  # datagrams read per wake-up at most: one busy link must not starve the others
+RECONNECT_PAUSE_S = 1.0  # wall seconds between reconnect rounds (each is pymavlink's 10 tries)
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 TRIGGERED_BACKSTOP = 1.2  # periods after a triggered setpoint before the stream sends again
 
@@ -73,7 +76,8 @@ class LinkCounters:
     command_retries: int = 0
     bad_position: int = 0  # GLOBAL_POSITION_INT without a fix or off the globe, dropped
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
-    # wall seconds from a decision's inputs (or command_velocity()) to its setpoint leaving the socket
+    # wall seconds from a decision's sensor read (command_velocity's input_wall_s) to its setpoint
+    # leaving the socket; commands without inputs (the zero of a hold or a stop) are not counted
     command_to_setpoint_s: deque = field(default_factory=lambda: deque(maxlen=100_000))
 
     def public(self) -> dict:
@@ -85,7 +89,7 @@ class LinkCounters:
 class MavlinkVehicle(VehicleLink):
     def __init__(self, name: str, connection: str, sysid: int, frame: LocalFrame, clock: ScaledClock,
                  settings: LinkSettings | None = None, compid: int = M.MAV_COMP_ID_AUTOPILOT1,
-                 log: Callable[[str], None] = print) -> None:
+                 log: Callable[[str], None] = print, io_loop: LoopThread | None = None) -> None:
         self.name, self.connection, self.sysid, self.compid = name, connection, sysid, compid
         self.frame, self.clock = frame, clock
         self.settings = settings or LinkSettings()
@@ -98,7 +102,11 @@ class MavlinkVehicle(VehicleLink):
         self._ack_cond = threading.Condition()
         self._acks: dict[int, tuple[int, int]] = {}  # command -> (generation, result)
         self._closed = threading.Event()
-        self._wake = threading.Event()  # wakes the writer early
+        self._io = io_loop
+        self._own_io = False  # made in connect() when none was given; closed with the link
+        self._reader_fd: int | None = None  # the socket the I/O loop watches
+        self._tick_handle = None  # the I/O loop's timer for the periodic sends
+        self._next_hb_s = self._next_ts_s = -math.inf
         self._heartbeat_seen = threading.Event()
         self._position_seen = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -117,7 +125,7 @@ class MavlinkVehicle(VehicleLink):
         self._cmd_vel = np.zeros(3)
         self._cmd_time_s = -math.inf
         self._stale = False
-        self._cmd_wall_s: float | None = None  # set by command_velocity, cleared when sent
+        self._cmd_wall_s: float | None = None  # a decision's input time, cleared when sent
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()
         self._rtts_s: deque = deque(maxlen=9)
@@ -128,19 +136,23 @@ class MavlinkVehicle(VehicleLink):
     def connect(self) -> None:
         s = self.settings
         try:
-            # autoreconnect: a TCP autopilot (SITL) that restarts closes the socket; connect again
+            # no pymavlink autoreconnect: it reconnects inside recv/write, blocking the I/O loop of
+            # every link; a TCP autopilot (SITL) that restarts is reconnected by _reconnect
             self._conn = mavutil.mavlink_connection(self.connection, source_system=s.gcs_sysid,
                                                     source_component=GCS_COMPONENT, retries=10,
-                                                    reconnect_delay=0.5, autoreconnect=True)
+                                                    reconnect_delay=0.5, autoreconnect=False)
         except (OSError, ValueError) as e:
             raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None
         self._conn.mav.robust_parsing = True
         if s.signing_key is not None:
             self._conn.setup_signing(s.signing_key, sign_outgoing=True, allow_unsigned_callback=self._unsigned)
-        for target, tname in ((self._read_loop, "reader"), (self._write_loop, "writer")):
-            t = threading.Thread(target=target, name=f"{self.name}-{tname}", daemon=True)
+        if self._io is None:
+            self._io, self._own_io = LoopThread(self.name, log=self.log), True
+        if not isinstance(self._conn, (mavutil.mavtcp, mavutil.mavudp)):  # serial: a reader thread
+            t = threading.Thread(target=self._read_loop, name=f"{self.name}-reader", daemon=True)
             t.start()
             self._threads.append(t)
+        self._io.call(self._attach)
         if not self.clock.wait(self._heartbeat_seen, s.heartbeat_timeout_s):
             raise LinkTimeout(f"{self.name}: no HEARTBEAT from sysid {self.sysid} on {self.connection} "
                               f"within {s.heartbeat_timeout_s:g} s")
@@ -151,14 +163,45 @@ class MavlinkVehicle(VehicleLink):
 
     def close(self) -> None:
         self._closed.set()
-        self._wake.set()
+        if self._io is not None:
+            try:
+                self._io.call(self._detach)
+            except LoopError as e:
+                self.log(f"{self.name}: {e}")
         for t in self._threads:
             t.join(timeout=2)
         if self._conn is not None:
             try:
                 self._conn.close()
-            except OSError:
+            except (OSError, AttributeError):  # a TCP link caught mid-reconnect has no socket
                 pass
+        if self._own_io:
+            self._io.close()
+
+    # ------------------------------------------------------------------ on the I/O loop
+    def _attach(self) -> None:
+        """Watch the socket and start the periodic sends (I/O loop)."""
+        self._watch_socket()
+        self._next_hb_s = self._next_ts_s = self._next_sp_s = self.clock.now()
+        self._tick()
+
+    def _detach(self) -> None:
+        self._unwatch_socket()
+        if self._tick_handle is not None:
+            self._tick_handle.cancel()
+            self._tick_handle = None
+
+    def _watch_socket(self) -> None:
+        port = getattr(self._conn, "port", None)
+        if isinstance(self._conn, (mavutil.mavtcp, mavutil.mavudp)) and port is not None \
+                and not self._closed.is_set():
+            self._reader_fd = port.fileno()
+            self._io.add_reader(self._reader_fd, self._on_readable)
+
+    def _unwatch_socket(self) -> None:
+        if self._reader_fd is not None:
+            self._io.remove_reader(self._reader_fd)
+            self._reader_fd = None
 
     @property
     def seconds_since_heartbeat(self) -> float:
@@ -180,36 +223,72 @@ class MavlinkVehicle(VehicleLink):
         return False
 
     # ------------------------------------------------------------------ reader
-    def _read_loop(self) -> None:
+    def _on_readable(self) -> None:
+        """The socket has data (I/O loop): read what is there, decode it, keep the state.
+        Whole chunks are parsed at once: pymavlink's recv_match reads a TCP stream a few bytes
+        at a time, two system calls and a loop per message."""
+        conn = self._conn
+        try:
+            if isinstance(conn, mavutil.mavtcp):
+                try:
+                    data = conn.port.recv(65536)
+                except BlockingIOError:
+                    return
+                if not data:  # the autopilot closed the connection
+                    raise ConnectionResetError("connection closed by the autopilot")
+                chunks = [data]
+            else:
+                chunks = []
+                for _ in range(UDP_BATCH):
+                    data = conn.recv()  # one datagram; keeps pymavlink's list of UDP peers
+                    if not data:
+                        break
+                    chunks.append(data)
+        except OSError as e:
+            if isinstance(conn, mavutil.mavtcp):
+                self._lost_tcp(e)
+            else:  # a UDP error (ICMP unreachable) is not the end of the link
+                self.log(f"{self.name}: link read error: {e}")
+            return
+        for data in chunks:
+            for msg in conn.mav.parse_buffer(data) or ():
+                self._on_message(msg)
+
+    def _lost_tcp(self, error: OSError) -> None:
+        """The TCP connection broke (I/O loop): stop watching it and reconnect on a thread,
+        as SITL restarting closes the socket. Sends meanwhile are dropped by pymavlink."""
+        self.log(f"{self.name}: {error}: reconnecting to {self.connection}")
+        self._unwatch_socket()
+        port, self._conn.port = self._conn.port, None
+        try:
+            port.close()
+        except OSError:
+            pass
+        threading.Thread(target=self._reconnect, name=f"{self.name}-reconnect", daemon=True).start()
+
+    def _reconnect(self) -> None:
         while not self._closed.is_set():
             try:
-                messages = self._read_some()
-            except (OSError, ValueError) as e:  # a socket error must not kill the reader
+                self._conn.do_connect()  # pymavlink's: its tries and delay, then raises
+            except OSError as e:
+                self.log(f"{self.name}: reconnect failed: {e}; trying again")
+                self._closed.wait(RECONNECT_PAUSE_S)
+                continue
+            self.log(f"{self.name}: reconnected to {self.connection}")
+            self._io.call_soon(self._watch_socket)
+            return
+
+    def _read_loop(self) -> None:
+        """Serial and other links that are not sockets: a thread of their own."""
+        while not self._closed.is_set():
+            try:
+                msg = self._conn.recv_match(blocking=True, timeout=READ_WAIT_S)
+            except (OSError, ValueError) as e:  # a port error must not kill the reader
                 self.log(f"{self.name}: link read error: {e}")
                 self._closed.wait(0.1)
                 continue
-            for msg in messages:
+            if msg is not None:
                 self._on_message(msg)
-
-    def _read_some(self) -> list:
-        """Whatever has arrived, decoded. On TCP and UDP it reads whole chunks and parses them
-        at once: pymavlink's recv_match reads a TCP stream a few bytes at a time, two system
-        calls and a loop per message, which at 50 vehicles costs a third of the bridge's CPU.
-        Other links (serial) go through recv_match."""
-        conn = self._conn
-        if isinstance(conn, mavutil.mavtcp):
-            port = conn.port
-            if port is not None and not select.select([port], [], [], READ_WAIT_S)[0]:
-                return []
-            data = conn.recv(65536)  # reconnects when the autopilot closed the socket
-        elif isinstance(conn, mavutil.mavudp):
-            if not select.select([conn.port], [], [], READ_WAIT_S)[0]:
-                return []
-            data = conn.recv()  # one datagram; keeps pymavlink's list of UDP peers
-        else:
-            msg = conn.recv_match(blocking=True, timeout=READ_WAIT_S)
-            return [] if msg is None else [msg]
-        return (conn.mav.parse_buffer(data) or []) if data else []
 
     def _on_message(self, msg) -> None:
         kind = msg.get_type()
@@ -305,29 +384,38 @@ class MavlinkVehicle(VehicleLink):
         with self._send_lock:
             getattr(self._conn.mav, fn_name)(*args)
 
-    def _write_loop(self) -> None:
+    def _tick(self) -> None:
+        """The periodic sends (I/O loop): heartbeat, TIMESYNC, the setpoint stream."""
+        self._tick_handle = None
+        if self._closed.is_set():
+            return
         s = self.settings
-        next_hb = next_ts = self._next_sp_s = self.clock.now()
-        period = 1.0 / s.setpoint_rate_hz
-        while not self._closed.is_set():
-            now = self.clock.now()
-            try:
-                if now >= next_hb:
-                    self._send("heartbeat_send", M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
-                    next_hb = max(next_hb + 1.0, now)
-                if now >= next_ts:
-                    self._send("timesync_send", 0, max(int(now * 1e9), 1))
-                    next_ts = max(next_ts + s.timesync_period_s, now)
-                if self._streaming and now >= self._next_sp_s:
-                    self._send_setpoint(now)
-                    self._next_sp_s = max(self._next_sp_s + period, now)
-            except OSError as e:
-                self.log(f"{self.name}: link write error: {e}")
-            wake = min(next_hb, next_ts, self._next_sp_s if self._streaming else next_hb)
-            self._wake.wait(self.clock.wall(max(wake - self.clock.now(), 0.0005)))
-            if self._wake.is_set():  # a new stream (or close): its first setpoint goes now
-                self._wake.clear()
-                self._next_sp_s = self.clock.now()
+        now = self.clock.now()
+        try:
+            if now >= self._next_hb_s:
+                self._send("heartbeat_send", M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+                self._next_hb_s = max(self._next_hb_s + 1.0, now)
+            if now >= self._next_ts_s:
+                self._send("timesync_send", 0, max(int(now * 1e9), 1))
+                self._next_ts_s = max(self._next_ts_s + s.timesync_period_s, now)
+            if self._streaming and now >= self._next_sp_s:
+                self._send_setpoint(now)
+                self._next_sp_s = max(self._next_sp_s + 1.0 / s.setpoint_rate_hz, now)
+        except OSError as e:
+            self.log(f"{self.name}: link write error: {e}")
+        finally:  # whatever failed, the stream goes on: it is what stops a vehicle safely
+            # a triggered setpoint (command_velocity(send_now)) moves _next_sp_s on from
+            # another thread: the timer then finds nothing due and waits again
+            wake = min(self._next_hb_s, self._next_ts_s, self._next_sp_s if self._streaming else math.inf)
+            self._tick_handle = self._io.call_later(self.clock.wall(max(wake - self.clock.now(), 0.0005)),
+                                                    self._tick)
+
+    def _restart_stream(self) -> None:
+        """A new stream (I/O loop): its first setpoint goes now."""
+        self._next_sp_s = self.clock.now()
+        if self._tick_handle is not None:
+            self._tick_handle.cancel()
+        self._tick()
 
     def _send_setpoint(self, now: float) -> None:
         with self._lock:
@@ -358,7 +446,7 @@ class MavlinkVehicle(VehicleLink):
         with self._lock:
             self._cmd_vel = np.asarray(vel_ned_mps, dtype=float).copy()
             self._cmd_time_s = self.clock.now()
-            self._cmd_wall_s = time.perf_counter() if input_wall_s is None else input_wall_s
+            self._cmd_wall_s = input_wall_s
         if send_now and self._streaming:
             # sent from the caller's thread: waking the writer would cost a GIL hand-over (up to
             # the 5 ms switch interval per busy thread). The periodic stream is the backstop:
@@ -486,7 +574,7 @@ class MavlinkVehicle(VehicleLink):
         (PX4: after the warm-up it needs). Also the way back in after PX4's offboard-loss HOLD."""
         self.command_velocity(np.zeros(3))
         self._streaming = True
-        self._wake.set()
+        self._io.call_soon(self._restart_stream)
         if self.flavour is PX4:
             deadline = self.clock.now() + self.settings.offboard_warmup_s
             while self.clock.now() < deadline:  # keep the zero command fresh while PX4 warms up

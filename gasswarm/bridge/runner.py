@@ -1,7 +1,10 @@
 """SwarmRunner: flies every vehicle of a scenario, one decentralised control loop each.
 
 Each vehicle's loop sees only its own sensors and its own telemetry (as in the paper); the
-runner only starts them, watches them, and collects the log, the plot and the summary. Any
+runner only starts them, watches them, and collects the log, the plot and the summary. A thread
+per vehicle takes it through the blocking steps (connect, take-off, landing); the seek phase is
+a coroutine per vehicle on one control loop, and every link's I/O runs on one I/O loop
+(loop_thread.py says why: at 50 vehicles, thread switching was the bridge's latency). Any
 failure or interruption puts every vehicle still flying into a safe state (stop, then land or
 RTL per `safety.safe_action`).
 
@@ -13,6 +16,7 @@ when telemetry returns its state is read again (armed? which mode?) before setpo
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 import sys
@@ -27,6 +31,7 @@ import numpy as np
 from gasswarm.bridge.can_array import CanSensorArray
 from gasswarm.bridge.flavours import PX4
 from gasswarm.bridge.flight_log import FlightLog
+from gasswarm.bridge.loop_thread import LoopThread
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.bridge.sensor_array import SensorArray
@@ -111,6 +116,7 @@ class SwarmRunner:
         self.mock_stats: dict | None = None
         self.mock_process: MockAutopilotProcess | None = None  # while a run has one
         self._positions_cache: tuple | None = None
+        self.io_loop: LoopThread | None = None  # every link's I/O, while a run has links
 
     def log(self, text: str) -> None:
         self.messages.append(text)
@@ -138,10 +144,13 @@ class SwarmRunner:
         geometry = cfg.sensors.build_geometry()
         seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
         limits = cfg.safety.build()
+        self.io = LoopThread(f"{cfg.name}-io", log=self.log)
+        self.control = LoopThread(f"{cfg.name}-control", log=self.log)
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                     signing_key=vcfg.signing.key() if vcfg.signing else None)
-            link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log)
+            link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log,
+                                  io_loop=self.io)
             self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
                                         cfg.controller.build(geometry), envelope=SafetyEnvelope(limits)))
 
@@ -162,9 +171,9 @@ class SwarmRunner:
         self.flight_log = FlightLog(log_path, self.cfg.output.log_format)
         mock = self.mock_process = self._mock()
         threads: list[threading.Thread] = []
-        # a control loop waiting for the GIL behind a busy reader waits up to the switch
-        # interval (5 ms by default) each time: shorter keeps sensor-to-setpoint latency low
-        # (2 ms: at 50 vehicles 0.5 ms cost more in switching than it saved; bench/swarm_load.py)
+        # the control loop waiting for the GIL behind the busy I/O loop (or the reverse) waits up
+        # to the switch interval (5 ms by default) each time: shorter keeps sensor-to-setpoint
+        # latency low (2 ms: 0.5 ms cost more in switching than it saved; bench/swarm_load.py)
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         try:
@@ -185,6 +194,9 @@ class SwarmRunner:
             for r in self.runs:
                 r.link.close()
                 r.array.close()
+            for loop in (self.control, self.io):
+                if loop is not None:
+                    loop.close()
             self.flight_log.close()
             sys.setswitchinterval(switch_interval)
             if mock is not None:
@@ -224,7 +236,7 @@ class SwarmRunner:
                 r.link.prepare_flight(self.cfg.flight.altitude_m)
             if not self.abort.is_set():
                 r.phase = "seeking"
-                self._control_loop(r)
+                self.control.run(self._seek(r))
             else:
                 r.outcome = "aborted"
             if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
@@ -273,11 +285,14 @@ class SwarmRunner:
         else:
             r.link.land(wait=False)
 
-    def _control_loop(self, r: VehicleRun) -> None:
+    async def _seek(self, r: VehicleRun) -> None:
+        """The seek phase of one vehicle, on the control loop: sense, decide, pass the safety
+        envelope, send; until the controller is done, the time is up, or the link is lost."""
         f = self.cfg.flight
         period = 1.0 / f.control_rate_hz
+        wall = self.clock.wall
         # on-demand arrays (simulated) have no frame events: they run on the timer
-        sensor_triggered = f.control_trigger == "sensor" and r.array.supports_frame_events
+        frame_ready = self._frame_event(r) if f.control_trigger == "sensor" else None
         start = self.clock.now()
         next_tick = start
         prev = None
@@ -291,11 +306,11 @@ class SwarmRunner:
                 self.log(f"{r.name}: no result within max_flight_time_s = {f.max_flight_time_s:g} s")
                 return
             state = r.link.state()
-            if not self._supervise(r, state, now):
+            if not await self._supervise(r, state, now):
                 if r.outcome:
                     return
                 next_tick = self.clock.now() + period
-                self.clock.sleep(period)
+                await asyncio.sleep(wall(period))
                 continue
             # telemetry is a link latency old when it arrives: the sensors (on board) and the
             # safety layers work with where the vehicle is now
@@ -323,11 +338,24 @@ class SwarmRunner:
                 self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
                 return
             next_tick += period
-            if sensor_triggered:  # act on each complete sensor frame, at least at the control rate
-                r.array.wait_new_frame(max(next_tick - self.clock.now(), 0.0))
+            if frame_ready is not None:  # act on each complete sensor frame, at least at the control rate
+                try:
+                    await asyncio.wait_for(frame_ready.wait(), wall(max(next_tick - self.clock.now(), 0.0)))
+                except asyncio.TimeoutError:
+                    pass
+                frame_ready.clear()
                 next_tick = max(next_tick, self.clock.now())
             else:
-                self.clock.sleep(next_tick - self.clock.now())
+                await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _frame_event(self, r: VehicleRun) -> asyncio.Event | None:
+        """An event the array's reader sets on each complete frame; None for arrays sampled on
+        demand (simulated), which run on the timer."""
+        if not r.array.supports_frame_events:
+            return None
+        event, loop = asyncio.Event(), asyncio.get_running_loop()
+        r.array.add_frame_listener(lambda: loop.call_soon_threadsafe(event.set))
+        return event
 
     def _neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray]:
         """Every other vehicle's shared position now (local NED), in whatever phase it is, and
@@ -375,7 +403,7 @@ class SwarmRunner:
         r.breaching = now_breaching
         return result.vel_ned_mps, result.acted
 
-    def _supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
+    async def _supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
         """Link supervision for one tick. False: don't run the controller this tick (link lost,
         or the vehicle is no longer ours: then r.outcome says why)."""
         f = self.cfg.flight
@@ -424,7 +452,7 @@ class SwarmRunner:
             if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe:
                 self.log(f"{r.name}: autopilot fell back to {state.mode} (setpoint loss): re-entering "
                          f"{flavour.velocity_mode}")
-                link.start_setpoints()
+                await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
                 return False
             r.outcome = "autopilot_failsafe" if state.mode in (flavour.land_mode, "RTL") else "mode_changed"
             self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")

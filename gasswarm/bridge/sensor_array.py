@@ -49,5 +49,10 @@ class SensorArray(ABC):
         has passed; True if fresh. Backends that are sampled on demand have no such event."""
         return False
 
+    def add_frame_listener(self, fn) -> None:
+        """Have fn() called (from the array's own thread) on each fresh reading, where
+        supports_frame_events; it must return at once."""
+        raise NotImplementedError(f"{type(self).__name__} is sampled on demand: it has no frame events")
+
     def close(self) -> None:
         """Release the hardware, if any."""

@@ -1,0 +1,42 @@
+"""A controller that hangs (a bug, a stuck inference) blocks the control loop every vehicle's
+decisions share. The links run on their own loop: they keep streaming, zero velocity once the
+last command is older than command_max_age_s, so every vehicle hovers instead of flying on or
+tripping its autopilot's setpoint timeout; when the controller comes back the swarm flies on."""
+
+import time
+
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.config import parse_scenario
+from hil_tests.test_swarm_e2e import demo_config
+
+HANG_WALL_S = 1.2  # 6 vehicle seconds at speed-up 5: twice ArduPilot's GUID_TIMEOUT
+
+
+class HangsOnce:
+    def __init__(self, inner, at_call: int) -> None:
+        self.inner, self.at_call, self.calls = inner, at_call, 0
+
+    def decide(self, frame, state):
+        self.calls += 1
+        if self.calls == self.at_call:
+            time.sleep(HANG_WALL_S)  # blocks the loop's thread, as a real hang would
+        return self.inner.decide(frame, state)
+
+
+class HungRunner(SwarmRunner):
+    def _build_runs(self, connections):
+        super()._build_runs(connections)
+        self.runs[0].controller = HangsOnce(self.runs[0].controller, at_call=20)
+
+
+def test_a_hung_controller_stops_the_swarm_on_streamed_zeros_then_it_flies_on(tmp_path):
+    messages = []
+    summary = HungRunner(parse_scenario(demo_config("ardupilot", tmp_path)), live=False,
+                         log=messages.append).run()
+    for v, ap in zip(summary["vehicles"], summary["autopilot"]["vehicles"]):
+        assert v["error"] is None and v["outcome"] == "source_found", (v, messages)
+        # every vehicle was stopped by its own link's watchdog, not by its autopilot's timeout
+        assert v["link_counters"]["stale_commands"] >= 30, v
+        assert ap["setpoint_timeouts"] == 0 and ap["max_setpoint_gap_s"] < 1.0, ap
+    for name in ("alpha", "bravo", "charlie"):
+        assert any(m.startswith(f"{name}: no command for") and "sending zero velocity" in m for m in messages)
