@@ -346,6 +346,9 @@ class FlightConfig(Strict):
     link_lost_abort_s: PositiveFloat = 30.0
     # PX4 drops to HOLD when offboard setpoints stop; re-enter OFFBOARD when the link is back
     resume_after_failsafe: bool = True
+    # the control loop (every vehicle's decisions) silent this long -> a controller hangs: every
+    # vehicle still seeking takes the safe action. Meanwhile the links stream zero velocity.
+    control_stall_s: PositiveFloat = 10.0
 
 
 class CircleFenceConfig(Strict):

@@ -1,7 +1,8 @@
 """A controller that hangs (a bug, a stuck inference) blocks the control loop every vehicle's
 decisions share. The links run on their own loop: they keep streaming, zero velocity once the
 last command is older than command_max_age_s, so every vehicle hovers instead of flying on or
-tripping its autopilot's setpoint timeout; when the controller comes back the swarm flies on."""
+tripping its autopilot's setpoint timeout; when the controller comes back the swarm flies on.
+Silent for longer than flight.control_stall_s, the seek is given up and every vehicle lands."""
 
 import time
 
@@ -9,30 +10,33 @@ from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.config import parse_scenario
 from hil_tests.test_swarm_e2e import demo_config
 
-HANG_WALL_S = 1.2  # 6 vehicle seconds at speed-up 5: twice ArduPilot's GUID_TIMEOUT
+SPEEDUP = 5.0  # demo_config's
 
 
 class HangsOnce:
-    def __init__(self, inner, at_call: int) -> None:
-        self.inner, self.at_call, self.calls = inner, at_call, 0
+    def __init__(self, inner, at_call: int, hang_s: float) -> None:
+        self.inner, self.at_call, self.hang_s, self.calls = inner, at_call, hang_s, 0
 
     def decide(self, frame, state):
         self.calls += 1
         if self.calls == self.at_call:
-            time.sleep(HANG_WALL_S)  # blocks the loop's thread, as a real hang would
+            time.sleep(self.hang_s / SPEEDUP)  # blocks the loop's thread, as a real hang would
         return self.inner.decide(frame, state)
 
 
-class HungRunner(SwarmRunner):
-    def _build_runs(self, connections):
-        super()._build_runs(connections)
-        self.runs[0].controller = HangsOnce(self.runs[0].controller, at_call=20)
+def fly_with_a_hang(tmp_path, hang_s: float):
+    class HungRunner(SwarmRunner):
+        def _build_runs(self, connections):
+            super()._build_runs(connections)
+            self.runs[0].controller = HangsOnce(self.runs[0].controller, at_call=20, hang_s=hang_s)
+
+    messages = []
+    summary = HungRunner(parse_scenario(demo_config("ardupilot", tmp_path)), live=False, log=messages.append).run()
+    return summary, messages
 
 
 def test_a_hung_controller_stops_the_swarm_on_streamed_zeros_then_it_flies_on(tmp_path):
-    messages = []
-    summary = HungRunner(parse_scenario(demo_config("ardupilot", tmp_path)), live=False,
-                         log=messages.append).run()
+    summary, messages = fly_with_a_hang(tmp_path, hang_s=6.0)  # twice ArduPilot's GUID_TIMEOUT
     for v, ap in zip(summary["vehicles"], summary["autopilot"]["vehicles"]):
         assert v["error"] is None and v["outcome"] == "source_found", (v, messages)
         # every vehicle was stopped by its own link's watchdog, not by its autopilot's timeout
@@ -40,3 +44,11 @@ def test_a_hung_controller_stops_the_swarm_on_streamed_zeros_then_it_flies_on(tm
         assert ap["setpoint_timeouts"] == 0 and ap["max_setpoint_gap_s"] < 1.0, ap
     for name in ("alpha", "bravo", "charlie"):
         assert any(m.startswith(f"{name}: no command for") and "sending zero velocity" in m for m in messages)
+
+
+def test_a_controller_hung_beyond_control_stall_s_lands_every_vehicle(tmp_path):
+    summary, messages = fly_with_a_hang(tmp_path, hang_s=16.0)  # control_stall_s: 10 s
+    for v, ap in zip(summary["vehicles"], summary["autopilot"]["vehicles"]):
+        assert v["outcome"] == "error" and "the control loop has not run for" in v["error"], v
+        assert any(m == f"{v['vehicle']}: commanded to land" for m in messages), messages
+        assert ap["setpoint_timeouts"] == 0, ap  # zeros streamed until LAND was accepted

@@ -67,14 +67,18 @@ class LoopThread:
 
         return self.run(run(), timeout_s)
 
+    def submit(self, coro: Coroutine) -> concurrent.futures.Future:
+        """Start a coroutine on the loop; its future (cancel() cancels it at its next await)."""
+        if self._closed or self.in_loop:  # on its own thread a wait for it would wait for itself
+            coro.close()
+            raise LoopError(f"{self.name} loop is closed" if self._closed else
+                            f"{self.name} loop: a coroutine submitted from the loop's own thread")
+        return asyncio.run_coroutine_threadsafe(coro, self.loop)
+
     def run(self, coro: Coroutine, timeout_s: float | None = None) -> Any:
         """Run a coroutine on the loop and wait (bounded by timeout_s, wall seconds, if given)
         for its result; raises what it raised."""
-        if self._closed or self.in_loop:  # on its own thread it would wait for itself
-            coro.close()
-            raise LoopError(f"{self.name} loop is closed" if self._closed else
-                            f"{self.name} loop: run() called from the loop's own thread")
-        future = asyncio.run_coroutine_threadsafe(coro, self.loop)
+        future = self.submit(coro)
         try:
             return future.result(timeout_s)
         except concurrent.futures.TimeoutError:

@@ -17,6 +17,7 @@ when telemetry returns its state is read again (armed? which mode?) before setpo
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import json
 import math
 import sys
@@ -51,6 +52,11 @@ HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is
 GIL_SWITCH_INTERVAL_S = 0.002
 POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
 STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
+CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
+
+
+class ControlStalled(RuntimeError):
+    """The control loop stopped running: a controller hangs (every vehicle's decisions wait)."""
 
 
 @dataclass
@@ -71,6 +77,7 @@ class VehicleRun:
     seek_time_s: float = 0.0
     envelope: SafetyEnvelope | None = None
     holding: bool = False
+    abandoned: bool = False  # the seek was given up (control loop stalled): it must not command
     link_lost_since_s: float | None = None
     link_losses: int = 0
     link_lost_s: float = 0.0
@@ -146,6 +153,8 @@ class SwarmRunner:
         limits = cfg.safety.build()
         self.io = LoopThread(f"{cfg.name}-io", log=self.log)
         self.control = LoopThread(f"{cfg.name}-control", log=self.log)
+        self._control_alive_s = self.clock.now()
+        self.control.call_soon(self._control_beat)
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                     signing_key=vcfg.signing.key() if vcfg.signing else None)
@@ -236,7 +245,7 @@ class SwarmRunner:
                 r.link.prepare_flight(self.cfg.flight.altitude_m)
             if not self.abort.is_set():
                 r.phase = "seeking"
-                self.control.run(self._seek(r))
+                self._seek_watched(r)
             else:
                 r.outcome = "aborted"
             if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
@@ -285,6 +294,28 @@ class SwarmRunner:
         else:
             r.link.land(wait=False)
 
+    def _control_beat(self) -> None:
+        """On the control loop: it is alive. A controller that blocks stops these beats."""
+        self._control_alive_s = self.clock.now()
+        self.control.call_later(self.clock.wall(CONTROL_BEAT_S), self._control_beat)
+
+    def _seek_watched(self, r: VehicleRun) -> None:
+        """Run the vehicle's seek on the control loop and wait for it, watching the loop: silent
+        for control_stall_s, the seek is given up (ControlStalled: the vehicle takes the safe
+        action from this thread, over the links, which run on the I/O loop)."""
+        stall_s = self.cfg.flight.control_stall_s
+        future = self.control.submit(self._seek(r))
+        while True:
+            try:
+                return future.result(self.clock.wall(min(stall_s / 4, 1.0)))
+            except concurrent.futures.TimeoutError:
+                silent_s = self.clock.now() - self._control_alive_s
+                if silent_s > stall_s:
+                    r.abandoned = True
+                    future.cancel()
+                    raise ControlStalled(f"the control loop has not run for {silent_s:.1f} s "
+                                         f"(control_stall_s = {stall_s:g}): a controller hangs") from None
+
     async def _seek(self, r: VehicleRun) -> None:
         """The seek phase of one vehicle, on the control loop: sense, decide, pass the safety
         envelope, send; until the controller is done, the time is up, or the link is lost."""
@@ -321,6 +352,8 @@ class SwarmRunner:
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
             vel, limits = self._envelope(r, wanted, here, now, period)
+            if r.abandoned:  # a hung controller came back after its vehicle was sent away
+                return
             r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s)
             if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
                 r.holding = cmd.hold
