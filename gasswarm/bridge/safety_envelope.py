@@ -136,7 +136,8 @@ class SafetyEnvelope:
         acted = []
 
         def step(name: str, new: np.ndarray) -> np.ndarray:
-            if float(np.linalg.norm(new - v)) > CHANGED_MPS:
+            d = new - v
+            if math.sqrt(float(d @ d)) > CHANGED_MPS:
                 acted.append(name)
             return new
 
@@ -170,10 +171,10 @@ class SafetyEnvelope:
         n = float(np.linalg.norm(dv))
         return self._prev + dv * (max_dv / n) if n > max_dv else v
 
-    def _separation_constraints(self, pos: np.ndarray, others: np.ndarray,
-                                give_way: np.ndarray | None = None) -> list[tuple[np.ndarray, float, bool]]:
-        """(horizontal unit vector to the neighbour, the most this vehicle may close on it
-        horizontally, wait for it?) per neighbour in range.
+    def _separation_constraints(self, pos: np.ndarray, others: np.ndarray, give_way: np.ndarray | None = None
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per neighbour in range (arrays, one row each): the horizontal unit vector to it, the
+        most this vehicle may close on it horizontally, and whether to wait for it.
 
         Distance is 3-D (a vehicle landing below is not in the way), the action horizontal: the
         altitude belongs to the altitude hold and band, and pushing a vehicle down to make room
@@ -183,21 +184,24 @@ class SafetyEnvelope:
         L = self.limits
         keep = L.min_separation_m + L.separation_buffer_m  # aim outside the limit: telemetry lags
         rel = others - pos
-        dist = np.linalg.norm(rel, axis=1)
-        near = np.flatnonzero(dist <= L.separation_range_m)  # a 50-vehicle swarm: skip the far ones fast
-        out = []
-        for k in near:
-            d = float(dist[k])
-            horizontal = float(np.hypot(rel[k, 0], rel[k, 1]))
-            n = np.array([rel[k, 0], rel[k, 1], 0.0]) / horizontal if horizontal > 1e-3 else np.array([1.0, 0.0, 0.0])
-            share = max(horizontal / max(d, 1e-6), MIN_HORIZONTAL_SHARE)
-            gap = d - keep
-            if gap >= 0:
-                cap = 0.5 * min(L.separation_gain_per_s * gap, math.sqrt(2.0 * L.max_accel_mps2 * gap)) / share
-            else:  # too close: move apart, sideways even from straight under
-                cap = -min(0.5 * max(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap) / share, RETURN_SPEED_MPS)
-            out.append((n, cap, bool(give_way[k]) if give_way is not None else False))
-        return out
+        dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+        near = dist <= L.separation_range_m  # a 50-vehicle swarm: skip the far ones fast
+        rel, d = rel[near], dist[near]
+        horizontal = np.hypot(rel[:, 0], rel[:, 1])
+        flat = horizontal > 1e-3
+        normals = np.zeros((len(d), 3))
+        normals[:, 0] = 1.0  # straight above or below: any horizontal way out will do
+        normals[flat, :2] = rel[flat, :2] / horizontal[flat, None]
+        share = np.maximum(horizontal / np.maximum(d, 1e-6), MIN_HORIZONTAL_SHARE)
+        gap = d - keep
+        room = np.maximum(gap, 0.0)
+        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, np.sqrt(2.0 * L.max_accel_mps2 * room)) / share
+        # too close: move apart, sideways even from straight under
+        apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap) / share,
+                            RETURN_SPEED_MPS)
+        caps = np.where(gap >= 0, closing, apart)
+        wait = np.zeros(len(d), dtype=bool) if give_way is None else np.asarray(give_way, dtype=bool)[near]
+        return normals, caps, wait
 
     def _separation(self, v: np.ndarray, pos: np.ndarray, others: np.ndarray,
                     give_way: np.ndarray | None = None) -> np.ndarray:
@@ -207,31 +211,29 @@ class SafetyEnvelope:
         that is landing at the source beats sliding round it and out of the plume. Neighbours
         already too close add a push apart; boxed in by disagreeing constraints, it only moves
         apart."""
-        constraints = self._separation_constraints(pos, others, give_way)
-        factor = 1.0
-        for n, cap, wait in constraints:
-            along = float(np.dot(v, n))
-            if wait and along > max(cap, 0.0):
-                factor = min(factor, max(cap, 0.0) / along)
-        v = v * factor
+        normals, caps, wait = self._separation_constraints(pos, others, give_way)
+        if not len(caps):
+            return v
+        along = normals @ v
+        slowed = wait & (along > np.maximum(caps, 0.0))
+        if slowed.any():
+            v = v * float(np.min(np.maximum(caps[slowed], 0.0) / along[slowed]))
+        peers = np.flatnonzero(~wait)
         for _ in range(5):  # several peers: project on each constraint, a few passes
-            for n, cap, wait in constraints:
-                if not wait:
-                    v = _cap_along(v, n, cap)
-        boxed_in = any(float(np.dot(v, n)) > cap + CHANGED_MPS for n, cap, _ in constraints)
-        push = np.zeros(3)
-        for n, cap, wait in constraints:
-            if cap < 0 and (boxed_in or wait):
-                push = push + cap * n
+            if not np.any(normals[peers] @ v > caps[peers]):
+                break  # every constraint holds: a pass would change nothing
+            for k in peers:
+                v = _cap_along(v, normals[k], caps[k])
+        boxed_in = bool(np.any(normals @ v > caps + CHANGED_MPS))
+        pushing = (caps < 0) & (boxed_in | wait)
+        push = caps[pushing] @ normals[pushing] if pushing.any() else np.zeros(3)
         if boxed_in:
             v = np.zeros(3)
         # a push apart must not drive it into a third vehicle: scale it to the others' limits
-        scale = 1.0
-        for n, cap, _ in constraints:
-            along = float(np.dot(push, n))
-            if cap >= 0 and along > cap:
-                scale = min(scale, cap / along)
-        return v + push * scale
+        along = normals @ push
+        limiting = (caps >= 0) & (along > caps)
+        scale = float(np.min(caps[limiting] / along[limiting])) if limiting.any() else 1.0
+        return v + push * min(scale, 1.0)
 
     def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> np.ndarray:
         L = self.limits

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,5 +41,8 @@ class VehicleState:
         `now_s - time_s` older since; dead-reckoned with its own velocity, at most `max_s` ahead
         (beyond that a stale report is better left stale)."""
         dt = min(max(now_s - self.time_s + latency_s, 0.0), max_s)
-        return replace(self, pos_ned_m=self.pos_ned_m + self.vel_ned_mps * dt,
-                       alt_rel_m=self.alt_rel_m - float(self.vel_ned_mps[2]) * dt)
+        # the constructor, not dataclasses.replace: this runs per vehicle per tick, and replace
+        # costs three times as much
+        return VehicleState(self.time_s, self.pos_ned_m + self.vel_ned_mps * dt, self.vel_ned_mps,
+                            self.alt_rel_m - float(self.vel_ned_mps[2]) * dt, self.yaw_rad, self.armed,
+                            self.mode, self.boot_time_s, self.has_position)
