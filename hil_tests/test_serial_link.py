@@ -40,7 +40,7 @@ def test_serial_link_connects_reads_and_streams():
     stop, heard = threading.Event(), []
     peer = threading.Thread(target=autopilot_on, args=(master, stop, heard), daemon=True)
     peer.start()
-    link = MavlinkVehicle("radio", os.ttyname(slave), 1, DEFAULT_ORIGIN, ScaledClock(1.0), log=lambda m: None)
+    link = MavlinkVehicle("radio", f"{os.ttyname(slave)},57600", 1, DEFAULT_ORIGIN, ScaledClock(1.0), log=lambda m: None)
     try:
         link.connect()
         assert link.flavour.name == "ardupilot"

@@ -9,6 +9,7 @@ Hz on the shared speed-up clock. `drop` silences chosen sensors for a window (fa
 
 from __future__ import annotations
 
+import sys
 import threading
 from dataclasses import dataclass
 from typing import Callable
@@ -53,6 +54,7 @@ class EmulatedGasBoard:
         self.status_sequence = 0
         self.sent = 0
         self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
         self._t0 = clock.now()
 
     def cycle(self) -> int:
@@ -87,21 +89,35 @@ class EmulatedGasBoard:
             BoardStatus(self.protocol.node_id, "RUN", len(self.specs), uptime, 5.0, self.status_sequence)))
 
     def run(self) -> None:
-        """Send until stop(); blocking."""
+        """Send until stop(); blocking. A bus error is reported once and the board goes on, as
+        a real board on a flaky bus would."""
         next_cycle = next_status = self.clock.now()
+        failing = False
         while not self._stop.is_set():
             now = self.clock.now()
-            if now >= next_status:
-                self.send_status()
-                next_status += 1.0
-            if now >= next_cycle:
-                self.cycle()
-                next_cycle = max(next_cycle + self.period_s, now)
+            try:
+                if now >= next_status:
+                    next_status += 1.0
+                    self.send_status()
+                if now >= next_cycle:
+                    next_cycle = max(next_cycle + self.period_s, now)
+                    self.cycle()
+                failing = False
+            except can.CanError as e:
+                if self._stop.is_set():
+                    return
+                if not failing:
+                    print(f"board {self.protocol.node_id}: CAN send failed: {e}", file=sys.stderr, flush=True)
+                failing = True
             self._stop.wait(self.clock.wall(max(min(next_cycle, next_status) - self.clock.now(), 0.0)))
 
     def start(self) -> "EmulatedGasBoard":
-        threading.Thread(target=self.run, name=f"board-{self.protocol.node_id}", daemon=True).start()
+        self._thread = threading.Thread(target=self.run, name=f"board-{self.protocol.node_id}", daemon=True)
+        self._thread.start()
         return self
 
     def stop(self) -> None:
+        """Stop sending and wait (bounded) for the last frame to go, so the bus can be shut down."""
         self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
