@@ -103,3 +103,18 @@ def test_interrupt_lands_every_vehicle_and_keeps_the_log(tmp_path, sig):
     rows = read_log(logs[0])
     assert len(rows) == summary["log_lines"]
     assert "Traceback" not in err
+
+
+def test_a_mock_that_cannot_bind_is_a_clear_error(tmp_path):
+    """The runner fails before it has links or loops: the error that says why must come out."""
+    import socket
+
+    from gasswarm.sim.mock_process import MockProcessError
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        data = demo_config("ardupilot", tmp_path)
+        data["autopilot"]["base_port"] = busy.getsockname()[1]
+        with pytest.raises(MockProcessError, match="cannot open its sockets: .*Address already in use"):
+            SwarmRunner(parse_scenario(data), live=False, log=lambda m: None).run()

@@ -105,8 +105,7 @@ class CanSensorArray(SensorArray):
                         self._complete = self.validator.snapshot(self.clock.now())
                         self.complete_wall_s = time.perf_counter()  # for latency measurements
                         self._new_frame.set()
-                        for fn in self._frame_listeners:
-                            fn()
+                        self._tell_listeners()
             if self.recorder is not None:
                 self.recorder.on_message_received(msg)
 
@@ -142,6 +141,13 @@ class CanSensorArray(SensorArray):
 
     def add_frame_listener(self, fn: Callable[[], None]) -> None:
         self._frame_listeners.append(fn)
+
+    def _tell_listeners(self) -> None:
+        for fn in self._frame_listeners:
+            try:
+                fn()
+            except Exception as e:  # noqa: BLE001 - a listener's failure must not stop the reading
+                self.log(f"{self.name}: frame listener failed: {type(e).__name__}: {e}")
 
     def _sample(self, state: VehicleState, time_s: float):
         """The last complete board cycle, with validity and ages as of now (a sensor that has

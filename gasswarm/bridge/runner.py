@@ -123,7 +123,9 @@ class SwarmRunner:
         self.mock_stats: dict | None = None
         self.mock_process: MockAutopilotProcess | None = None  # while a run has one
         self._positions_cache: tuple | None = None
-        self.io_loop: LoopThread | None = None  # every link's I/O, while a run has links
+        self.io: LoopThread | None = None  # every link's I/O, while a run has links
+        self.control: LoopThread | None = None  # every vehicle's seek phase
+        self._control_alive_s = 0.0  # clock time the control loop last ran
 
     def log(self, text: str) -> None:
         self.messages.append(text)
