@@ -294,6 +294,10 @@ class MockAutopilotConfig(Strict):
     transport: Literal["tcp", "udp"] | None = None
     base_port: int | None = Field(None, ge=1024, le=65000)
     ekf_ready_s: float = Field(5.0, ge=0)
+    # GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT): off, as the autopilots ship; rtl or land when
+    # the bridge's heartbeat is silent for gcs_timeout_s in flight
+    gcs_failsafe: Literal["off", "rtl", "land"] = "off"
+    gcs_timeout_s: PositiveFloat = 5.0
     faults: LinkFaults = LinkFaults()  # fault injection (sim/link_faults.py)
 
 

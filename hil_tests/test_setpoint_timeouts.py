@@ -8,6 +8,7 @@ Flown over real sockets with the bridge's own link, which is then closed as if i
 import numpy as np
 import pytest
 
+from gasswarm.sim.mock_vehicle import MockVehicleParams
 from hil_tests.test_link_against_mock import link_to
 
 
@@ -47,3 +48,19 @@ def test_px4_fails_safe_to_hold_after_offboard_loss(mock_factory):
     assert vehicle.mode == "HOLD" and vehicle.stats.setpoint_timeouts == 1
     wait_until(mock, t_dead + 4.0)
     assert np.linalg.norm(vehicle.dynamics.vel_ned_mps) < 0.05 and vehicle.armed
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_with_the_gcs_failsafe_on_a_dead_bridge_sends_the_vehicle_home(mock_factory, flavour):
+    """FS_GCS_ENABLE / NAV_DLL_ACT set to RTL (off as shipped): the bridge's 1 Hz heartbeat is
+    what the autopilot watches; 5 s after it stops the vehicle returns to launch and lands."""
+    mock = mock_factory(flavour, params=MockVehicleParams(ekf_ready_s=1.0, gcs_failsafe="rtl", gcs_timeout_s=5.0))
+    vehicle = mock.vehicles[0]
+    t_dead = fly_then_kill_the_bridge(mock)
+    assert not vehicle.stats.failsafes  # 3 s of flight with the bridge alive: no failsafe
+    wait_until(mock, t_dead + 3.5)
+    assert vehicle.mode != "RTL"
+    wait_until(mock, t_dead + 7.0)
+    assert vehicle.mode in ("RTL", "LAND") and vehicle.stats.failsafes[0].startswith("GCS failsafe (RTL)")
+    wait_until(mock, t_dead + 25.0)
+    assert not vehicle.armed and np.linalg.norm(vehicle.dynamics.pos_ned_m[:2]) < 1.0  # home, landed

@@ -146,7 +146,8 @@ class SwarmRunner:
         keys = {v.sysid: v.signing.key() for v in self.cfg.vehicles if v.signing is not None}
         return MockAutopilotProcess(len(self.cfg.vehicles), ap.flavour, ap.speedup,
                                     [v.start_ne_m for v in self.cfg.vehicles], [v.sysid for v in self.cfg.vehicles],
-                                    self.frame, ap.ekf_ready_s, ap.transport, ap.base_port, ap.faults, keys)
+                                    self.frame, ap.ekf_ready_s, ap.transport, ap.base_port, ap.faults, keys,
+                                    ap.gcs_failsafe, ap.gcs_timeout_s)
 
     def _build_runs(self, connections: list[tuple[str, int]]) -> None:
         cfg = self.cfg

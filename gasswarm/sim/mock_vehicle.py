@@ -52,6 +52,11 @@ class MockVehicleParams:
     offboard_min_rate_hz: float = 2.0  # PX4: the stream must run faster than this
     px4_default_takeoff_alt_m: float = 2.5  # MIS_TAKEOFF_ALT, used when param7 is NaN
     gps_failsafe_s: float = 1.0  # EKF failsafe (FS_EKF_ACTION / PX4 position loss): land after this
+    # GCS failsafe (ArduPilot FS_GCS_ENABLE / FS_GCS_TIMEOUT, PX4 NAV_DLL_ACT / COM_DL_LOSS_T):
+    # off by default on both, as on the real autopilots; once a GCS was heard, its heartbeat
+    # silent for gcs_timeout_s in flight -> "rtl" or "land"
+    gcs_failsafe: str = "off"
+    gcs_timeout_s: float = 5.0
     land_speed_mps: float = 0.7
     rtl_speed_mps: float = 3.0
     position_gain_per_s: float = 1.0
@@ -108,6 +113,7 @@ class MockVehicle:
         self.first_armed_s: float | None = None  # timed faults count from here
         self.silent_until_s = -math.inf  # rebooting: deaf and mute
         self.gps_lost_from_s: float | None = None
+        self.last_gcs_heartbeat_s: float | None = None  # None: no GCS heard since boot
         self.gps_lost_until_s = -math.inf
         # fault injection: a command id -> MAV_RESULT to answer instead, or None to handle it
         self.forced_result: Callable[[int], int | None] = lambda command: None
@@ -140,6 +146,8 @@ class MockVehicle:
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             if msg.target_system in (0, self.sysid):
                 self._setpoint(msg, now_s)
+        elif kind == "HEARTBEAT" and msg.type == M.MAV_TYPE_GCS:
+            self.last_gcs_heartbeat_s = now_s
         elif kind == "TIMESYNC" and msg.tc1 == 0:  # a request: answer with our time, echo theirs
             self.mav.timesync_send(int((now_s - self.boot_s) * 1e9), msg.ts1)
 
@@ -296,7 +304,7 @@ class MockVehicle:
         self.dynamics.vel_ned_mps[:] = 0.0
         self.mode = "STABILIZE" if self.flavour is ARDUPILOT else "HOLD"
         self.setpoint = self.takeoff_alt_m = self.yaw_target_rad = None
-        self.stream_start_s = self.last_setpoint_s = None
+        self.stream_start_s = self.last_setpoint_s = self.last_gcs_heartbeat_s = None
         self.intervals_s = dict(PX4_DEFAULT_INTERVALS_S) if self.flavour is PX4 else {}
         self.next_due_s = {}
         self.silent_until_s = now_s + silent_s
@@ -317,6 +325,19 @@ class MockVehicle:
             self.stats.failsafes.append(f"EKF failsafe at {now_s:.1f} s")
             self.statustext(M.MAV_SEVERITY_CRITICAL, "EKF failsafe: position lost, landing")
 
+    def _gcs_failsafe(self, now_s: float) -> None:
+        """The GCS (the bridge) went silent in flight: RTL or land, if the failsafe is on. Not
+        undone when the GCS comes back, as on ArduPilot: the pilot (or the bridge) must take it."""
+        p = self.params
+        last = self.last_gcs_heartbeat_s
+        if (p.gcs_failsafe == "off" or last is None or now_s - last <= p.gcs_timeout_s or not self.armed
+                or self.dynamics.on_ground or self.mode in ("LAND", "RTL")):
+            return
+        self.mode, self.setpoint, self.takeoff_alt_m = ("RTL" if p.gcs_failsafe == "rtl" else "LAND"), None, None
+        self.last_gcs_heartbeat_s = None  # one failsafe per silence
+        self.stats.failsafes.append(f"GCS failsafe ({self.mode}) at {now_s:.1f} s")
+        self.statustext(M.MAV_SEVERITY_CRITICAL, f"GCS Failsafe: {self.mode}")
+
     # ------------------------------------------------------------------ time
     def step(self, now_s: float) -> None:
         """Advance the vehicle to `now_s` in sub-steps of at most 20 ms sim time."""
@@ -327,6 +348,7 @@ class MockVehicle:
         if now_s < self.silent_until_s:
             return
         self._gps_failsafe(now_s)
+        self._gcs_failsafe(now_s)
         self._emit_due(now_s)
 
     def _physics(self, dt: float, now_s: float) -> None:

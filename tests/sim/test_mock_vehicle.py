@@ -250,3 +250,36 @@ def test_forced_results_answer_in_place_of_the_vehicle(h):
     h.v.forced_result = lambda cmd: M.MAV_RESULT_DENIED if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM else None
     assert h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_DENIED and not h.v.armed
     assert h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 1e5) == M.MAV_RESULT_ACCEPTED
+
+
+def _gcs_heartbeat(h: Harness):
+    return lambda: h.send(h.gcs.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE))
+
+
+@pytest.mark.parametrize("action,mode", [("rtl", "RTL"), ("land", "LAND")])
+def test_gcs_failsafe_when_the_gcs_heartbeat_stops_in_flight(h, action, mode):
+    h.v.params.gcs_failsafe = action
+    h.airborne_guided()
+    beat = _gcs_heartbeat(h)
+    beat()
+    h.run(4.9, every=lambda: h.velocity(1.0, 0.0))  # setpoints go on; the heartbeat is what counts
+    assert h.v.mode == h.v.flavour.velocity_mode and not h.v.stats.failsafes
+    h.run(0.3, every=lambda: h.velocity(1.0, 0.0))
+    assert h.v.mode == mode and len(h.v.stats.failsafes) == 1
+    assert h.v.stats.failsafes[0].startswith(f"GCS failsafe ({mode}) at ")
+    assert any(m.text.startswith(f"GCS Failsafe: {mode}") for m in h.of("STATUSTEXT"))
+    beat()  # the GCS comes back: the failsafe is not undone
+    h.run(1.0, every=lambda: h.velocity(1.0, 0.0))
+    assert h.v.mode in (mode, "LAND") and len(h.v.stats.failsafes) == 1
+
+
+def test_no_gcs_failsafe_while_heartbeats_come_when_off_or_before_any_gcs(h):
+    h.v.params.gcs_failsafe = "rtl"
+    h.airborne_guided()  # no GCS heartbeat yet: ArduPilot's failsafe waits for a first one
+    h.run(10.0, every=lambda: h.velocity(0.5, 0.0))
+    beat, ticks = _gcs_heartbeat(h), iter(range(10**6))
+    h.run(20.0, every=lambda: (h.velocity(0.5, 0.0), next(ticks) % 50 == 0 and beat()))  # 1 Hz
+    assert h.v.mode == h.v.flavour.velocity_mode and not h.v.stats.failsafes
+    h.v.params.gcs_failsafe = "off"  # as shipped: silence changes nothing
+    h.run(10.0, every=lambda: h.velocity(0.5, 0.0))
+    assert h.v.mode == h.v.flavour.velocity_mode and not h.v.stats.failsafes
