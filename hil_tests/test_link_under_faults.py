@@ -1,15 +1,19 @@
 """The adapter against a faulty mock link: latency is measured, refusals are retried, a TCP
 autopilot that closes its socket is reconnected."""
 
+import socket
+import threading
 import time
 
 import numpy as np
 import pytest
 
 from gasswarm.bridge.mavlink_dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import LinkSettings
+from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
 from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.clock import ScaledClock
 from gasswarm.sim.link_faults import LinkFaults
+from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 from hil_tests.test_link_against_mock import link_to
 
 M = mavlink
@@ -74,3 +78,57 @@ def test_extrapolated_state_dead_reckons_by_age_and_latency():
     np.testing.assert_allclose(now.pos_ned_m, [1.6, 2.0, -5.3])
     assert now.alt_rel_m == pytest.approx(5.3) and now.time_s == 10.0
     np.testing.assert_allclose(s.extrapolated(20.0).pos_ned_m, [3.0, 2.0, -6.0])  # capped at 1 s
+
+
+def test_tcp_link_keeps_reconnecting_while_the_autopilot_is_down():
+    """SITL restarting takes seconds: longer than one round of connection attempts. The link
+    goes on trying (RECONNECT_PAUSE_S between rounds) and the other links are never blocked."""
+    ap = M.MAVLink(None, srcSystem=1, srcComponent=1)
+    heartbeat = ap.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 4, 3).pack(ap)
+
+    def serve(listener, stop):
+        conn, _ = listener.accept()
+        with conn:
+            while not stop.is_set():
+                try:
+                    conn.sendall(heartbeat)
+                except OSError:
+                    return
+                time.sleep(0.1)
+
+    def listen(port=0):
+        s = socket.socket()
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        s.bind(("127.0.0.1", port))
+        s.listen(1)
+        return s
+
+    listener = listen()
+    port = listener.getsockname()[1]
+    stop = threading.Event()
+    server = threading.Thread(target=serve, args=(listener, stop), daemon=True)
+    server.start()
+    messages = []
+    # one round of tries takes 0.3 s here: the autopilot stays down for 2 s, several rounds
+    link = MavlinkVehicle("v", f"tcp:127.0.0.1:{port}", 1, DEFAULT_ORIGIN, ScaledClock(1.0),
+                          LinkSettings(connect_tries=3, connect_retry_wall_s=0.1), log=messages.append)
+    try:
+        link.connect()
+        stop.set()  # the autopilot goes down: connection and listener closed
+        server.join(2)
+        listener.close()
+        time.sleep(2.0)
+        assert any("reconnect failed" in m for m in messages), messages
+        assert link.seconds_since_heartbeat > 1.5
+        listener, stop = listen(port), threading.Event()  # and comes back on its port
+        server = threading.Thread(target=serve, args=(listener, stop), daemon=True)
+        server.start()
+        deadline = time.monotonic() + 5
+        while link.seconds_since_heartbeat > 0.5 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert link.seconds_since_heartbeat <= 0.5, messages
+        assert any(m.startswith("v: reconnected to") for m in messages)
+    finally:
+        link.close()
+        stop.set()
+        listener.close()

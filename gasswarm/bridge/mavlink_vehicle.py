@@ -62,6 +62,10 @@ class LinkSettings:
     gcs_sysid: int = 255
     signing_key: bytes | None = None  # 32 bytes: sign everything, accept only signed telemetry
     timesync_period_s: float = 1.0  # TIMESYNC round trips measure the link's latency
+    # TCP: connection attempts per round and the wall seconds between them (pymavlink's); after a
+    # failed round the link waits RECONNECT_PAUSE_S and tries again until it is closed
+    connect_tries: int = 10
+    connect_retry_wall_s: float = 0.5
 
 
 @dataclass
@@ -139,8 +143,8 @@ class MavlinkVehicle(VehicleLink):
             # no pymavlink autoreconnect: it reconnects inside recv/write, blocking the I/O loop of
             # every link; a TCP autopilot (SITL) that restarts is reconnected by _reconnect
             self._conn = mavutil.mavlink_connection(self.connection, source_system=s.gcs_sysid,
-                                                    source_component=GCS_COMPONENT, retries=10,
-                                                    reconnect_delay=0.5, autoreconnect=False)
+                                                    source_component=GCS_COMPONENT, retries=s.connect_tries,
+                                                    reconnect_delay=s.connect_retry_wall_s, autoreconnect=False)
         except (OSError, ValueError) as e:
             raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None
         self._conn.mav.robust_parsing = True
