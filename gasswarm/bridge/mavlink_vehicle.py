@@ -452,8 +452,8 @@ class MavlinkVehicle(VehicleLink):
             self._cmd_time_s = self.clock.now()
             self._cmd_wall_s = input_wall_s
         if send_now and self._streaming:
-            # sent from the caller's thread: waking the writer would cost a GIL hand-over (up to
-            # the 5 ms switch interval per busy thread). The periodic stream is the backstop:
+            # sent from the caller's thread: handing it to the I/O loop would cost a GIL
+            # hand-over (up to the 5 ms switch interval). The periodic stream is the backstop:
             # quiet while fresh commands arrive on time, it keeps setpoints flowing if they stop
             now = self.clock.now()
             try:

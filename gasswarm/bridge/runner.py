@@ -49,7 +49,6 @@ from gasswarm.sim.mock_process import MockAutopilotProcess
 # outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
 HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
 HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is 5 s too)
-GIL_SWITCH_INTERVAL_S = 0.002
 POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
 STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
@@ -183,11 +182,6 @@ class SwarmRunner:
         self.flight_log = FlightLog(log_path, self.cfg.output.log_format)
         mock = self.mock_process = self._mock()
         threads: list[threading.Thread] = []
-        # the control loop waiting for the GIL behind the busy I/O loop (or the reverse) waits up
-        # to the switch interval (5 ms by default) each time: shorter keeps sensor-to-setpoint
-        # latency low (2 ms: 0.5 ms cost more in switching than it saved; bench/swarm_load.py)
-        switch_interval = sys.getswitchinterval()
-        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         try:
             self._build_runs(self._connections(mock))
             self.t0 = self.clock.now()
@@ -210,7 +204,6 @@ class SwarmRunner:
                 if loop is not None:
                     loop.close()
             self.flight_log.close()
-            sys.setswitchinterval(switch_interval)
             if mock is not None:
                 mock.stop()
                 self.mock_stats = mock.stats
