@@ -36,7 +36,7 @@ M = mavlink
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
 READ_WAIT_S = 0.05  # a serial reader thread's longest wait, so it notices close()
 UDP_BATCH = 64  # datagrams read per wake-up at most: one busy link must not starve the others
-RECONNECT_PAUSE_S = 1.0  # wall seconds between reconnect rounds (each is pymavlink's 10 tries)
+RECONNECT_PAUSE_S = 1.0  # wall seconds between reconnect rounds (each: connect_tries attempts)
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 TRIGGERED_BACKSTOP = 1.2  # periods after a triggered setpoint before the stream sends again
 
