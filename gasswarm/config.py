@@ -294,10 +294,11 @@ class MockAutopilotConfig(Strict):
     transport: Literal["tcp", "udp"] | None = None
     base_port: int | None = Field(None, ge=1024, le=65000)
     ekf_ready_s: float = Field(5.0, ge=0)
-    # GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT): off, as the autopilots ship; rtl or land when
-    # the bridge's heartbeat is silent for gcs_timeout_s in flight
-    gcs_failsafe: Literal["off", "rtl", "land"] = "off"
-    gcs_timeout_s: PositiveFloat = 5.0
+    # GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT): rtl or land when the bridge's heartbeat is
+    # silent for gcs_timeout_s in flight. default: as shipped, off on ArduPilot, rtl after 10 s
+    # on PX4 (multicopter airframes set NAV_DLL_ACT 2); gcs_timeout_s unset: 5 s / 10 s
+    gcs_failsafe: Literal["default", "off", "rtl", "land"] = "default"
+    gcs_timeout_s: PositiveFloat | None = None
     faults: LinkFaults = LinkFaults()  # fault injection (sim/link_faults.py)
 
 

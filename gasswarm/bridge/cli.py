@@ -78,7 +78,7 @@ def _mock_autopilot(args) -> int:
     sysids = [int(x) for x in args.sysids.split(",")] if args.sysids else None
     try:
         faults = _faults_from_args(args)
-        if not args.gcs_timeout_s > 0:
+        if args.gcs_timeout_s is not None and not args.gcs_timeout_s > 0:
             raise ValueError(f"--gcs-timeout-s must be > 0 (sim seconds), got {args.gcs_timeout_s:g}")
         params = MockVehicleParams(ekf_ready_s=args.ekf_ready_s, gcs_failsafe=args.gcs_failsafe,
                                    gcs_timeout_s=args.gcs_timeout_s)
@@ -325,11 +325,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default: tcp for ardupilot (5760 + 10 i), udp for px4 (to 14540 + i)")
     m.add_argument("--base-port", type=int, default=None)
     m.add_argument("--ekf-ready-s", type=float, default=5.0, help="arming refused until then (sim s)")
-    m.add_argument("--gcs-failsafe", choices=("off", "rtl", "land"), default="off",
-                   help="GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT): off as shipped, or what to do when the "
-                        "GCS heartbeat stops in flight")
-    m.add_argument("--gcs-timeout-s", type=float, default=5.0,
-                   help="GCS heartbeat silence that trips the failsafe (sim s; FS_GCS_TIMEOUT)")
+    m.add_argument("--gcs-failsafe", choices=("default", "off", "rtl", "land"), default="default",
+                   help="GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT) when the GCS heartbeat stops in flight; "
+                        "default: as shipped, off on ArduPilot, rtl on PX4")
+    m.add_argument("--gcs-timeout-s", type=float, default=None,
+                   help="GCS heartbeat silence that trips it (sim s; default FS_GCS_TIMEOUT 5 / COM_DL_LOSS_T 10)")
     m.add_argument("--origin", type=lambda t: _pair(t, 3, "--origin"), default=None, help="LAT,LON,ALT_AMSL")
     m.add_argument("--spawn", type=lambda t: _pair(t, 2, "--spawn"), action="append", default=[],
                    help="NORTH,EAST spawn point in metres from the origin, once per vehicle")

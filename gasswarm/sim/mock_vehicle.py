@@ -53,10 +53,11 @@ class MockVehicleParams:
     px4_default_takeoff_alt_m: float = 2.5  # MIS_TAKEOFF_ALT, used when param7 is NaN
     gps_failsafe_s: float = 1.0  # EKF failsafe (FS_EKF_ACTION / PX4 position loss): land after this
     # GCS failsafe (ArduPilot FS_GCS_ENABLE / FS_GCS_TIMEOUT, PX4 NAV_DLL_ACT / COM_DL_LOSS_T):
-    # off by default on both, as on the real autopilots; once a GCS was heard, its heartbeat
-    # silent for gcs_timeout_s in flight -> "rtl" or "land"
-    gcs_failsafe: str = "off"
-    gcs_timeout_s: float = 5.0
+    # once a GCS was heard, its heartbeat silent for gcs_timeout_s in flight -> "rtl" or "land".
+    # "default": as shipped, off on ArduPilot (FS_GCS_ENABLE 0), rtl on PX4 (its multicopter
+    # airframes, SITL's 4001_gz_x500 too, set NAV_DLL_ACT 2); None: 5 s / 10 s likewise
+    gcs_failsafe: str = "default"
+    gcs_timeout_s: float | None = None
     land_speed_mps: float = 0.7
     rtl_speed_mps: float = 3.0
     position_gain_per_s: float = 1.0
@@ -325,15 +326,22 @@ class MockVehicle:
             self.stats.failsafes.append(f"EKF failsafe at {now_s:.1f} s")
             self.statustext(M.MAV_SEVERITY_CRITICAL, "EKF failsafe: position lost, landing")
 
+    @property
+    def gcs_failsafe(self) -> tuple[str, float]:
+        """(action, timeout_s) of the GCS failsafe, the flavour's defaults filled in."""
+        p, ardupilot = self.params, self.flavour is ARDUPILOT
+        action = ("off" if ardupilot else "rtl") if p.gcs_failsafe == "default" else p.gcs_failsafe
+        return action, p.gcs_timeout_s if p.gcs_timeout_s is not None else (5.0 if ardupilot else 10.0)
+
     def _gcs_failsafe(self, now_s: float) -> None:
         """The GCS (the bridge) went silent in flight: RTL or land, if the failsafe is on. Not
-        undone when the GCS comes back, as on ArduPilot: the pilot (or the bridge) must take it."""
-        p = self.params
+        undone when the GCS comes back: the pilot (or the bridge) must take it back."""
+        action, timeout_s = self.gcs_failsafe
         last = self.last_gcs_heartbeat_s
-        if (p.gcs_failsafe == "off" or last is None or now_s - last <= p.gcs_timeout_s or not self.armed
+        if (action == "off" or last is None or now_s - last <= timeout_s or not self.armed
                 or self.dynamics.on_ground or self.mode in ("LAND", "RTL")):
             return
-        self.mode, self.setpoint, self.takeoff_alt_m = ("RTL" if p.gcs_failsafe == "rtl" else "LAND"), None, None
+        self.mode, self.setpoint, self.takeoff_alt_m = ("RTL" if action == "rtl" else "LAND"), None, None
         self.last_gcs_heartbeat_s = None  # one failsafe per silence
         self.stats.failsafes.append(f"GCS failsafe ({self.mode}) at {now_s:.1f} s")
         self.statustext(M.MAV_SEVERITY_CRITICAL, f"GCS Failsafe: {self.mode}")

@@ -258,7 +258,7 @@ def _gcs_heartbeat(h: Harness):
 
 @pytest.mark.parametrize("action,mode", [("rtl", "RTL"), ("land", "LAND")])
 def test_gcs_failsafe_when_the_gcs_heartbeat_stops_in_flight(h, action, mode):
-    h.v.params.gcs_failsafe = action
+    h.v.params.gcs_failsafe, h.v.params.gcs_timeout_s = action, 5.0
     h.airborne_guided()
     beat = _gcs_heartbeat(h)
     beat()
@@ -283,3 +283,17 @@ def test_no_gcs_failsafe_while_heartbeats_come_when_off_or_before_any_gcs(h):
     h.v.params.gcs_failsafe = "off"  # as shipped: silence changes nothing
     h.run(10.0, every=lambda: h.velocity(0.5, 0.0))
     assert h.v.mode == h.v.flavour.velocity_mode and not h.v.stats.failsafes
+
+
+def test_gcs_failsafe_defaults_are_the_shipped_ones(h):
+    """ArduPilot ships FS_GCS_ENABLE 0; PX4's multicopter airframes set NAV_DLL_ACT 2 (Return)
+    with COM_DL_LOSS_T 10 s."""
+    h.airborne_guided()
+    _gcs_heartbeat(h)()
+    h.run(9.8, every=lambda: h.velocity(0.5, 0.0))
+    assert not h.v.stats.failsafes
+    h.run(0.4, every=lambda: h.velocity(0.5, 0.0))
+    if h.v.flavour is ARDUPILOT:
+        assert h.v.gcs_failsafe == ("off", 5.0) and not h.v.stats.failsafes
+    else:
+        assert h.v.gcs_failsafe == ("rtl", 10.0) and h.v.mode == "RTL"
