@@ -24,9 +24,6 @@ MAV_CMD_NAMES = {k: v.name for k, v in mavlink.enums["MAV_CMD"].items()}
 VELOCITY_TYPE_MASK = 0x0DC7
 
 
-SIGNING_EPOCH_UNIX_S = 1420070400  # MAVLink 2 signing timestamps count 10 us from 2015-01-01
-
-
 def signing_key(key_hex: str | None = None, passphrase: str | None = None) -> bytes:
     """The 32-byte secret: given as 64 hex digits, or the SHA-256 of a passphrase (as MAVProxy's
     `signing setup PASSPHRASE` derives it)."""
@@ -43,15 +40,13 @@ def signing_key(key_hex: str | None = None, passphrase: str | None = None) -> by
 
 
 def enable_signing(mav, key: bytes, on_unsigned=None, link_id: int = 0) -> None:
-    """Sign what `mav` sends and reject unsigned or wrongly signed input (pymavlink's checks);
+    """pymavlink's `mavfile.setup_signing` for a bare MAVLink object (the mock's parsers and
+    encoders have no mavfile): sign what `mav` sends, reject unsigned or wrongly signed input;
     `on_unsigned(mav, msg_id)` is told of each rejected unsigned message and must return False."""
-    import time
+    from types import SimpleNamespace
 
-    mav.signing.secret_key = key
-    mav.signing.sign_outgoing = True
-    mav.signing.link_id = link_id
-    mav.signing.allow_unsigned_callback = on_unsigned
-    mav.signing.timestamp = int((max(time.time(), SIGNING_EPOCH_UNIX_S) - SIGNING_EPOCH_UNIX_S) * 100_000)
+    mavutil.mavfile.setup_signing(SimpleNamespace(mav=mav), key, sign_outgoing=True,
+                                  allow_unsigned_callback=on_unsigned, link_id=link_id)
 
 
 def result_name(result: int) -> str:
