@@ -152,7 +152,7 @@ class MavlinkVehicle(VehicleLink):
             self._conn.setup_signing(s.signing_key, sign_outgoing=True, allow_unsigned_callback=self._unsigned)
         if self._io is None:
             self._io, self._own_io = LoopThread(self.name, log=self.log), True
-        if not isinstance(self._conn, (mavutil.mavtcp, mavutil.mavudp)):  # serial: a reader thread
+        if not self._on_socket:  # serial: a reader thread
             t = threading.Thread(target=self._read_loop, name=f"{self.name}-reader", daemon=True)
             t.start()
             self._threads.append(t)
@@ -197,10 +197,14 @@ class MavlinkVehicle(VehicleLink):
 
     def _watch_socket(self) -> None:
         port = getattr(self._conn, "port", None)
-        if isinstance(self._conn, (mavutil.mavtcp, mavutil.mavudp)) and port is not None \
-                and not self._closed.is_set():
+        if self._on_socket and port is not None and not self._closed.is_set():
             self._reader_fd = port.fileno()
             self._io.add_reader(self._reader_fd, self._on_readable)
+
+    @property
+    def _on_socket(self) -> bool:
+        """TCP or UDP: read by the I/O loop (anything else has a reader thread)."""
+        return isinstance(self._conn, (mavutil.mavtcp, mavutil.mavudp))
 
     def _unwatch_socket(self) -> None:
         if self._reader_fd is not None:
@@ -470,7 +474,6 @@ class MavlinkVehicle(VehicleLink):
         Sent again (bounded by ack_attempts) when no ACK comes or the autopilot answers
         TEMPORARILY_REJECTED ("try again later"); every command we send is idempotent."""
         s = self.settings
-        p = [float(x) for x in params] + [0.0] * (7 - len(params))
         name = command_name(command)
         timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
         rejected = False
@@ -479,7 +482,7 @@ class MavlinkVehicle(VehicleLink):
                 self.counters.command_retries += 1
             with self._ack_cond:
                 gen = self._acks.get(command, (0, 0))[0]
-            self._send("command_long_send", self.sysid, self.compid, command, min(attempt, 255), *p)
+            self._send_command(command, params, confirmation=attempt)
             result = self._wait_ack(command, gen, timeout_s)
             if result is None:
                 continue
@@ -494,6 +497,11 @@ class MavlinkVehicle(VehicleLink):
             raise CommandRefused(self.name, name, "MAV_RESULT_TEMPORARILY_REJECTED", self._recent_statustext())
         raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "
                           f"of {timeout_s:g} s")
+
+    def _send_command(self, command: int, params, confirmation: int = 0) -> None:
+        """One COMMAND_LONG, its params padded to 7; not waiting for the ACK."""
+        p = [float(x) for x in params] + [0.0] * (7 - len(params))
+        self._send("command_long_send", self.sysid, self.compid, command, min(confirmation, 255), *p)
 
     def _wait_ack(self, command: int, gen: int, timeout_s: float) -> int | None:
         deadline = self.clock.now() + timeout_s
@@ -537,8 +545,7 @@ class MavlinkVehicle(VehicleLink):
                 self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
             else:
                 try:
-                    self._send("command_long_send", self.sysid, self.compid, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                               msg_id, interval_us, 0, 0, 0, 0, 0)
+                    self._send_command(M.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, interval_us))
                 except OSError as e:
                     self.log(f"{self.name}: link write error: {e}")
 

@@ -483,12 +483,12 @@ class SwarmRunner:
                          f"{flavour.velocity_mode}")
                 await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
                 return False
-            r.outcome = "autopilot_failsafe" if state.mode in (flavour.land_mode, "RTL") else "mode_changed"
+            r.outcome = "mode_changed"  # LAND and RTL were handed over above, as autopilot_failsafe
             self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")
             return False
         return True
 
-    def _record(self, name, now, state, frame, vel, cmd, limits=()) -> dict:
+    def _record(self, name, now, state, frame, vel, cmd, limits) -> dict:
         return {"t_s": round(now - self.t0, 3), "vehicle": name, "boot_s": state.boot_time_s,
                 "pos_n_m": round(float(state.pos_ned_m[0]), 3), "pos_e_m": round(float(state.pos_ned_m[1]), 3),
                 "pos_d_m": round(float(state.pos_ned_m[2]), 3), "alt_rel_m": round(state.alt_rel_m, 3),
