@@ -116,6 +116,7 @@ class SwarmRunner:
         self.interrupted = False
         self.messages: list[str] = []
         self._log_fn = log or (lambda m: print(m, file=sys.stderr, flush=True))
+        self._log_lock = threading.Lock()
         self.runs: list[VehicleRun] = []
         self.flight_log: FlightLog | None = None
         self.t0 = 0.0
@@ -127,9 +128,12 @@ class SwarmRunner:
         self._control_alive_s = 0.0  # clock time the control loop last ran
 
     def log(self, text: str) -> None:
-        self.messages.append(text)
-        if not self.live:
-            self._log_fn(text)
+        # every vehicle's thread and both loops log: one line at a time (print() writes the text
+        # and its newline separately, so two at once came out on one line)
+        with self._log_lock:
+            self.messages.append(text)
+            if not self.live:
+                self._log_fn(text)
 
     # ------------------------------------------------------------------ setup
     def _connections(self, mock: MockAutopilotProcess | None) -> list[tuple[str, int]]:
