@@ -1,12 +1,12 @@
-# The demo scenario flown against 3 ArduCopter SITL instances that you start yourself.
-# Ports and ids per shared/PROTOCOLS.md: instance -I i serves MAVLink on TCP 5760 + 10 i;
-# --auto-sysid gives instance i sysid i + 1 (without it every instance says sysid 1: then set
-# sysid: 1 for all three, the runner tells vehicles apart by link). Start each at its spot:
-#   sim_vehicle.py -v ArduCopter -I 0 --auto-sysid -l -35.3633151,149.1656151,584,0
-#   sim_vehicle.py -v ArduCopter -I 1 --auto-sysid -l -35.3632610,149.1656701,584,0
-#   sim_vehicle.py -v ArduCopter -I 2 --auto-sysid -l -35.3632069,149.1655601,584,0
-# (35/40/30 m east of the origin: the same starts as configs/demo.yaml). The plume is sampled at
-# each vehicle's reported position. Arming waits for the EKF (about 40 s after boot).
+# The demo scenario on 3 ArduCopter SITL instances that the runner starts itself, each at its
+# start_ne_m (the geodetic point of it from `origin`): `gasswarm fly configs/sitl_ardupilot.yaml`.
+# The SITL binary: autopilot.binary, else $ARDUPILOT_SITL, else `arducopter` on PATH; its
+# parameter defaults: autopilot.defaults, else $ARDUPILOT_SITL_DEFAULTS, else copter.parm beside
+# the binary. Instance i serves MAVLink on TCP 5760 + 10 i with SYSID_THISMAV = the vehicle's
+# sysid (shared/PROTOCOLS.md). `gasswarm sitl up configs/sitl_ardupilot.yaml` starts the
+# instances alone (for a GCS, or a bridge of your own). Arming waits for the EKF (about 35 s of
+# sim time after boot). To fly SITL instances you start yourself, use autopilot kind: external
+# with a `connection` per vehicle.
 name: sitl_ardupilot
 seed: 7
 origin: {lat_deg: -35.363261, lon_deg: 149.165230, alt_amsl_m: 584.0}
@@ -38,13 +38,14 @@ controller:
     no_progress_s: 30.0
 
 autopilot:
-  kind: external
-  speedup: 1.0           # = SITL's SIM_SPEEDUP
+  kind: sitl
+  flavour: ardupilot
+  speedup: 1.0
 
 vehicles:
-  - {name: alpha, sysid: 1, connection: "tcp:127.0.0.1:5760"}
-  - {name: bravo, sysid: 2, connection: "tcp:127.0.0.1:5770"}
-  - {name: charlie, sysid: 3, connection: "tcp:127.0.0.1:5780"}
+  - {name: alpha, sysid: 1, start_ne_m: [-6.0, 35.0]}
+  - {name: bravo, sysid: 2, start_ne_m: [0.0, 40.0]}
+  - {name: charlie, sysid: 3, start_ne_m: [6.0, 30.0]}
 
 flight:
   altitude_m: 5.0

@@ -1,9 +1,9 @@
-# The demo scenario flown against 3 PX4 SITL instances that you start yourself.
-# PX4 multi-instance SITL: instance i has MAV_SYS_ID = i + 1 and sends its offboard API link to
-# UDP 14540 + i (shared/PROTOCOLS.md). Place the instances at the demo's starts (gz world is ENU:
-# x east, y north), e.g. with PX4_GZ_MODEL_POSE="35,-6" / "40,0" / "30,6" and
-#   PX4_SYS_AUTOSTART=4001 PX4_SIM_MODEL=gz_x500 ./build/px4_sitl_default/bin/px4 -i 0   (1, 2)
-# The origin below is PX4's default home. The plume is sampled at each vehicle's reported position.
+# The demo scenario on 3 PX4 SITL instances with SIH (physics inside PX4, no Gazebo) that the
+# runner starts itself, each at its start_ne_m: `gasswarm fly configs/sitl_px4.yaml`.
+# The binary: autopilot.binary, else $PX4_SITL, else `px4` on PATH; its ROMFS: autopilot.etc,
+# else $PX4_SITL_ETC, else the etc/ folder beside the binary's bin/. Instance i is MAVLink system
+# i + 1 and sends its offboard link to UDP 14540 + i, so each vehicle's sysid picks its
+# instance. `gasswarm sitl up configs/sitl_px4.yaml` starts the instances alone.
 name: sitl_px4
 seed: 7
 origin: {lat_deg: 47.397742, lon_deg: 8.545594, alt_amsl_m: 488.0}
@@ -35,13 +35,14 @@ controller:
     no_progress_s: 30.0
 
 autopilot:
-  kind: external
+  kind: sitl
+  flavour: px4
   speedup: 1.0
 
 vehicles:
-  - {name: alpha, sysid: 1, connection: "udpin:127.0.0.1:14540"}
-  - {name: bravo, sysid: 2, connection: "udpin:127.0.0.1:14541"}
-  - {name: charlie, sysid: 3, connection: "udpin:127.0.0.1:14542"}
+  - {name: alpha, sysid: 1, start_ne_m: [-6.0, 35.0]}
+  - {name: bravo, sysid: 2, start_ne_m: [0.0, 40.0]}
+  - {name: charlie, sysid: 3, start_ne_m: [6.0, 30.0]}
 
 flight:
   altitude_m: 5.0

@@ -24,7 +24,8 @@ from gasswarm.bridge.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
-from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry
+from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_TURN_SPEED_FRAC, RESPONSE_DEAD_S,
+                                             RESPONSE_TAU_S, GeometryError, VectorSumController, check_geometry)
 from gasswarm.sim.link_faults import LinkFaults
 from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
@@ -232,11 +233,20 @@ class VectorSumConfig(Strict):
     speed_gain_mps: PositiveFloat = 1.5
     max_speed_mps: float = Field(3.0, gt=0, le=20)
     allow_unbalanced_geometry: bool = False
+    # the heading is taken where the vehicle will be lead_s ahead, for the autopilot's response
+    # lag (a dead time, then a first-order approach: controllers/vector_sum.py); lead_s 0: Eq. 1
+    lead_s: float = Field(DEFAULT_LEAD_S, ge=0, le=5)
+    response_dead_s: float = Field(RESPONSE_DEAD_S, ge=0, le=5)
+    response_tau_s: float = Field(RESPONSE_TAU_S, gt=0, le=5)
+    # turning round, slow to this fraction of the speed (the cosine to M); 1: constant speed
+    turn_speed_frac: float = Field(DEFAULT_TURN_SPEED_FRAC, gt=0, le=1)
     stopping: StoppingConfig = StoppingConfig()
 
     def build(self, geometry: SensorGeometry) -> VectorSumController:
         return VectorSumController(geometry, self.speed_gain_mps, self.max_speed_mps, self.stopping.build(),
-                                   self.allow_unbalanced_geometry)
+                                   self.allow_unbalanced_geometry, lead_s=self.lead_s,
+                                   response_dead_s=self.response_dead_s, response_tau_s=self.response_tau_s,
+                                   turn_speed_frac=self.turn_speed_frac)
 
 
 class CalibrationConfig(Strict):
@@ -307,6 +317,50 @@ class ExternalAutopilotConfig(Strict):
 
     kind: Literal["external"]
     speedup: float = Field(1.0, gt=0, le=100)
+
+
+class SitlAutopilotConfig(Strict):
+    """Real autopilots in software, started by the runner: one ArduCopter SITL or PX4 SIH instance
+    per vehicle at its start_ne_m, stopped at the end, console logs in the run directory."""
+
+    kind: Literal["sitl"]
+    flavour: Literal["ardupilot", "px4"]
+    # the executable; unset: $ARDUPILOT_SITL / $PX4_SITL, then arducopter / px4 on PATH
+    binary: str | None = None
+    # ArduPilot: the parameter defaults file (its Tools/autotest/default_params/copter.parm);
+    # unset: $ARDUPILOT_SITL_DEFAULTS, then a copter.parm beside the binary, if any
+    defaults: str | None = None
+    # PX4: the ROMFS folder (etc/ of a px4_sitl build); unset: $PX4_SITL_ETC, then ../etc of the binary
+    etc: str | None = None
+    model: str | None = None  # ArduPilot --model (default "+"), PX4_SIM_MODEL (default sihsim_quadx)
+    speedup: float = Field(1.0, gt=0, le=20)  # ArduPilot --speedup, PX4_SIM_SPEED_FACTOR
+    instance_base: int = Field(0, ge=0, le=50)  # ArduPilot: first -I (ports 5760 + 10 i)
+    ready_timeout_s: PositiveFloat = 60.0  # wall seconds for each instance to start serving
+
+    def build(self, names, sysids, homes, log_dir):
+        """The SitlSwarm for these vehicles; ConfigError when a binary or file is missing."""
+        import os
+
+        from gasswarm.sim.sitl_process import SitlError, SitlSwarm, find_binary, plan_instances
+
+        try:
+            binary = find_binary(self.flavour, self.binary)
+            defaults = etc = None
+            if self.flavour == "ardupilot":
+                given = self.defaults or os.environ.get("ARDUPILOT_SITL_DEFAULTS")
+                defaults = Path(given) if given else binary.parent / "copter.parm"
+                if not defaults.is_file():
+                    if given:
+                        raise SitlError(f"autopilot.defaults: {given!r} is not a file")
+                    defaults = None
+            else:
+                given = self.etc or os.environ.get("PX4_SITL_ETC")
+                etc = Path(given) if given else None
+            instances = plan_instances(self.flavour, names, sysids, homes, self.instance_base)
+            return SitlSwarm(self.flavour, binary, instances, self.speedup, log_dir, defaults, etc,
+                             self.ready_timeout_s, self.model)
+        except SitlError as e:
+            raise ConfigError(str(e)) from None
 
 
 class SigningConfig(Strict):
@@ -417,7 +471,8 @@ class ScenarioConfig(Strict):
         SimulatedSensorsConfig()
     controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig, PolicyConfig], Field(discriminator="kind")] = \
         VectorSumConfig()
-    autopilot: Annotated[Union[MockAutopilotConfig, ExternalAutopilotConfig], Field(discriminator="kind")]
+    autopilot: Annotated[Union[MockAutopilotConfig, SitlAutopilotConfig, ExternalAutopilotConfig],
+                         Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)
     flight: FlightConfig = FlightConfig()
     safety: SafetyConfig = SafetyConfig()
@@ -433,15 +488,20 @@ class ScenarioConfig(Strict):
             if self.autopilot.kind == "external" and not v.connection:
                 raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is required with an external "
                                  "autopilot, e.g. tcp:127.0.0.1:5760 or udpin:127.0.0.1:14540")
-            if self.autopilot.kind == "mock":
+            if self.autopilot.kind in ("mock", "sitl"):
+                what = "the mock autopilot" if self.autopilot.kind == "mock" else "SITL"
                 if v.connection:
-                    raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is set by the mock autopilot; remove it")
+                    raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is set by {what}; remove it")
                 if v.start_ne_m is None:
                     raise ValueError(f"vehicles[{i}] ({v.name}): 'start_ne_m' (spawn point) is required "
-                                     "with the mock autopilot")
+                                     f"with {what}")
                 if self.safety.geofence is not None and not self.safety.geofence.build().inside(v.start_ne_m):
                     raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is outside "
                                      "safety.geofence")
+        if self.autopilot.kind == "sitl":
+            sysids = [v.sysid for v in self.vehicles]
+            if len(set(sysids)) != len(sysids):
+                raise ValueError(f"vehicles: sysids must be unique with SITL, got {sysids}")
         if self.safety.alt_max_m is not None and self.flight.altitude_m > self.safety.alt_max_m:
             raise ValueError(f"flight.altitude_m ({self.flight.altitude_m:g}) is above safety.alt_max_m "
                              f"({self.safety.alt_max_m:g})")
@@ -449,7 +509,7 @@ class ScenarioConfig(Strict):
 
 
 # the discriminator tags pydantic puts in the location of a tagged union
-UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "external", "vector_sum",
+UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "sitl", "external", "vector_sum",
               "source_estimator", "policy", "simulated", "can", "circle", "polygon"}
 
 

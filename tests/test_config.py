@@ -21,11 +21,17 @@ def test_shipped_configs_load(name):
 
 
 def test_sitl_configs_use_the_sitl_port_numbering():
-    ap = load_scenario(CONFIGS / "sitl_ardupilot.yaml")
-    assert [v.connection for v in ap.vehicles] == ["tcp:127.0.0.1:5760", "tcp:127.0.0.1:5770", "tcp:127.0.0.1:5780"]
-    px4 = load_scenario(CONFIGS / "sitl_px4.yaml")
-    assert [v.connection for v in px4.vehicles] == [f"udpin:127.0.0.1:{14540 + i}" for i in range(3)]
-    assert [v.sysid for v in px4.vehicles] == [1, 2, 3]
+    from gasswarm.sim.sitl_process import plan_instances
+
+    for name, flavour, conns in (("sitl_ardupilot.yaml", "ardupilot", [f"tcp:127.0.0.1:{5760 + 10 * i}" for i in range(3)]),
+                                 ("sitl_px4.yaml", "px4", [f"udpin:127.0.0.1:{14540 + i}" for i in range(3)])):
+        cfg = load_scenario(CONFIGS / name)
+        assert cfg.autopilot.kind == "sitl" and cfg.autopilot.flavour == flavour
+        plan = plan_instances(flavour, [v.name for v in cfg.vehicles], [v.sysid for v in cfg.vehicles],
+                              [(0.0, 0.0, 0.0)] * len(cfg.vehicles))
+        assert [i.connection for i in plan] == conns
+        # the demo's starts, so SITL and mock fly the same scenario
+        assert [v.start_ne_m for v in cfg.vehicles] == [v.start_ne_m for v in load_scenario(CONFIGS / "demo.yaml").vehicles]
 
 
 def errors_for(mutate, tmp_path) -> str:

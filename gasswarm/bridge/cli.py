@@ -13,6 +13,7 @@ from can import CanError
 from gasswarm.bridge.vehicle_link import LinkError
 from gasswarm.config import ConfigError, load_scenario
 from gasswarm.sim.mock_process import MockProcessError
+from gasswarm.sim.sitl_process import SitlError
 
 DEMO_CONFIG = "configs/demo.yaml"
 
@@ -67,6 +68,35 @@ def _print_summary(summary: dict) -> None:
               f"in {v['time_s']:.1f} s" + (f"  ERROR: {v['error']}" if v["error"] else ""))
     print(f"log:  {summary['flight_log']} ({summary['log_lines']} lines)")
     print(f"plot: {summary['plot']}")
+
+
+def _sitl_up(args) -> int:
+    """Start the config's SITL instances alone and keep them up until Ctrl-C (for a GCS, or a
+    bridge started separately); print where each serves."""
+    import time
+
+    cfg = load_scenario(args.config)
+    if cfg.autopilot.kind != "sitl":
+        raise ConfigError(f"{args.config}: autopilot.kind is {cfg.autopilot.kind!r}; `gasswarm sitl up` needs "
+                          "kind: sitl")
+    frame = cfg.origin.build()
+    log_dir = Path(args.logs) if args.logs else Path(cfg.output.dir) / f"{cfg.name}-sitl-{time.strftime('%Y%m%d-%H%M%S')}"
+    swarm = cfg.autopilot.build([v.name for v in cfg.vehicles], [v.sysid for v in cfg.vehicles],
+                                [frame.to_geodetic(*v.start_ne_m) for v in cfg.vehicles], log_dir)
+    signal.signal(signal.SIGTERM, _interrupt)
+    with swarm:
+        ports = swarm.start()
+        for v, p in zip(cfg.vehicles, ports):
+            print(f"{v.name}: sysid {p['sysid']} on {p['connection']}", flush=True)
+        print(f"{cfg.autopilot.flavour} SITL x{len(ports)} up at speed-up {cfg.autopilot.speedup:g}; logs in "
+              f"{log_dir}; Ctrl-C stops them", flush=True)
+        try:
+            while all(swarm.alive(k) for k in range(len(ports))):
+                time.sleep(0.5)
+            print("gasswarm: a SITL instance exited; stopping the others", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            return 0
 
 
 def _mock_autopilot(args) -> int:
@@ -317,6 +347,12 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("--drop-for", type=float, default=5.0, help="vehicle seconds")
     cs.add_argument("--duration", type=float, default=None, help="wall seconds, default until Ctrl-C")
 
+    st = sub.add_parser("sitl", help="real autopilots in software (ArduCopter SITL, PX4 SIH) for a config")
+    st_sub = st.add_subparsers(dest="sitl_command", required=True)
+    up = st_sub.add_parser("up", help="start the config's SITL instances alone, until Ctrl-C")
+    up.add_argument("config", type=Path)
+    up.add_argument("--logs", help="directory for the instances' console logs")
+
     m = sub.add_parser("mock-autopilot", help="serve simulated vehicles over MAVLink on loopback")
     m.add_argument("--vehicles", type=int, default=1)
     m.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
@@ -349,6 +385,8 @@ def main(argv: list[str] | None = None) -> int:
             return _fly(_find_demo_config(), args)
         if args.command == "mock-autopilot":
             return _mock_autopilot(args)
+        if args.command == "sitl":
+            return _sitl_up(args)
         if args.command == "experiment" and args.experiment == "sensors":
             return _experiment_sensors(args)
         if args.command == "experiment":
@@ -368,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"gasswarm: {e}", file=sys.stderr)
         return 2
-    except (LinkError, MockProcessError, CanError) as e:
+    except (LinkError, MockProcessError, SitlError, CanError) as e:
         print(f"gasswarm: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -19,9 +19,13 @@ mavutil.print = functools.partial(print, file=sys.stderr)
 MAV_RESULT_NAMES = {k: v.name for k, v in mavlink.enums["MAV_RESULT"].items()}
 MAV_CMD_NAMES = {k: v.name for k, v in mavlink.enums["MAV_CMD"].items()}
 
-# SET_POSITION_TARGET_LOCAL_NED type_mask: use vx, vy, vz; ignore position, acceleration, yaw,
-# yaw rate (0x0DC7, checked against ArduCopter SITL, see shared/PROTOCOLS.md).
-VELOCITY_TYPE_MASK = 0x0DC7
+# SET_POSITION_TARGET_LOCAL_NED type_mask: use vx, vy, vz and yaw rate; ignore position,
+# acceleration and yaw (0x05C7). The bridge sends yaw rate 0: hold the heading. Ignoring yaw
+# rate too (0x0DC7, checked against ArduCopter SITL, shared/PROTOCOLS.md) leaves the heading to
+# the autopilot: ArduCopter then turns the nose along the track (WP_YAW_BEHAVIOR), turning the
+# body-fixed sensor ring with it at every change of course, while PX4 holds it.
+VELOCITY_TYPE_MASK = 0x05C7
+VELOCITY_ONLY_TYPE_MASK = 0x0DC7
 
 
 def signing_key(key_hex: str | None = None, passphrase: str | None = None) -> bytes:
@@ -57,5 +61,5 @@ def command_name(command: int) -> str:
     return MAV_CMD_NAMES.get(command, f"MAV_CMD({command})")
 
 
-__all__ = ["mavutil", "mavlink", "VELOCITY_TYPE_MASK", "result_name", "command_name", "signing_key",
+__all__ = ["mavutil", "mavlink", "VELOCITY_TYPE_MASK", "VELOCITY_ONLY_TYPE_MASK", "result_name", "command_name", "signing_key",
            "enable_signing"]

@@ -39,6 +39,7 @@ UDP_BATCH = 64  # datagrams read per wake-up at most: one busy link must not sta
 RECONNECT_PAUSE_S = 1.0  # wall seconds between reconnect rounds (each: connect_tries attempts)
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 TRIGGERED_BACKSTOP = 1.2  # periods after a triggered setpoint before the stream sends again
+HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
 
 
 @dataclass
@@ -79,6 +80,8 @@ class LinkCounters:
     reboots: int = 0  # the autopilot's boot time went backwards
     command_retries: int = 0
     bad_position: int = 0  # GLOBAL_POSITION_INT without a fix or off the globe, dropped
+    bad_attitude: int = 0  # ATTITUDE with a yaw that is not a finite number, dropped
+    stream_gaps: int = 0  # setpoint stream silent longer than the autopilot's setpoint timeout
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
     # wall seconds from a decision's sensor read (command_velocity's input_wall_s) to its setpoint
     # leaving the socket; commands without inputs (the zero of a hold or a stop) are not counted
@@ -87,7 +90,7 @@ class LinkCounters:
     def public(self) -> dict:
         return {k: getattr(self, k) for k in ("messages", "foreign", "setpoints_sent", "stale_commands",
                                                "unsigned_rejected", "bad_signature", "reboots", "command_retries",
-                                               "bad_position")}
+                                               "bad_position", "bad_attitude", "stream_gaps")}
 
 
 class MavlinkVehicle(VehicleLink):
@@ -121,7 +124,11 @@ class MavlinkVehicle(VehicleLink):
         self._vel_ned = np.zeros(3)
         self._alt_rel_m = 0.0
         self._home_amsl_m = 0.0
-        self._yaw_rad = 0.0
+        self._home_samples: deque = deque(maxlen=HOME_MEDIAN_OF)
+        self._yaw_rad = math.nan  # unknown until the first ATTITUDE
+        self._yaw_rate_radps = 0.0
+        self._yaw_time_s = -math.inf
+        self._last_setpoint_s: float | None = None  # clock time of the stream's last setpoint
         self._boot_s = 0.0
         self._pos_time_s = -math.inf
         self._pos_boot_ms = 0
@@ -333,17 +340,26 @@ class MavlinkVehicle(VehicleLink):
             self._pos_boot_ms = msg.time_boot_ms
             alt_amsl = msg.alt / 1000.0
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, alt_amsl)
+            # height above home from alt less a median of (alt - relative_alt): PX4 SIH's
+            # relative_alt jumps by up to 1.5 m in one report in seven while alt stays smooth
+            self._home_samples.append(alt_amsl - msg.relative_alt / 1000.0)
+            home = float(np.median(self._home_samples))
             with self._lock:
                 self._pos_ned = pos
                 self._vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
-                self._alt_rel_m = msg.relative_alt / 1000.0
-                self._home_amsl_m = alt_amsl - self._alt_rel_m
+                self._alt_rel_m = alt_amsl - home
+                self._home_amsl_m = home
                 self._boot_time(msg.time_boot_ms / 1000.0)
                 self._pos_time_s = now
             self._position_seen.set()
         elif kind == "ATTITUDE":
+            if not (math.isfinite(msg.yaw) and math.isfinite(msg.yawspeed)):
+                self.counters.bad_attitude += 1  # a NaN heading would turn every sensor direction
+                return
             with self._lock:
                 self._yaw_rad = float(msg.yaw)
+                self._yaw_rate_radps = float(msg.yawspeed)
+                self._yaw_time_s = now
         elif kind == "SYSTEM_TIME":
             with self._lock:
                 self._boot_time(msg.time_boot_ms / 1000.0)
@@ -377,7 +393,8 @@ class MavlinkVehicle(VehicleLink):
             return VehicleState(time_s=self._pos_time_s, pos_ned_m=self._pos_ned.copy(),
                                 vel_ned_mps=self._vel_ned.copy(), alt_rel_m=self._alt_rel_m,
                                 yaw_rad=self._yaw_rad, armed=self._armed, mode=self._mode,
-                                boot_time_s=self._boot_s)
+                                boot_time_s=self._boot_s, yaw_time_s=self._yaw_time_s,
+                                yaw_rate_radps=self._yaw_rate_radps)
 
     @property
     def mode(self) -> str:
@@ -438,10 +455,17 @@ class MavlinkVehicle(VehicleLink):
         else:
             self._stale = False
         boot_ms = int(self._boot_s * 1000) & 0xFFFFFFFF
+        # yaw rate 0: hold the heading (the sensor ring keeps its bearing on both autopilots)
         self._send("set_position_target_local_ned_send", boot_ms, self.sysid, self.compid,
                    M.MAV_FRAME_LOCAL_NED, VELOCITY_TYPE_MASK, 0, 0, 0,
                    float(vel[0]), float(vel[1]), float(vel[2]), 0, 0, 0, 0, 0)
         self.counters.setpoints_sent += 1
+        timeout_s = self.flavour.setpoint_timeout_s if self.flavour else 1.0
+        if self._last_setpoint_s is not None and now - self._last_setpoint_s > timeout_s:
+            # long enough for the autopilot to give up on us (PX4: HOLD): the runner may take it back
+            self.counters.stream_gaps += 1
+            self.log(f"{self.name}: the setpoint stream was silent for {now - self._last_setpoint_s:.1f} s")
+        self._last_setpoint_s = now
         self.last_setpoint_wall_s = time.perf_counter()  # for latency measurements
         if cmd_wall is not None:
             self.counters.command_to_setpoint_s.append(self.last_setpoint_wall_s - cmd_wall)
@@ -605,6 +629,7 @@ class MavlinkVehicle(VehicleLink):
     def stop_setpoints(self) -> None:
         """Stop streaming (the autopilot's own mode, or its pilot, has the vehicle now)."""
         self._streaming = False
+        self._last_setpoint_s = None
 
     def return_to_launch(self) -> None:
         # the zero-velocity stream runs until the autopilot has taken the command: stopping it

@@ -52,6 +52,10 @@ HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is
 POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
 STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
+# s: a PX4 HOLD this soon after an outage the bridge recorded (link lost, setpoint stream
+# silent) is its offboard-loss failsafe, and OFFBOARD is entered again; any other HOLD (a pilot,
+# a GCS, PX4's own geofence) is a hand-over
+OUTAGE_RESUME_WINDOW_S = 10.0
 
 
 class ControlStalled(RuntimeError):
@@ -81,6 +85,9 @@ class VehicleRun:
     link_losses: int = 0
     link_lost_s: float = 0.0
     streams_requested_s: float = -math.inf
+    outage_end_s: float | None = None  # when the last outage the bridge recorded ended
+    stream_gaps_seen: int = 0
+    no_heading: bool = False  # holding for want of a fresh ATTITUDE
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
     breaching: set = field(default_factory=set)
     interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
@@ -122,6 +129,7 @@ class SwarmRunner:
         self.t0 = 0.0
         self.mock_stats: dict | None = None
         self.mock_process: MockAutopilotProcess | None = None  # while a run has one
+        self.sitl = None  # the SitlSwarm, with autopilot.kind sitl
         self._positions_cache: tuple | None = None
         self.io: LoopThread | None = None  # every link's I/O, while a run has links
         self.control: LoopThread | None = None  # every vehicle's seek phase
@@ -136,11 +144,23 @@ class SwarmRunner:
                 self._log_fn(text)
 
     # ------------------------------------------------------------------ setup
-    def _connections(self, mock: MockAutopilotProcess | None) -> list[tuple[str, int]]:
-        if mock is None:
+    def _connections(self, autopilots) -> list[tuple[str, int]]:
+        if autopilots is None:
             return [(v.connection, v.sysid) for v in self.cfg.vehicles]
-        ports = mock.start()
+        ports = autopilots.start()
         return [(p["connection"], p["sysid"]) for p in ports]
+
+    def _autopilots(self):
+        """What the runner starts for the vehicles to fly on: the mock, SITL instances, or nothing
+        (external autopilots). Anything it returns has start() -> connections, and stop()."""
+        if self.cfg.autopilot.kind == "sitl":
+            vehicles = self.cfg.vehicles
+            homes = [self.frame.to_geodetic(*v.start_ne_m) for v in vehicles]
+            self.sitl = self.cfg.autopilot.build([v.name for v in vehicles], [v.sysid for v in vehicles], homes,
+                                                 self.run_dir / "sitl")
+            return self.sitl
+        self.mock_process = self._mock()
+        return self.mock_process
 
     def _mock(self) -> MockAutopilotProcess | None:
         ap = self.cfg.autopilot
@@ -167,7 +187,7 @@ class SwarmRunner:
             link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log,
                                   io_loop=self.io)
             self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
-                                        cfg.controller.build(geometry), envelope=SafetyEnvelope(limits)))
+                                        cfg.controller.build(geometry), envelope=SafetyEnvelope(limits, sysid)))
 
     def _sensor_array(self, vcfg, geometry, seed) -> SensorArray:
         sens = self.cfg.sensors
@@ -184,10 +204,11 @@ class SwarmRunner:
         (self.run_dir / "config.json").write_text(self.cfg.model_dump_json(indent=2))
         log_path = self.run_dir / f"flight_log.{self.cfg.output.log_format}"
         self.flight_log = FlightLog(log_path, self.cfg.output.log_format)
-        mock = self.mock_process = self._mock()
         threads: list[threading.Thread] = []
+        autopilots = None
         try:
-            self._build_runs(self._connections(mock))
+            autopilots = self._autopilots()
+            self._build_runs(self._connections(autopilots))
             self.t0 = self.clock.now()
             for r in self.runs:
                 t = threading.Thread(target=self._fly, args=(r,), name=f"fly-{r.name}", daemon=True)
@@ -208,9 +229,9 @@ class SwarmRunner:
                 if loop is not None:
                     loop.close()
             self.flight_log.close()
-            if mock is not None:
-                mock.stop()
-                self.mock_stats = mock.stats
+            if autopilots is not None:
+                autopilots.stop()
+                self.mock_stats = getattr(autopilots, "stats", None)
         return self._finish(log_path)
 
     def _watch(self, threads: list[threading.Thread]) -> None:
@@ -318,7 +339,9 @@ class SwarmRunner:
 
     async def _seek(self, r: VehicleRun) -> None:
         """The seek phase of one vehicle, on the control loop: sense, decide, pass the safety
-        envelope, send; until the controller is done, the time is up, or the link is lost."""
+        envelope, send; until the controller is done, the time is up, or the link is lost.
+        No wait is longer than one control period, so an abort, the flight time and the link
+        are checked at least at the control rate whatever the sensors do."""
         f = self.cfg.flight
         period = 1.0 / f.control_rate_hz
         wall = self.clock.wall
@@ -327,6 +350,9 @@ class SwarmRunner:
         start = self.clock.now()
         next_tick = start
         prev = None
+        last_sent_s: float | None = None  # when the envelope last passed a command
+        first = r.link.state()
+        r.envelope.reset(None if first is None else first.vel_ned_mps)
         while True:
             now = self.clock.now()
             if self.abort.is_set():
@@ -337,9 +363,10 @@ class SwarmRunner:
                 self.log(f"{r.name}: no result within max_flight_time_s = {f.max_flight_time_s:g} s")
                 return
             state = r.link.state()
-            if not await self._supervise(r, state, now):
+            if not await self._supervise(r, state, now) or not self._heading_known(r, state, now):
                 if r.outcome:
                     return
+                last_sent_s = None
                 next_tick = self.clock.now() + period
                 await asyncio.sleep(wall(period))
                 continue
@@ -351,10 +378,14 @@ class SwarmRunner:
             cmd = r.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
-            vel, limits = self._envelope(r, wanted, here, now, period)
+            # the acceleration limit over the time that really passed (sensor-triggered ticks
+            # come faster than the control period)
+            dt_s = period if last_sent_s is None else max(now - last_sent_s, 0.0)
+            vel, limits = self._envelope(r, wanted, here, now, dt_s)
             if r.abandoned:  # a hung controller came back after its vehicle was sent away
                 return
             r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s)
+            last_sent_s = now
             if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
                 r.holding = cmd.hold
                 if not cmd.done:
@@ -370,16 +401,34 @@ class SwarmRunner:
                 r.outcome = cmd.outcome
                 self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
                 return
-            next_tick += period
-            if frame_ready is not None:  # act on each complete sensor frame, at least at the control rate
+            if frame_ready is not None:
+                # the next complete sensor frame, or one control period from this decision,
+                # whichever comes first (a fixed schedule advanced per frame ran ahead of the
+                # clock at 50 Hz frames and then slept through a silent board and an abort)
                 try:
-                    await asyncio.wait_for(frame_ready.wait(), wall(max(next_tick - self.clock.now(), 0.0)))
+                    await asyncio.wait_for(frame_ready.wait(), wall(max(now + period - self.clock.now(), 0.0)))
                 except asyncio.TimeoutError:
                     pass
                 frame_ready.clear()
-                next_tick = max(next_tick, self.clock.now())
             else:
+                next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _heading_known(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
+        """The sensor directions need the heading: without a fresh ATTITUDE (none yet, or none
+        for telemetry_timeout_s) the vehicle holds. Yaw 0 taken on trust flew a vehicle facing
+        south away from the source."""
+        age = state.yaw_age_s(now)
+        ok = age <= self.cfg.flight.telemetry_timeout_s
+        if not ok:
+            r.link.command_velocity(np.zeros(3))
+            if not r.no_heading:
+                self.log(f"{r.name}: NO HEADING ({'no ATTITUDE yet' if math.isinf(age) else f'ATTITUDE {age:.1f} s old'})"
+                         ": holding")
+        elif r.no_heading:
+            self.log(f"{r.name}: heading back: resuming")
+        r.no_heading = not ok
+        return ok
 
     def _frame_event(self, r: VehicleRun) -> asyncio.Event | None:
         """An event the array's reader sets on each complete frame; None for arrays sampled on
@@ -390,12 +439,13 @@ class SwarmRunner:
         r.array.add_frame_listener(lambda: loop.call_soon_threadsafe(event.set))
         return event
 
-    def _neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray]:
-        """Every other vehicle's shared position now (local NED), in whatever phase it is, and
-        whether to give way to it (it is not seeking: landing, taking off, handed over)."""
-        names, positions, settled = self._swarm_positions(now)
+    def _neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every other vehicle's shared position now (local NED), in whatever phase it is,
+        whether to give way to it (it is not seeking: landing, taking off, handed over), and its
+        sysid."""
+        names, positions, settled, ids = self._swarm_positions(now)
         others = [k for k, name in enumerate(names) if name != r.name]
-        return positions[others], settled[others]
+        return positions[others], settled[others], ids[others]
 
     def _swarm_positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
         """Each vehicle's last report dead-reckoned by its age and link latency. One whose link
@@ -406,7 +456,7 @@ class SwarmRunner:
         cached = self._positions_cache
         if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
             return cached[1:]
-        names, out, settled = [], [], []
+        names, out, settled, ids = [], [], [], []
         for other in self.runs:
             link = other.link
             if not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S:
@@ -417,13 +467,15 @@ class SwarmRunner:
                 names.append(other.name)
                 out.append(s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
                 settled.append(other.phase != "seeking")
+                ids.append(link.sysid)
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
-        self._positions_cache = (now, names, positions, settled)
-        return names, positions, settled
+        ids = np.array(ids, dtype=int)
+        self._positions_cache = (now, names, positions, settled, ids)
+        return names, positions, settled, ids
 
     def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
-        neighbours, give_way = self._neighbours(r, now)
-        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way)
+        neighbours, give_way, ids = self._neighbours(r, now)
+        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids)
         for layer in result.acted:
             r.interventions[layer] = r.interventions.get(layer, 0) + 1
         breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, neighbours)
@@ -455,7 +507,6 @@ class SwarmRunner:
             if r.link_lost_since_s is None:
                 r.link_lost_since_s = now
                 r.link_losses += 1
-                r.envelope.reset()
                 what = ("NO POSITION (heartbeat still coming)" if heartbeat_ok else
                         f"LINK LOST (no heartbeat for {link.seconds_since_heartbeat:.1f} s)")
                 self.log(f"{r.name}: {what}, no position for {link.seconds_since_position:.1f} s: holding; "
@@ -478,14 +529,22 @@ class SwarmRunner:
             lost_for = now - r.link_lost_since_s
             r.link_lost_s += lost_for
             r.link_lost_since_s = None
+            r.outage_end_s = now
+            r.envelope.reset(state.vel_ned_mps)  # the acceleration limit from what it does now
             self.log(f"{r.name}: link back after {lost_for:.1f} s: {'armed' if state.armed else 'DISARMED'}, "
                      f"mode {state.mode}")
+        if link.counters.stream_gaps != r.stream_gaps_seen:  # our setpoints stopped for a while
+            r.stream_gaps_seen = link.counters.stream_gaps
+            r.outage_end_s = now
         flavour = link.flavour
         if state.mode != flavour.velocity_mode:
-            if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe:
-                self.log(f"{r.name}: autopilot fell back to {state.mode} (setpoint loss): re-entering "
+            after_outage = r.outage_end_s is not None and now - r.outage_end_s <= OUTAGE_RESUME_WINDOW_S
+            if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe and after_outage:
+                self.log(f"{r.name}: autopilot fell back to {state.mode} after the setpoint outage: re-entering "
                          f"{flavour.velocity_mode}")
+                r.outage_end_s = None
                 await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
+                r.envelope.reset(np.zeros(3))
                 return False
             r.outcome = "mode_changed"  # LAND and RTL were handed over above, as autopilot_failsafe
             self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")

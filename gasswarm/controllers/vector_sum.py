@@ -60,12 +60,84 @@ def check_geometry(geometry: SensorGeometry, allow_unbalanced: bool = False) -> 
             "allow_unbalanced_geometry: true")
 
 
+# How the vehicle answers a velocity setpoint, as the bridge sees it (command out, telemetry
+# back): a dead time, then a first-order approach. Fitted to ArduCopter 4.7 SITL through the
+# bridge (dead 0.3 s, tau 0.5 s, 2.5 m/s^2); PX4 SIH is a little quicker.
+RESPONSE_DEAD_S = 0.3
+RESPONSE_TAU_S = 0.5
+DEFAULT_LEAD_S = 0.8  # s: where the vehicle will be this far ahead is where the heading is taken
+FIELD_WINDOW_S = 1.5
+FIELD_MIN_SPREAD_M = 0.2  # positions closer together than this give no field model (hovering)
+PREDICTION_MAX_GAIN = 2.0  # the predicted change of M is at most this many times |M|
+DEFAULT_TURN_SPEED_FRAC = 0.3  # turning round, the vehicle slows to this fraction of its speed
+TURN_MIN_SPEED_FRAC = 0.3  # below this fraction of its speed the vehicle is taken as not moving
+
+
+class LocalField:
+    """M near the vehicle as a linear function of position, M(p) = M0 + H (p - p0), fitted by
+    least squares to the last `window_s` of (position, M) pairs (NED, metres). Along the track
+    H is what the sensors saw change as the vehicle moved; across it the fit has no data and
+    gives the least-norm answer, which only matters for predictions across the track."""
+
+    def __init__(self, window_s: float = FIELD_WINDOW_S, min_spread_m: float = FIELD_MIN_SPREAD_M) -> None:
+        self.window_s, self.min_spread_m = window_s, min_spread_m
+        self._t: list[float] = []
+        self._p: list[np.ndarray] = []
+        self._m: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self._t, self._p, self._m = [], [], []
+
+    def add(self, t_s: float, pos_ne_m: np.ndarray, m: np.ndarray) -> None:
+        if self._t and t_s < self._t[-1]:  # time went backwards (a new flight): start over
+            self.reset()
+        self._t.append(t_s)
+        self._p.append(np.asarray(pos_ne_m, dtype=float))
+        self._m.append(np.asarray(m, dtype=float))
+        while self._t[0] < t_s - self.window_s:
+            del self._t[0], self._p[0], self._m[0]
+
+    def gradient_of_m(self) -> np.ndarray | None:
+        """H (2 x 2): dM/dp; None until the fitted positions span min_spread_m."""
+        if len(self._t) < 4:
+            return None
+        p = np.array(self._p)
+        centred = p - p.mean(axis=0)
+        if np.sqrt((centred ** 2).sum(axis=1).max()) < self.min_spread_m / 2:
+            return None
+        design = np.c_[centred, np.ones(len(p))]
+        sol, *_ = np.linalg.lstsq(design, np.array(self._m), rcond=1e-6)
+        return sol[:2].T
+
+
+def predicted_displacement(vel_ne_mps: np.ndarray, cmd_ne_mps: np.ndarray, horizon_s: float,
+                           dead_s: float = RESPONSE_DEAD_S, tau_s: float = RESPONSE_TAU_S) -> np.ndarray:
+    """How far the vehicle moves in `horizon_s` (m, NE): at its velocity for the dead time, then
+    converging on the command it has been sent with time constant tau_s."""
+    v, c = np.asarray(vel_ne_mps, dtype=float), np.asarray(cmd_ne_mps, dtype=float)
+    rest = max(horizon_s - dead_s, 0.0)
+    return v * min(dead_s, horizon_s) + c * rest + (v - c) * tau_s * (1.0 - np.exp(-rest / tau_s))
+
+
 class VectorSumController(Controller):
-    """Fly along M / |M| at `speed_gain_mps` (capped at `max_speed_mps`), until the stopping rule fires."""
+    """Fly along M / |M| at `speed_gain_mps` (capped at `max_speed_mps`), until the stopping rule fires.
+
+    `lead_s` > 0 takes M where the vehicle will be `lead_s` from now instead of where it is: a
+    Smith predictor for the autopilot's response lag. Across a plume M is steep and flips at
+    the axis; a vehicle that answers its setpoints late (every real autopilot: ArduCopter SITL
+    0.3 s dead time, then tau 0.5 s) overshoots the axis on Eq. 1 alone and weaves across it
+    (path efficiency 0.53-0.70 on SITL). The prediction: the vehicle's displacement over lead_s
+    from its velocity and the last command (predicted_displacement), times the local field's
+    dM/dp (LocalField, fitted to the last frames). And the speed falls with the cosine between
+    the vehicle's velocity and M (`turn_speed_frac` at the least, 1 = constant speed): turning
+    round it slows first. lead_s = 0 with turn_speed_frac = 1 is Eq. 1 as the paper has it.
+    """
 
     def __init__(self, geometry: SensorGeometry, speed_gain_mps: float = 1.0, max_speed_mps: float = 3.0,
                  stopping: StoppingRule | None = None, allow_unbalanced: bool = False,
-                 min_gradient: float = 1e-9) -> None:
+                 min_gradient: float = 1e-9, lead_s: float = DEFAULT_LEAD_S,
+                 response_dead_s: float = RESPONSE_DEAD_S, response_tau_s: float = RESPONSE_TAU_S,
+                 turn_speed_frac: float = DEFAULT_TURN_SPEED_FRAC) -> None:
         check_geometry(geometry, allow_unbalanced)
         if speed_gain_mps <= 0 or max_speed_mps <= 0:
             raise ValueError(f"speeds must be > 0, got gain {speed_gain_mps}, max {max_speed_mps}")
@@ -73,11 +145,49 @@ class VectorSumController(Controller):
         self.speed_mps = min(speed_gain_mps, max_speed_mps)
         self.stopping = stopping or StoppingRule()
         self.min_gradient = min_gradient
+        if not (lead_s >= 0 and response_dead_s >= 0 and response_tau_s > 0):
+            raise ValueError(f"lead_s and response_dead_s must be >= 0 s and response_tau_s > 0 s, got "
+                             f"{lead_s}, {response_dead_s}, {response_tau_s}")
+        if not 0 < turn_speed_frac <= 1:
+            raise ValueError(f"turn_speed_frac must be in (0, 1], got {turn_speed_frac}")
+        self.lead_s, self.response_dead_s, self.response_tau_s = lead_s, response_dead_s, response_tau_s
+        self.turn_speed_frac = turn_speed_frac
+        self.field = LocalField()
         self._done: Command | None = None
+        self._last_cmd = np.zeros(2)  # NE m/s: what the vehicle is converging on
 
     def reset(self) -> None:
         self.stopping.reset()
+        self.field.reset()
         self._done = None
+        self._last_cmd = np.zeros(2)
+
+    def _ahead(self, frame: SensorFrame, state: VehicleState, m: np.ndarray) -> np.ndarray:
+        """M at the vehicle's position lead_s from now (M itself while no field model is fitted)."""
+        if self.lead_s == 0:
+            return m
+        self.field.add(frame.time_s, state.pos_ne_m, m)
+        dm_dp = self.field.gradient_of_m()
+        if dm_dp is None:
+            return m
+        move = predicted_displacement(state.vel_ned_mps[:2], self._last_cmd, self.lead_s, self.response_dead_s,
+                                      self.response_tau_s)
+        change = dm_dp @ move
+        # a prediction may turn M round, not make a heading out of nothing: past the source, where
+        # M is noise, the field's rise behind would otherwise fly the vehicle on at full speed
+        limit = PREDICTION_MAX_GAIN * float(np.linalg.norm(m))
+        size = float(np.linalg.norm(change))
+        return m + (change * (limit / size) if size > limit else change)
+
+    def _speed(self, heading: np.ndarray, vel_ne_mps: np.ndarray) -> float:
+        """speed_mps, times the cosine between where the vehicle goes and where it should
+        (at least turn_speed_frac): a vehicle that must turn round slows down first instead of
+        overshooting at full speed. Hovering or slow, it starts at full speed."""
+        v = np.asarray(vel_ne_mps, dtype=float)
+        sv = float(np.hypot(v[0], v[1]))
+        if self.turn_speed_frac >= 1.0 or sv < TURN_MIN_SPEED_FRAC * self.speed_mps:
+            return self.speed_mps
+        return self.speed_mps * max(float(heading @ v) / sv, self.turn_speed_frac)
 
     def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
         if self._done is not None:  # a finished search stays finished
@@ -90,11 +200,13 @@ class VectorSumController(Controller):
             self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
             return self._done
         basis = self.geometry.rotate_to_ned(state.yaw_rad)[valid]
-        m = vector_sum(frame.values[valid], basis)
+        m = self._ahead(frame, state, vector_sum(frame.values[valid], basis))
         norm = float(np.linalg.norm(m))
         if norm <= self.min_gradient:
+            self._last_cmd = np.zeros(2)
             return Command.stop("no gradient across the sensors: holding")
-        v = self.speed_mps * m / norm
+        v = self._speed(m / norm, state.vel_ned_mps[:2]) * m / norm
+        self._last_cmd = v
         return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason="following M")
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:

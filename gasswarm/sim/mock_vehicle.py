@@ -36,6 +36,7 @@ POS_IGNORED = 0b111
 VEL_IGNORED = 0b111 << 3
 YAW_IGNORED = 1 << 10
 YAW_RATE_IGNORED = 1 << 11
+TRACK_YAW_MIN_MPS = 0.5  # ArduCopter turns the nose along the track above about this speed
 NED_FRAMES = (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_LOCAL_OFFSET_NED)
 BODY_FRAMES = (M.MAV_FRAME_BODY_NED, M.MAV_FRAME_BODY_OFFSET_NED)
 SUPPORTED_FRAMES = {"ardupilot": NED_FRAMES + BODY_FRAMES, "px4": (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED)}
@@ -101,6 +102,10 @@ class MockVehicle:
         self.mode = "STABILIZE" if flavour is ARDUPILOT else "HOLD"
         self.yaw_rad = 0.0
         self.yaw_target_rad: float | None = None
+        # rad/s the setpoints ask for; None with no yaw target: ArduPilot's WP_YAW_BEHAVIOR,
+        # the nose along the track
+        self.yaw_rate_cmd_radps: float | None = 0.0
+        self.yaw_rate_radps = 0.0  # what it turns at (ATTITUDE.yawspeed)
         self.setpoint: Setpoint | None = None
         self.takeoff_alt_m: float | None = None
         self.stream_start_s: float | None = None  # PX4: start of the current unbroken setpoint stream
@@ -289,7 +294,12 @@ class MockVehicle:
             sp.pos_ned_m = self.dynamics.pos_ned_m + rot @ p if offset else p
         if not mask & YAW_IGNORED:
             sp.yaw_rad = float(msg.yaw)
-            self.yaw_target_rad = sp.yaw_rad
+            self.yaw_target_rad, self.yaw_rate_cmd_radps = sp.yaw_rad, None
+        elif not mask & YAW_RATE_IGNORED:
+            self.yaw_target_rad, self.yaw_rate_cmd_radps = None, float(msg.yaw_rate)
+        else:  # heading left to the autopilot: ArduCopter faces along the track, PX4 holds it
+            self.yaw_target_rad = None
+            self.yaw_rate_cmd_radps = None if self.flavour is ARDUPILOT else 0.0
         self.setpoint = sp
         self.guided_timed_out = False
         self.stats.setpoints += 1
@@ -362,10 +372,20 @@ class MockVehicle:
     def _physics(self, dt: float, now_s: float) -> None:
         cmd = self._velocity_command(now_s)
         self.dynamics.step(cmd, dt)
-        if self.yaw_target_rad is not None:
-            err = (self.yaw_target_rad - self.yaw_rad + math.pi) % (2 * math.pi) - math.pi
-            max_step = math.radians(self.params.yaw_rate_max_dps) * dt
+        max_step = math.radians(self.params.yaw_rate_max_dps) * dt
+        yaw_before = self.yaw_rad
+        target = self.yaw_target_rad
+        v = self.dynamics.vel_ned_mps
+        following = self.setpoint is not None and self.mode == self.flavour.velocity_mode
+        if target is None and following and self.yaw_rate_cmd_radps is None and math.hypot(v[0], v[1]) > TRACK_YAW_MIN_MPS:
+            target = math.atan2(v[1], v[0])  # ArduCopter: the nose along the track
+        if target is not None:
+            err = (target - self.yaw_rad + math.pi) % (2 * math.pi) - math.pi
             self.yaw_rad = (self.yaw_rad + max(-max_step, min(max_step, err))) % (2 * math.pi)
+        elif following and self.yaw_rate_cmd_radps:
+            step = max(-max_step, min(max_step, self.yaw_rate_cmd_radps * dt))
+            self.yaw_rad = (self.yaw_rad + step) % (2 * math.pi)
+        self.yaw_rate_radps = ((self.yaw_rad - yaw_before + math.pi) % (2 * math.pi) - math.pi) / dt
         if self.armed and self.mode == "LAND" and self.dynamics.on_ground:
             self.armed = False  # both autopilots disarm on touchdown
             self.statustext(M.MAV_SEVERITY_INFO, "Landed, disarmed")
@@ -450,7 +470,7 @@ class MockVehicle:
             mav.local_position_ned_send(boot_ms, x, y, z, vx, vy, vz)
         elif msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
             yaw = (self.yaw_rad + math.pi) % (2 * math.pi) - math.pi
-            mav.attitude_send(boot_ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
+            mav.attitude_send(boot_ms, 0.0, 0.0, yaw, 0.0, 0.0, self.yaw_rate_radps)
         elif msg_id == M.MAVLINK_MSG_ID_SYS_STATUS:
             sensors = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL | M.MAV_SYS_STATUS_SENSOR_GPS)
             health = sensors if self.ekf_ready(now_s) else sensors & ~M.MAV_SYS_STATUS_SENSOR_GPS
