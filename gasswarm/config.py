@@ -309,6 +309,9 @@ class MockAutopilotConfig(Strict):
     # on PX4 (multicopter airframes set NAV_DLL_ACT 2); gcs_timeout_s unset: 5 s / 10 s
     gcs_failsafe: Literal["default", "off", "rtl", "land"] = "default"
     gcs_timeout_s: PositiveFloat | None = None
+    # how the vehicles answer a velocity setpoint: ideally (quick, no dead time), or "sitl": as
+    # the flavour's SITL does (fitted dead time, lag, acceleration, jerk: sim/vehicle_dynamics.py)
+    response: Literal["ideal", "sitl"] = "ideal"
     faults: LinkFaults = LinkFaults()  # fault injection (sim/link_faults.py)
 
 
@@ -408,6 +411,10 @@ class FlightConfig(Strict):
     # the control loop (every vehicle's decisions) silent this long -> a controller hangs: every
     # vehicle still seeking takes the safe action. Meanwhile the links stream zero velocity.
     control_stall_s: PositiveFloat = 10.0
+    # what a vehicle does once it has found the source: land where it stands (the separation
+    # layer keeps it clear of every other vehicle, landed ones too), hover there until every
+    # vehicle's seek has ended and then land, or return to launch
+    on_source: Literal["land", "hover", "rtl"] = "land"
 
 
 class CircleFenceConfig(Strict):

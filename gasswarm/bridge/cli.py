@@ -66,6 +66,13 @@ def _print_summary(summary: dict) -> None:
         dist = "-" if v["final_distance_m"] is None else f"{v['final_distance_m']:.2f} m"
         print(f"  {v['vehicle']:>8}: {v['outcome']:<13} final distance {dist:>8}, flown {v['path_length_m']:.1f} m "
               f"in {v['time_s']:.1f} s" + (f"  ERROR: {v['error']}" if v["error"] else ""))
+        est = v.get("source_estimate")
+        if est and v["outcome"] == "source_found":
+            n, e = est["position_ne_m"]
+            print(f"{'':>10}source estimate N {n:.1f} m, E {e:.1f} m (reading {est['reading']:.1f})")
+    sep = summary.get("final_separation_m")
+    if sep:
+        print(f"closest two at the end: {sep['vehicles'][0]} and {sep['vehicles'][1]}, {sep['distance_m']:.2f} m apart")
     print(f"log:  {summary['flight_log']} ({summary['log_lines']} lines)")
     print(f"plot: {summary['plot']}")
 
@@ -111,7 +118,7 @@ def _mock_autopilot(args) -> int:
         if args.gcs_timeout_s is not None and not args.gcs_timeout_s > 0:
             raise ValueError(f"--gcs-timeout-s must be > 0 (sim seconds), got {args.gcs_timeout_s:g}")
         params = MockVehicleParams(ekf_ready_s=args.ekf_ready_s, gcs_failsafe=args.gcs_failsafe,
-                                   gcs_timeout_s=args.gcs_timeout_s)
+                                   gcs_timeout_s=args.gcs_timeout_s, response=args.response)
         mock = MockAutopilot(args.vehicles, args.flavour, args.speedup, args.transport, args.base_port, origin,
                              [tuple(s) for s in args.spawn] or None, params,
                              sysids, faults=faults, signing_keys=_signing_keys(args.signing_keys))
@@ -364,6 +371,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--gcs-failsafe", choices=("default", "off", "rtl", "land"), default="default",
                    help="GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT) when the GCS heartbeat stops in flight; "
                         "default: as shipped, off on ArduPilot, rtl on PX4")
+    m.add_argument("--response", choices=("ideal", "sitl"), default="ideal",
+                   help="how vehicles answer a velocity setpoint: ideally, or as the flavour's SITL (fitted)")
     m.add_argument("--gcs-timeout-s", type=float, default=None,
                    help="GCS heartbeat silence that trips it (sim s; default FS_GCS_TIMEOUT 5 / COM_DL_LOSS_T 10)")
     m.add_argument("--origin", type=lambda t: _pair(t, 3, "--origin"), default=None, help="LAT,LON,ALT_AMSL")

@@ -626,6 +626,14 @@ class MavlinkVehicle(VehicleLink):
         self.takeoff(altitude_m)
         self.start_setpoints()
 
+    def announce(self, text: str, severity: int = M.MAV_SEVERITY_NOTICE) -> None:
+        """A STATUSTEXT from the bridge on this vehicle's link: the autopilot routes it on to its
+        other links (a GCS shows it), a router or MAVProxy passes it on too. 50 characters."""
+        try:
+            self._send("statustext_send", severity, text.encode()[:50])
+        except OSError as e:
+            self.log(f"{self.name}: link write error: {e}")
+
     def stop_setpoints(self) -> None:
         """Stop streaming (the autopilot's own mode, or its pilot, has the vehicle now)."""
         self._streaming = False

@@ -56,6 +56,7 @@ CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle 
 # silent) is its offboard-loss failsafe, and OFFBOARD is entered again; any other HOLD (a pilot,
 # a GCS, PX4's own geofence) is a hand-over
 OUTAGE_RESUME_WINDOW_S = 10.0
+HELD_OFF_MARGIN_M = 1.0  # a finished vehicle this far beyond the separation it is kept at holds one off
 
 
 class ControlStalled(RuntimeError):
@@ -88,6 +89,8 @@ class VehicleRun:
     outage_end_s: float | None = None  # when the last outage the bridge recorded ended
     stream_gaps_seen: int = 0
     no_heading: bool = False  # holding for want of a fresh ATTITUDE
+    best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
+    best_ne_m: np.ndarray | None = None
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
     breaching: set = field(default_factory=set)
     interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
@@ -102,6 +105,9 @@ class VehicleRun:
                 "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
                 "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
                 "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
+                "source_estimate": None if self.best_ne_m is None else {
+                    "position_ne_m": [round(float(x), 3) for x in self.best_ne_m],
+                    "reading": round(self.best_level, 4)},
                 "sensor_counters": getattr(self.array, "counters", None),
                 "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
@@ -170,7 +176,7 @@ class SwarmRunner:
         return MockAutopilotProcess(len(self.cfg.vehicles), ap.flavour, ap.speedup,
                                     [v.start_ne_m for v in self.cfg.vehicles], [v.sysid for v in self.cfg.vehicles],
                                     self.frame, ap.ekf_ready_s, ap.transport, ap.base_port, ap.faults, keys,
-                                    ap.gcs_failsafe, ap.gcs_timeout_s)
+                                    ap.gcs_failsafe, ap.gcs_timeout_s, ap.response)
 
     def _build_runs(self, connections: list[tuple[str, int]]) -> None:
         cfg = self.cfg
@@ -278,9 +284,16 @@ class SwarmRunner:
                 r.phase = "lost"
                 self._safe_state(r)
                 return
+            if r.outcome == "source_found":
+                self._report_source(r)
             if r.link.armed:
-                # a finished search lands where it is; an aborted one takes the configured action
-                action = self.cfg.safety.safe_action if r.outcome == "aborted" else "land"
+                # a finished search ends as flight.on_source says; an aborted one takes the
+                # configured safe action; any other end lands where it is
+                action = "land"
+                if r.outcome == "aborted":
+                    action = self.cfg.safety.safe_action
+                elif r.outcome == "source_found":
+                    action = self._on_source(r)
                 r.phase = "returning" if action == "rtl" else "landing"
                 self._send_away(r, action)
                 r.link.wait_disarmed()
@@ -296,6 +309,28 @@ class SwarmRunner:
             r.phase = "failed"
             self.log(f"{r.name}: internal error: {r.error}")
             self._safe_state(r)
+
+    def _report_source(self, r: VehicleRun) -> None:
+        """The vehicle's estimate of the source (where its reading peaked) to the operator: the
+        log, and a STATUSTEXT a GCS shows."""
+        if r.best_ne_m is None:
+            return
+        n, e = (float(x) for x in r.best_ne_m)
+        self.log(f"{r.name}: SOURCE at N {n:.1f} m E {e:.1f} m (reading {r.best_level:.1f})")
+        r.link.announce(f"{r.name} source N{n:.1f} E{e:.1f} m lvl {r.best_level:.0f}")
+
+    def _on_source(self, r: VehicleRun) -> str:
+        """flight.on_source for a vehicle that found the source: 'land' or 'rtl' now; 'hover'
+        holds it in place (streaming zero) until every seek has ended, then lands it."""
+        choice = self.cfg.flight.on_source
+        if choice != "hover":
+            return choice
+        r.phase = "hovering"
+        while not self.abort.is_set() and any(o.phase in ("waiting", "connecting", "take-off", "seeking")
+                                               for o in self.runs):
+            r.link.command_velocity(np.zeros(3))  # hold; the others keep their distance from it
+            self.clock.sleep(0.2)
+        return "land" if not self.abort.is_set() else self.cfg.safety.safe_action
 
     def _safe_state(self, r: VehicleRun) -> None:
         try:
@@ -395,11 +430,19 @@ class SwarmRunner:
             prev = state.pos_ne_m
             r.track.append(state.pos_ne_m)
             r.last_state, r.last_level, r.last_reason = state, frame.mean_valid(), cmd.reason
+            if r.last_level > r.best_level:
+                r.best_level, r.best_ne_m = r.last_level, here.pos_ne_m
             r.seek_time_s = now - start
             self.flight_log.write(self._record(r.name, now, state, frame, vel, cmd, limits))
             if cmd.done:
                 r.outcome = cmd.outcome
-                self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+                blocker = self._held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
+                if blocker:  # it got no closer because a vehicle that is done holds the spot
+                    r.outcome = "held_off"
+                    self.log(f"{r.name}: held off by {blocker}, which holds the spot ahead: stopping "
+                             f"after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+                else:
+                    self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
                 return
             if frame_ready is not None:
                 # the next complete sensor frame, or one control period from this decision,
@@ -413,6 +456,20 @@ class SwarmRunner:
             else:
                 next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
+        """The vehicle done with its seek (landed, landing, hovering) that stands within the
+        separation layer's reach of this one, if any."""
+        limits = r.envelope.limits
+        if not limits.min_separation_m:
+            return None
+        reach = limits.min_separation_m + limits.separation_buffer_m + HELD_OFF_MARGIN_M
+        for other in self.runs:
+            s = other.link.state() if other is not r else None
+            if s is not None and other.phase not in ("waiting", "connecting", "take-off", "seeking") \
+                    and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
+                return other.name
+        return None
 
     def _heading_known(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
         """The sensor directions need the heading: without a fresh ATTITUDE (none yet, or none
@@ -448,24 +505,25 @@ class SwarmRunner:
         return positions[others], settled[others], ids[others]
 
     def _swarm_positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
-        """Each vehicle's last report dead-reckoned by its age and link latency. One whose link
-        is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
-        timeout, so it is placed where that leaves it. A disarmed one is on the ground and left
-        out. Shared by all control loops for POSITIONS_REUSE_S: recomputing it per loop per tick
-        is O(N^2) and, at 50 vehicles, most of the bridge's CPU."""
+        """Each vehicle's last report dead-reckoned by its age and link latency, in the air or on
+        the ground (landed, disarmed, fallen: an obstacle to land beside, not on). One whose
+        link is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
+        timeout, so it is placed where that leaves it. Shared by all control loops for
+        POSITIONS_REUSE_S: recomputing it per loop per tick is O(N^2) and, at 50 vehicles, most
+        of the bridge's CPU."""
         cached = self._positions_cache
         if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
             return cached[1:]
         names, out, settled, ids = [], [], [], []
         for other in self.runs:
             link = other.link
-            if not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S:
-                continue  # its heartbeat says disarmed: on the ground (landed, or fell)
             s = link.state()
             if s is not None:
-                drift_s = link.flavour.setpoint_timeout_s if link.flavour else 3.0
+                on_ground = not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
+                drift_s = 0.0 if on_ground else (link.flavour.setpoint_timeout_s if link.flavour else 3.0)
                 names.append(other.name)
-                out.append(s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
+                out.append(s.pos_ned_m if on_ground else
+                           s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
                 settled.append(other.phase != "seeking")
                 ids.append(link.sysid)
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
@@ -563,6 +621,15 @@ class SwarmRunner:
                 "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits)}
 
     # ------------------------------------------------------------------ results
+    def _final_separation(self) -> dict | None:
+        """The closest two vehicles at the end, horizontally, from their last telemetry."""
+        last = [(r.name, r.last_state) for r in self.runs if r.last_state is not None]
+        if len(last) < 2:
+            return None
+        best = min(((float(np.linalg.norm(a.pos_ne_m - b.pos_ne_m)), na, nb)
+                    for k, (na, a) in enumerate(last) for nb, b in last[k + 1:]), key=lambda x: x[0])
+        return {"distance_m": round(best[0], 3), "vehicles": [best[1], best[2]]}
+
     def _finish(self, log_path: Path) -> dict:
         tracks = {r.name: np.array(r.track).reshape(-1, 2) for r in self.runs}
         plot_path = None
@@ -573,6 +640,7 @@ class SwarmRunner:
                    "log_lines": self.flight_log.lines, "plot": str(plot_path) if plot_path else None,
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
                    "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
+                   "final_separation_m": self._final_separation(),
                    "autopilot": self.mock_stats}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary

@@ -56,7 +56,8 @@ class TrainArgs(BaseModel):
     extra_worlds: list[WorldArgs] = Field(default_factory=list)
     checkpoint_every: int = Field(50, ge=1)  # updates
     out_dir: str = "runs"
-    torch_threads: int = Field(2, ge=1)
+    # 1: two threads took 70 s for what one does in 9 s with another process busy on both cores
+    torch_threads: int = Field(1, ge=1)
 
 
 def obs_scale(world: WorldConfig) -> list[float]:

@@ -14,6 +14,9 @@ from gasswarm.controllers.stopping import StoppingRule
 MIN_SENSORS = 3
 # |sum v_k| below this fraction of sum |v_k| counts as zero (sensor positions are measured).
 BALANCE_TOLERANCE = 1e-3
+# det / trace^2 of the valid sensors' second moment below this: they stand in a line (a ring's
+# is 1/4; three sensors 1 mm off a line 10 cm long, 1e-4)
+COLLINEAR_TOLERANCE = 1e-3
 
 
 class GeometryError(ValueError):
@@ -34,14 +37,44 @@ def vector_sum(values: np.ndarray, basis: np.ndarray) -> np.ndarray:
 
 
 def masked_vector_sum(values: np.ndarray, valid: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """vector_sum over the valid sensors only, batched: (..., N), (..., N), (..., N, 2) ->
-    (M (..., 2), number of valid sensors (...))."""
+    """Eq. 1's M from the valid sensors only, batched: (..., N), (..., N), (..., N, 2) ->
+    (M (..., 2), number of valid sensors (...)).
+
+    The least-squares plane through the valid readings gives the gradient g (a mean-subtracted
+    sum over a lopsided subset of a ring bends the heading: 70.9 deg for 60 with one sensor of
+    six out); M = C g with C the second moment of the whole array's (centred) basis, which with
+    every sensor valid is sum (s_k - mean s) v_k: Eq. 1 for a balanced array, exactly. Fewer
+    than 3 valid sensors, or valid sensors in a line, give M = 0 (no direction)."""
+    values = np.asarray(values, dtype=float)
+    w = np.asarray(valid, dtype=bool).astype(float)
+    basis = np.asarray(basis, dtype=float)
+    count = w.sum(axis=-1)
+    n = np.maximum(count, 1.0)[..., None]
+    centre = np.einsum("...n,...nk->...k", w, basis) / n
+    x = (basis - centre[..., None, :]) * w[..., None]
+    level = np.einsum("...n,...n->...", w, np.where(w > 0, values, 0.0)) / n[..., 0]
+    dev = np.where(w > 0, values - level[..., None], 0.0)
+    a = np.einsum("...nk,...nl->...kl", x, x)
+    b = np.einsum("...nk,...n->...k", x, dev)
+    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    trace = a[..., 0, 0] + a[..., 1, 1]
+    ok = (count >= MIN_SENSORS) & (det > COLLINEAR_TOLERANCE * trace ** 2)
+    safe_det = np.where(ok, det, 1.0)
+    g = np.stack([a[..., 1, 1] * b[..., 0] - a[..., 0, 1] * b[..., 1],
+                  a[..., 0, 0] * b[..., 1] - a[..., 1, 0] * b[..., 0]], axis=-1) / safe_det[..., None]
+    full = basis - basis.mean(axis=-2, keepdims=True)
+    m = np.einsum("...kl,...l->...k", np.einsum("...nk,...nl->...kl", full, full), g)
+    return np.where(ok[..., None], m, 0.0), count
+
+
+def valid_sensors_span(valid: np.ndarray, basis: np.ndarray) -> bool:
+    """At least 3 valid sensors, not in a line: a gradient can be fitted."""
     valid = np.asarray(valid, dtype=bool)
-    count = valid.sum(axis=-1)
-    v = np.where(valid, values, 0.0)
-    mean = v.sum(axis=-1, keepdims=True) / np.maximum(count, 1)[..., None]
-    centred = np.where(valid, v - mean, 0.0)
-    return np.einsum("...n,...nk->...k", centred, np.asarray(basis, dtype=float)), count
+    if valid.sum() < MIN_SENSORS:
+        return False
+    x = basis[valid] - basis[valid].mean(axis=0)
+    a = x.T @ x
+    return float(np.linalg.det(a)) > COLLINEAR_TOLERANCE * float(np.trace(a)) ** 2
 
 
 def check_geometry(geometry: SensorGeometry, allow_unbalanced: bool = False) -> None:
@@ -195,12 +228,16 @@ class VectorSumController(Controller):
         valid = frame.valid
         if valid.sum() < MIN_SENSORS:
             return Command.stop(f"{int(valid.sum())} valid sensors, vector-sum needs {MIN_SENSORS}: holding")
+        if not np.isfinite(state.yaw_rad):  # the sensor directions are unknown
+            return Command.stop("no heading: holding")
+        basis = self.geometry.rotate_to_ned(state.yaw_rad)
+        if not valid_sensors_span(valid, basis):
+            return Command.stop("the valid sensors stand in a line: no direction across it; holding")
         outcome = self.stopping.update(frame.time_s, frame.mean_valid())
         if outcome is not None:
             self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
             return self._done
-        basis = self.geometry.rotate_to_ned(state.yaw_rad)[valid]
-        m = self._ahead(frame, state, vector_sum(frame.values[valid], basis))
+        m = self._ahead(frame, state, masked_vector_sum(frame.values, valid, basis)[0])
         norm = float(np.linalg.norm(m))
         if norm <= self.min_gradient:
             self._last_cmd = np.zeros(2)

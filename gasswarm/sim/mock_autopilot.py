@@ -155,24 +155,20 @@ class MockAutopilot:
             fired.append(f"link down at {now:.1f} s for {f.link_drop_s:g} s")
 
     def _watch_separation(self, now: float) -> None:
-        """Ground truth for the safety layer: the closest two airborne vehicles ever came.
+        """Ground truth for the safety layer: the closest two vehicles ever came, horizontally,
+        in the air or on the ground (one landing on another is the worst case there is).
         Sampled every SEPARATION_SAMPLE_S, not every loop pass (~500 Hz): at 50 vehicles the
         all-pairs distances every pass were a sizeable share of the mock's CPU."""
         if len(self.vehicles) < 2 or now < self._next_separation_s:
             return
         self._next_separation_s = now + SEPARATION_SAMPLE_S
-        pos = self._offsets_ned_m + np.array([v.dynamics.pos_ned_m for v in self.vehicles])
-        flying = np.flatnonzero(pos[:, 2] < -0.5)
-        if len(flying) < 2:
-            return
-        p = pos[flying]
+        p = (self._offsets_ned_m + np.array([v.dynamics.pos_ned_m for v in self.vehicles]))[:, :2]
         d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
         np.fill_diagonal(d, np.inf)
-        k = int(np.argmin(d))
-        i, j = divmod(k, len(flying))
+        i, j = divmod(int(np.argmin(d)), len(p))
         if d[i, j] < self.min_separation["distance_m"]:
             self.min_separation = {"distance_m": round(float(d[i, j]), 3), "time_s": round(now, 2),
-                                   "sysids": [self.vehicles[flying[i]].sysid, self.vehicles[flying[j]].sysid]}
+                                   "sysids": [self.vehicles[i].sysid, self.vehicles[j].sysid]}
 
     def stats(self) -> dict:
         """What the mock saw, for fault campaigns and benchmarks (JSON-ready)."""

@@ -28,10 +28,11 @@ class MockAutopilotProcess:
                  sysids: list[int], origin: LocalFrame, ekf_ready_s: float = 5.0,
                  transport: str | None = None, base_port: int | None = None,
                  faults: LinkFaults | None = None, signing_keys: dict[int, bytes] | None = None,
-                 gcs_failsafe: str = "default", gcs_timeout_s: float | None = None) -> None:
+                 gcs_failsafe: str = "default", gcs_timeout_s: float | None = None,
+                 response: str = "ideal") -> None:
         self.args = [sys.executable, "-m", "gasswarm", "mock-autopilot", "--vehicles", str(vehicles),
                      "--flavour", flavour, "--speedup", repr(speedup), "--ekf-ready-s", repr(ekf_ready_s),
-                     "--gcs-failsafe", gcs_failsafe,
+                     "--gcs-failsafe", gcs_failsafe, "--response", response,
                      f"--origin={origin.lat_deg!r},{origin.lon_deg!r},{origin.alt_amsl_m!r}",
                      "--sysids", ",".join(str(s) for s in sysids)]
         for n, e in spawn_ne_m:

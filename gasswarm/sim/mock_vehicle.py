@@ -18,7 +18,7 @@ import numpy as np
 from gasswarm.bridge.flavours import ARDUPILOT, PX4, Flavour
 from gasswarm.bridge.local_frame import LocalFrame
 from gasswarm.bridge.mavlink_dialect import mavlink
-from gasswarm.sim.vehicle_dynamics import MultirotorDynamics
+from gasswarm.sim.vehicle_dynamics import RESPONSES, MultirotorDynamics
 
 M = mavlink
 # Messages the mock can stream, by id, and the PX4 defaults (PX4 streams unasked; ArduPilot
@@ -63,6 +63,9 @@ class MockVehicleParams:
     rtl_speed_mps: float = 3.0
     position_gain_per_s: float = 1.0
     yaw_rate_max_dps: float = 90.0
+    # how the vehicle answers a velocity setpoint (sim/vehicle_dynamics.py RESPONSES): "ideal"
+    # (quick, no dead time), or "sitl": as the flavour's SITL does (fitted to it)
+    response: str = "ideal"
 
 
 @dataclass
@@ -93,7 +96,9 @@ class MockVehicle:
         self.flavour = flavour
         self.home = home
         self.params = params or MockVehicleParams()
-        self.dynamics = dynamics or MultirotorDynamics()
+        # as the flavour's SITL answers a velocity setpoint (sim/vehicle_dynamics.py)
+        response = RESPONSES[flavour.name if self.params.response == "sitl" else self.params.response]
+        self.dynamics = dynamics or MultirotorDynamics.responding_like(response)
         self.stats = MockStats()
         self.mav = mavlink.MAVLink(_Writer(send), srcSystem=sysid, srcComponent=M.MAV_COMP_ID_AUTOPILOT1)
         self.boot_s = start_time_s

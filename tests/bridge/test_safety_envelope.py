@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from gasswarm.bridge.safety_envelope import CircleFence, EnvelopeLimits, PolygonFence, SafetyEnvelope
+from gasswarm.bridge.safety_envelope import (CircleFence, EnvelopeLimits, PolygonFence, SafetyEnvelope,
+                                             separation_range_for)
 
 DT = 0.1
 
@@ -133,3 +134,100 @@ def test_slides_past_a_peer_but_waits_behind_one_it_gives_way_to():
     env.reset()
     waited = env.apply(np.array([2.0, 0.0, 0.0]), me, 5.0, ahead, DT, give_way=np.array([True])).vel_ned_mps
     assert np.linalg.norm(waited) < 1e-9  # stopped behind it
+
+
+# --- review findings (issue 16) ------------------------------------------------------------
+
+def test_gps_altitude_bias_does_not_switch_separation_off():
+    """A at down -5 m, B at -9 m (4 m of GPS altitude bias), 0.5 m apart horizontally: A's
+    command towards B must not close, and the state is a breach. Before: +0.039 m/s closing and
+    no violation (the distance was 3-D)."""
+    env = SafetyEnvelope(EnvelopeLimits(min_separation_m=3.0))
+    a, b = np.array([0.0, 0.0, -5.0]), np.array([0.5, 0.0, -9.0])
+    r = env.apply(np.array([1.0, 0.0, 0.0]), a, 5.0, b[None, :], DT)
+    assert r.vel_ned_mps[0] < 0.0 and "separation" in r.acted  # pushed apart, not closing
+    assert [k for k, _ in env.violations(a, 5.0, b[None, :])] == ["separation"]
+    # the horizontal stand-off no longer falls with the bias
+    for bias in (0.0, 3.0, 4.0):
+        env = SafetyEnvelope(EnvelopeLimits(min_separation_m=3.0))
+        c = env.apply(np.array([1.0, 0.0, 0.0]), a, 5.0, np.array([[4.0, 0.0, -5.0 - bias]]), DT).vel_ned_mps
+        assert c[0] <= 1e-9, bias  # at keep = 3 + 1 m: no closing at all, whatever the bias
+
+
+def test_a_nan_command_becomes_a_stop_and_the_next_tick_is_still_acceleration_limited():
+    env = SafetyEnvelope(EnvelopeLimits(max_accel_mps2=3.0))
+    r = env.apply(np.array([math.nan, 1.0, 0.0]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
+    np.testing.assert_array_equal(r.vel_ned_mps, np.zeros(3))
+    assert r.acted[0] == "nonfinite"
+    r = env.apply(np.array([4.0, 0.0, 0.0]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
+    assert r.vel_ned_mps[0] == pytest.approx(0.3)  # from 0, not from NaN: 3 m/s^2 * 0.1 s
+    r = env.apply(np.array([math.inf, 0.0, 0.0]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
+    assert np.all(np.isfinite(r.vel_ned_mps)) and "nonfinite" in r.acted
+
+
+def test_the_separation_range_follows_from_speed_gain_and_acceleration():
+    limits = EnvelopeLimits(max_speed_mps=5.0, min_separation_m=3.0)
+    env = SafetyEnvelope(limits)
+    assert env.separation_range_m == pytest.approx(separation_range_for(limits))
+    # at the edge of the range the allowed closing speed is no less than the top speed: no step
+    normals, caps, _ = env._separation_constraints(np.zeros(3), np.array([[env.separation_range_m - 1e-6, 0, 0]]))
+    assert caps[0] >= limits.max_speed_mps
+    assert SafetyEnvelope(EnvelopeLimits(max_speed_mps=2.0, min_separation_m=3.0)).separation_range_m < env.separation_range_m
+
+
+def _head_on(limits, speed=5.0, accel=2.5, jerk=5.0, gap0=60.0, delay_ticks=2):
+    """Two vehicles flying at each other at `speed`, each answering its setpoint like ArduCopter
+    (first order, 2.5 m/s^2, jerk 5 m/s^3) and seen by the other `delay_ticks` late: the
+    closest approach (m)."""
+    envs = [SafetyEnvelope(limits, 1), SafetyEnvelope(limits, 2)]
+    pos = [np.array([0.0, 0.0, -5.0]), np.array([gap0, 0.0, -5.0])]
+    vel, acc = [np.zeros(3), np.zeros(3)], [np.zeros(3), np.zeros(3)]
+    want = [np.array([speed, 0.0, 0.0]), np.array([-speed, 0.0, 0.0])]
+    seen = [[p.copy() for p in pos]] * (delay_ticks + 1)
+    closest = math.inf
+    for _ in range(400):
+        view = seen[-(delay_ticks + 1)]
+        for i in (0, 1):
+            cmd = envs[i].apply(want[i], view[i], 5.0, view[1 - i][None, :], DT, None, np.array([2 - i])).vel_ned_mps
+            a = (cmd - vel[i]) / 0.5
+            a *= min(1.0, accel / max(np.linalg.norm(a), 1e-12))
+            da = a - acc[i]
+            acc[i] = acc[i] + da * min(1.0, jerk * DT / max(np.linalg.norm(da), 1e-12))
+            vel[i] = vel[i] + acc[i] * DT
+        pos = [p + v * DT for p, v in zip(pos, vel)]
+        seen.append([p.copy() for p in pos])
+        closest = min(closest, float(np.linalg.norm(pos[1][:2] - pos[0][:2])))
+    return closest
+
+
+def test_a_fast_head_on_keeps_the_minimum_separation():
+    """Before: a fixed 15 m range; at its edge the allowed closing speed stepped from 5 to 2.75
+    m/s and a head-on at 5 m/s came to 1.5 m here (2.16 m in the review) against 3 m."""
+    limits = EnvelopeLimits(max_speed_mps=5.0, min_separation_m=3.0)
+    assert _head_on(EnvelopeLimits(max_speed_mps=5.0, min_separation_m=3.0, separation_range_m=15.0)) < 3.0
+    assert _head_on(limits) >= 3.0
+
+
+def test_vehicles_exactly_above_one_another_part_by_sysid():
+    limits = EnvelopeLimits(min_separation_m=3.0)
+    low, high = SafetyEnvelope(limits, own_id=1), SafetyEnvelope(limits, own_id=2)
+    a, b = np.array([0.0, 0.0, -5.0]), np.array([0.0002, 0.0, -8.0])  # 0.2 mm apart horizontally
+    va = low.apply(np.zeros(3), a, 5.0, b[None, :], DT, None, np.array([2])).vel_ned_mps
+    vb = high.apply(np.zeros(3), b, 8.0, a[None, :], DT, None, np.array([1])).vel_ned_mps
+    assert va[0] < -0.1 and vb[0] > 0.1  # opposite ways (before: both [1, 0, 0], together)
+
+
+@pytest.mark.parametrize("vertices", [((0.0, 0.0), (10.0, 0.0), (0.0, 10.0)), ((0.0, 0.0), (0.0, 10.0), (10.0, 0.0))])
+def test_the_push_on_a_polygon_edge_points_out_whichever_way_it_winds(vertices):
+    fence = PolygonFence(vertices)
+    on_edge = np.array([5.0, 0.0])  # on the edge from (0, 0) to (10, 0): outside is east < 0
+    pieces = fence.boundary(on_edge)
+    d, normal = min(pieces, key=lambda x: abs(x[0]))
+    assert abs(d) < 1e-9 and normal[1] == pytest.approx(-1.0)  # outward: towards east < 0
+
+
+def test_reset_seeds_the_acceleration_limit_with_the_measured_velocity():
+    env = SafetyEnvelope(EnvelopeLimits(max_accel_mps2=3.0))
+    env.reset(np.array([2.0, 0.0, 0.0]))
+    r = env.apply(np.array([-2.0, 0.0, 0.0]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
+    np.testing.assert_allclose(r.vel_ned_mps, [1.7, 0.0, 0.0])  # before: -2 at once

@@ -133,3 +133,91 @@ def test_converges_on_a_gaussian_plume_from_off_axis():
     ctl = VectorSumController(g, stopping=StoppingRule(threshold=230.0))
     path = fly_kinematic(ctl, SimulatedSensorArray(g, plume), (5.0, 30.0), steps=400, step_m=0.2)
     assert np.linalg.norm(path[-1]) < 1.5
+
+
+# --- degraded sensing (issue 11) and the lag-aware law (issue 10) ---------------------------
+
+def _linear_field_values(geometry, bearing_deg, slope=10.0, level=100.0):
+    d = np.array([np.cos(np.radians(bearing_deg)), np.sin(np.radians(bearing_deg))])
+    return level + slope * geometry.positions_body_m @ d
+
+
+def _subsets(n):
+    import itertools
+
+    for k in range(3, n + 1):
+        yield from itertools.combinations(range(n), k)
+
+
+@pytest.mark.parametrize("count,radius", [(6, 0.25), (3, 0.25), (8, 0.3), (4, 0.2)])
+def test_heading_from_any_valid_subset_of_the_ring_is_true_in_a_linear_field(count, radius):
+    """Every subset of >= 3 sensors not in a line: the heading within 2 deg of the field's
+    (the mean-subtracted sum gave 70.9 deg for 60 with sensor 3 of 6 out)."""
+    g = SensorGeometry.ring(count, radius)
+    values = _linear_field_values(g, 60.0)
+    ctl = VectorSumController(g, lead_s=0.0)
+    for subset in _subsets(count):
+        valid = np.zeros(count, dtype=bool)
+        valid[list(subset)] = True
+        frame = SensorFrame(time_s=0.0, raw=values, values=values, valid=valid, geometry=g)
+        cmd = ctl.decide(frame, state_at(10.0, 10.0))
+        if cmd.hold:  # only for sensors in a line (3 of a 4-ring, opposite pairs plus one are not)
+            assert "line" in cmd.reason, subset
+            continue
+        heading = np.degrees(np.arctan2(cmd.vel_ne_mps[1], cmd.vel_ne_mps[0]))
+        assert abs(heading - 60.0) <= 2.0, (subset, heading)
+
+
+def test_with_every_sensor_valid_the_fit_is_eq1_exactly():
+    from gasswarm.controllers.vector_sum import masked_vector_sum
+
+    g = SensorGeometry.ring(6, 0.25, phase_deg=11.0)
+    rng = np.random.default_rng(3)
+    values = rng.uniform(0, 50, size=(20, 6))
+    m, count = masked_vector_sum(values, np.ones((20, 6), dtype=bool), np.broadcast_to(g.positions_body_m, (20, 6, 2)))
+    np.testing.assert_allclose(m, vector_sum(values, g.positions_body_m), atol=1e-9)
+    assert np.all(count == 6)
+
+
+def test_without_a_heading_it_holds():
+    g = SensorGeometry.ring(6, 0.25)
+    values = _linear_field_values(g, 0.0)
+    frame = SensorFrame(time_s=0.0, raw=values, values=values, valid=np.ones(6, dtype=bool), geometry=g)
+    cmd = VectorSumController(g).decide(frame, state_at(0.0, 0.0, yaw_rad=float("nan")))
+    assert cmd.hold and "heading" in cmd.reason
+
+
+def _fly_lagging(ctl, start, steps=900, dt=0.1):
+    """A vehicle answering its velocity setpoint like ArduCopter SITL (the mock's calibrated
+    response) in the demo's Gaussian plume; returns (path length, final distance)."""
+    from gasswarm.bridge.vehicle_state import VehicleState
+    from gasswarm.sim.vehicle_dynamics import ARDUCOPTER_SITL, MultirotorDynamics
+
+    g = SensorGeometry.ring(6, 0.25)
+    arr = SimulatedSensorArray(g, GaussianPlume(), noise_sigma=0.02, rng=np.random.default_rng(1))
+    dyn = MultirotorDynamics.responding_like(ARDUCOPTER_SITL)
+    dyn.pos_ned_m = np.array([start[0], start[1], -5.0])
+    path = 0.0
+    for k in range(steps):
+        s = VehicleState(k * dt, dyn.pos_ned_m.copy(), dyn.vel_ned_mps.copy(), 5.0, 0.0, True, "GUIDED")
+        cmd = ctl.decide(arr.read(s, k * dt), s)
+        if cmd.done:
+            break
+        before = dyn.pos_ned_m.copy()
+        for _ in range(5):
+            dyn.step(np.array([*cmd.vel_ne_mps, 0.0]), dt / 5)
+        path += float(np.linalg.norm(dyn.pos_ned_m[:2] - before[:2]))
+    return path, float(np.linalg.norm(dyn.pos_ned_m[:2]))
+
+
+@pytest.mark.parametrize("start", [(-6.0, 35.0), (6.0, 30.0)])
+def test_looking_ahead_flies_straight_where_eq1_weaves_behind_a_lagging_autopilot(start):
+    g = SensorGeometry.ring(6, 0.25)
+    stop = lambda: StoppingRule(threshold=230.0, confirm_ticks=3)  # noqa: E731
+    straight = float(np.hypot(*start))
+    eq1 = VectorSumController(g, 2.0, 3.0, stop(), lead_s=0.0, turn_speed_frac=1.0)
+    ahead = VectorSumController(g, 2.0, 3.0, stop())
+    path_eq1, _ = _fly_lagging(eq1, start)
+    path_ahead, final = _fly_lagging(ahead, start)
+    assert straight / path_eq1 < 0.75  # the weave (0.53-0.70 on SITL)
+    assert straight / path_ahead > 0.85 and final < 2.0

@@ -9,6 +9,7 @@ from gasswarm.bridge.flavours import ARDUPILOT, FLAVOURS, PX4
 from gasswarm.bridge.local_frame import LocalFrame
 from gasswarm.bridge.mavlink_dialect import VELOCITY_TYPE_MASK, mavlink
 from gasswarm.sim.mock_vehicle import MockVehicle, MockVehicleParams
+from gasswarm.sim.vehicle_dynamics import RESPONSES, MultirotorDynamics
 
 M = mavlink
 HOME = LocalFrame(-35.363261, 149.165230, 584.0)
@@ -17,10 +18,11 @@ HOME = LocalFrame(-35.363261, 149.165230, 584.0)
 class Harness:
     """One MockVehicle, a GCS encoder, and the decoded messages the vehicle sent."""
 
-    def __init__(self, flavour: str, ekf_ready_s: float = 2.0) -> None:
+    def __init__(self, flavour: str, ekf_ready_s: float = 2.0, response: str = "ideal") -> None:
         self.out = []
         self._rx = M.MAVLink(None)
-        self.v = MockVehicle(1, FLAVOURS[flavour], HOME, self._collect, MockVehicleParams(ekf_ready_s=ekf_ready_s))
+        self.v = MockVehicle(1, FLAVOURS[flavour], HOME, self._collect,
+                             MockVehicleParams(ekf_ready_s=ekf_ready_s, response=response))
         self.gcs = M.MAVLink(None, srcSystem=255, srcComponent=190)
         self._parse = M.MAVLink(None)
         self.t = 0.0
@@ -135,13 +137,21 @@ def test_ardupilot_takeoff_needs_guided():
     assert h.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5.0) == M.MAV_RESULT_FAILED
 
 
-def test_velocity_setpoints_move_the_vehicle(h):
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_velocity_setpoints_move_the_vehicle(flavour):
+    h = Harness(flavour, response="sitl")
     h.airborne_guided()
     start = h.v.dynamics.pos_ned_m.copy()
     h.run(5.0, every=lambda: h.velocity(2.0, -1.0))
     moved = h.v.dynamics.pos_ned_m - start
-    assert moved[0] == pytest.approx(2.0 * 5 - 0.6, abs=0.3) and moved[1] == pytest.approx(-(1.0 * 5 - 0.3), abs=0.2)
-    np.testing.assert_allclose(h.v.dynamics.vel_ned_mps, [2.0, -1.0, 0.0], atol=0.02)
+    # as far as the flavour's calibrated response takes it from a hover, fed the same 2 m/s north, 1 south
+    model = MultirotorDynamics.responding_like(RESPONSES[h.v.flavour.name])
+    model.pos_ned_m = np.array([0.0, 0.0, -5.0])
+    for _ in range(250):
+        model.step(np.array([2.0, -1.0, 0.0]), 0.02)
+    np.testing.assert_allclose(moved[:2], model.pos_ned_m[:2], atol=0.3)
+    assert moved[0] > 2.0 * 5 - 3.0 and moved[1] < -(1.0 * 5 - 1.5)  # at most the lag of PX4 SIH (1.45 s)
+    np.testing.assert_allclose(h.v.dynamics.vel_ned_mps, [2.0, -1.0, 0.0], atol=0.1)
 
 
 def test_ardupilot_stops_after_guid_timeout():
@@ -297,3 +307,23 @@ def test_gcs_failsafe_defaults_are_the_shipped_ones(h):
         assert h.v.gcs_failsafe == ("off", 5.0) and not h.v.stats.failsafes
     else:
         assert h.v.gcs_failsafe == ("rtl", 10.0) and h.v.mode == "RTL"
+
+
+@pytest.mark.parametrize("flavour,turns", [("ardupilot", True), ("px4", False)])
+def test_with_the_heading_left_to_the_autopilot_ardupilot_turns_the_nose_along_the_track(flavour, turns):
+    """As the real ones do (WP_YAW_BEHAVIOR on ArduCopter; PX4 holds): a setpoint that ignores
+    yaw and yaw rate, flown east, turns an ArduPilot vehicle to face east."""
+    from gasswarm.bridge.mavlink_dialect import VELOCITY_ONLY_TYPE_MASK
+
+    h = Harness(flavour)
+    h.airborne_guided()
+    h.run(4.0, every=lambda: h.velocity(0.0, 2.0, mask=VELOCITY_ONLY_TYPE_MASK))
+    yaw = (h.v.yaw_rad + math.pi) % (2 * math.pi) - math.pi
+    assert (abs(yaw - math.pi / 2) < 0.1) if turns else abs(yaw) < 0.01
+
+
+def test_the_bridge_s_setpoints_hold_the_heading_on_both(h):
+    h.airborne_guided()
+    h.run(4.0, every=lambda: h.velocity(0.0, 2.0))  # VELOCITY_TYPE_MASK: yaw rate 0
+    assert abs((h.v.yaw_rad + math.pi) % (2 * math.pi) - math.pi) < 0.01
+    assert h.v.dynamics.vel_ned_mps[1] == pytest.approx(2.0, abs=0.1)

@@ -1,0 +1,197 @@
+"""The runner's seek loop and link supervision against a stand-in link and sensor board (no
+sockets): tick timing with a sensor-triggered loop, the envelope's time step, PX4's HOLD, and
+the heading's age. Issue 16, items 1, 3 and 5."""
+
+import asyncio
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from gasswarm.bridge.flavours import ARDUPILOT, PX4
+from gasswarm.bridge.flight_log import FlightLog
+from gasswarm.bridge.mavlink_vehicle import LinkCounters
+from gasswarm.bridge.runner import SwarmRunner, VehicleRun
+from gasswarm.bridge.safety_envelope import EnvelopeLimits, SafetyEnvelope
+from gasswarm.bridge.sensor_array import SensorArray
+from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.config import parse_scenario
+from gasswarm.controllers.command import Command
+from tests.test_config import demo_dict
+
+SPEEDUP = 2.0  # 43 Hz frames stay 86 Hz of wall time: a loaded machine keeps up
+
+
+class StandInLink:
+    """What the runner reads of a link, with a vehicle hovering at (0, 0) at 5 m."""
+
+    def __init__(self, clock, flavour=ARDUPILOT, mode=None, yaw=0.0) -> None:
+        self.clock, self.flavour, self.sysid, self.latency_s = clock, flavour, 1, 0.0
+        self.mode = mode or flavour.velocity_mode
+        self.armed, self.yaw, self.yaw_time_s = True, yaw, None  # None: fresh on every read
+        self.counters = LinkCounters()
+        self.sent: list[tuple[float, np.ndarray]] = []
+        self.setpoints_started = 0
+
+    seconds_since_heartbeat = 0.1
+    seconds_since_position = 0.05
+
+    def state(self):
+        now = self.clock.now()
+        return VehicleState(now, np.array([0.0, 0.0, -5.0]), np.zeros(3), 5.0, self.yaw, self.armed, self.mode,
+                            yaw_time_s=now if self.yaw_time_s is None else self.yaw_time_s)
+
+    def command_velocity(self, vel, send_now=False, input_wall_s=None):
+        self.sent.append((self.clock.now(), np.asarray(vel, dtype=float).copy()))
+
+    def start_setpoints(self):
+        self.setpoints_started += 1
+        self.mode = self.flavour.velocity_mode
+
+
+class StubBoard(SensorArray):
+    """A sensor board that sends frames at `rate_hz` until `silent_after_s` (vehicle s)."""
+
+    supports_frame_events = True
+
+    def __init__(self, clock, rate_hz=43.0, silent_after_s=5.0) -> None:
+        super().__init__(SensorGeometry.ring(6, 0.25))
+        self.clock, self.rate_hz, self.silent_after_s = clock, rate_hz, silent_after_s
+        self._listeners, self._stop = [], threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def add_frame_listener(self, fn):
+        self._listeners.append(fn)
+        if not self._thread.is_alive():
+            self._thread.start()
+
+    def _run(self):
+        while not self._stop.is_set() and self.clock.now() < self.silent_after_s:
+            for fn in self._listeners:
+                fn()
+            self.clock.sleep(1.0 / self.rate_hz)
+
+    def _sample(self, state, time_s):
+        return np.full(6, 10.0), np.ones(6, dtype=bool)
+
+    def close(self):
+        self._stop.set()
+
+
+class Zigzag:
+    """Asks for +3 and -3 m/s north in turn: the envelope's acceleration limit does the rest."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def decide(self, frame, state):
+        self.calls += 1
+        return Command(vel_ne_mps=(3.0 if self.calls % 2 else -3.0, 0.0))
+
+
+def runner_with(tmp_path, link, array, controller, **flight):
+    data = demo_dict()
+    data["flight"].update(flight)
+    data["output"]["dir"] = str(tmp_path)
+    runner = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None)
+    runner.clock.speedup = SPEEDUP  # vehicle time runs SPEEDUP times faster than the wall
+    link.clock = array.clock = runner.clock
+    runner.flight_log = FlightLog(tmp_path / "log.jsonl", "jsonl")
+    run = VehicleRun("alpha", link, array, controller, envelope=SafetyEnvelope(EnvelopeLimits(max_accel_mps2=5.0)))
+    run.phase = "seeking"
+    runner.runs = [run]
+    return runner, run
+
+
+def test_a_silent_sensor_board_cannot_hold_off_an_abort(tmp_path):
+    """Frames at 43 Hz until t = 5 s, abort at t = 6 s: before, next_tick ran ~4 s ahead of the
+    clock per second flown and the abort was seen at t = 22 s; now within one control period."""
+    clock_link = StandInLink(None)
+    board = StubBoard(None)
+    runner, run = runner_with(tmp_path, clock_link, board, Zigzag(), control_trigger="sensor",
+                              control_rate_hz=10.0, max_flight_time_s=60.0)
+    start = runner.clock.now()
+    timer = threading.Timer(runner.clock.wall(6.0), runner.abort.set)
+    timer.start()
+    try:
+        asyncio.run(runner._seek(run))
+    finally:
+        timer.cancel()
+        board.close()
+    assert run.outcome == "aborted"
+    assert runner.clock.now() - start < 6.0 + 0.35  # a control period (0.1 s) and the scheduler's slack
+    times = np.array([t for t, _ in clock_link.sent])
+    assert np.sum(times - start < 5.0) > 5.0 * 10 * 1.3  # more than the timer alone: it acted on frames
+    after = np.diff(times[times - start > 5.2])
+    assert len(after) > 0 and after.max() < 0.2  # silent board: still the control rate
+
+
+def test_the_acceleration_limit_uses_the_time_that_passed(tmp_path):
+    """Ticks at 43 Hz: the envelope used to get dt = 0.1 s each time, 4-5x looser than set."""
+    link = StandInLink(None)
+    board = StubBoard(None, silent_after_s=3.0)
+    runner, run = runner_with(tmp_path, link, board, Zigzag(), control_trigger="sensor", control_rate_hz=10.0,
+                              max_flight_time_s=3.0)
+    try:
+        asyncio.run(runner._seek(run))
+    finally:
+        board.close()
+    t = np.array([s[0] for s in link.sent])
+    v = np.array([s[1][0] for s in link.sent])
+    dv, dt = np.abs(np.diff(v)), np.diff(t)
+    fast = dt < 0.06  # triggered by a frame, not by the 10 Hz timer
+    assert fast.sum() > 20
+    # max_accel_mps2 5 over the real time step (each stamp also carries the decision's own time)
+    assert np.all(dv <= 5.0 * dt + 0.05)
+    assert dv[fast].max() < 0.35  # the old dt = 0.1 s allowed 0.5 m/s on every tick
+
+
+def supervise(runner, run, now):
+    return asyncio.run(runner._supervise(run, run.link.state(), now))
+
+
+def test_a_px4_hold_the_bridge_did_not_cause_is_a_hand_over(tmp_path):
+    link = StandInLink(None, PX4, mode="HOLD")
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    assert supervise(runner, run, runner.clock.now()) is False
+    assert run.outcome == "mode_changed" and link.setpoints_started == 0  # before: forced into OFFBOARD
+
+
+def test_a_px4_hold_after_a_recorded_outage_is_taken_back(tmp_path):
+    link = StandInLink(None, PX4)
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    now = runner.clock.now()
+    link.seconds_since_position = 5.0  # telemetry gone: the bridge records an outage
+    assert supervise(runner, run, now) is False and run.link_lost_since_s is not None
+    link.seconds_since_position, link.mode = 0.05, "HOLD"  # back, in PX4's offboard-loss HOLD
+    assert supervise(runner, run, now + 3.0) is False  # this tick re-enters OFFBOARD
+    assert link.setpoints_started == 1 and run.outcome == ""
+    assert supervise(runner, run, now + 3.1) is True  # and flies on
+    link.mode = "HOLD"  # a later HOLD, with no outage since the one taken back: a hand-over
+    assert supervise(runner, run, now + 4.0) is False and run.outcome == "mode_changed"
+    assert link.setpoints_started == 1
+
+
+def test_a_setpoint_stream_gap_counts_as_an_outage(tmp_path):
+    link = StandInLink(None, PX4, mode="HOLD")
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    link.counters.stream_gaps = 1  # the link found its stream silent past COM_OF_LOSS_T
+    supervise(runner, run, runner.clock.now())
+    assert link.setpoints_started == 1 and run.outcome == ""
+
+
+@pytest.mark.parametrize("yaw,yaw_time_s,ok", [(math.nan, -math.inf, False),  # no ATTITUDE yet
+                                                (0.3, -5.0, False),  # 5 s old
+                                                (0.3, None, True)])  # fresh
+def test_without_a_fresh_heading_the_vehicle_holds(tmp_path, yaw, yaw_time_s, ok):
+    link = StandInLink(None, yaw=yaw)
+    link.yaw_time_s = yaw_time_s
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    now = runner.clock.now()
+    assert runner._heading_known(run, link.state(), now) is ok
+    if not ok:
+        assert np.all(link.sent[-1][1] == 0.0) and run.no_heading
