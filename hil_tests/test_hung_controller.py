@@ -6,7 +6,7 @@ Silent for longer than flight.control_stall_s, the seek is given up and every ve
 
 import time
 
-from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
 from gasswarm.config import parse_scenario
 from hil_tests.test_swarm_e2e import demo_config
 
@@ -38,7 +38,7 @@ def fly_with_a_hang(tmp_path, hang_s: float):
 def test_a_hung_controller_stops_the_swarm_on_streamed_zeros_then_it_flies_on(tmp_path):
     summary, messages = fly_with_a_hang(tmp_path, hang_s=6.0)  # twice ArduPilot's GUID_TIMEOUT
     for v, ap in zip(summary["vehicles"], summary["autopilot"]["vehicles"]):
-        assert v["error"] is None and v["outcome"] == "source_found", (v, messages)
+        assert v["error"] is None and v["outcome"] in AT_SOURCE, (v, messages)
         # every vehicle was stopped by its own link's watchdog, not by its autopilot's timeout
         assert v["link_counters"]["stale_commands"] >= 30, v
         assert ap["setpoint_timeouts"] == 0 and ap["max_setpoint_gap_s"] < 1.0, ap

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from gasswarm.bridge.flight_log import read_log
-from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
 from gasswarm.config import parse_scenario
 from hil_tests.conftest import free_base_port
 
@@ -34,11 +34,19 @@ def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
 def test_three_vehicles_reach_the_source(tmp_path, flavour):
     cfg = parse_scenario(demo_config(flavour, tmp_path))
     summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
+    keep = cfg.safety.min_separation_m + cfg.safety.separation_buffer_m
     for v in summary["vehicles"]:
         assert v["error"] is None, v
-        assert v["outcome"] == "source_found"
-        assert v["final_distance_m"] < 1.5
-        assert v["path_length_m"] > 25.0
+        # the first there finds it; the others stop at the stand-off of the one that holds the
+        # spot (before: all three landed within 0.11 m of one another at the source)
+        assert v["outcome"] in AT_SOURCE, v
+        assert v["final_distance_m"] < (1.5 if v["outcome"] == "source_found" else 1.5 + 2 * keep), v
+        assert v["path_length_m"] > 20.0
+        assert v["landed"]
+    assert sum(v["outcome"] == "source_found" for v in summary["vehicles"]) >= 1
+    # no vehicle ends on another: the mock's ground truth, every pair, ground included
+    assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
+    assert summary["final_separation_m"]["distance_m"] >= cfg.safety.min_separation_m
     rows = read_log(Path(summary["flight_log"]))
     assert len(rows) == summary["log_lines"]
     assert {r["vehicle"] for r in rows} == {"alpha", "bravo", "charlie"}
@@ -61,7 +69,7 @@ def test_fly_json_from_the_command_line(tmp_path):
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert [v["vehicle"] for v in summary["vehicles"]] == ["alpha", "bravo", "charlie"]
-    assert all(v["final_distance_m"] < 1.5 for v in summary["vehicles"])
+    assert all(v["outcome"] in AT_SOURCE for v in summary["vehicles"])
     assert summary["flight_log"].endswith(".csv") and len(read_log(Path(summary["flight_log"]))) == summary["log_lines"]
 
 

@@ -48,6 +48,8 @@ from gasswarm.sim.mock_process import MockAutopilotProcess
 
 # outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
 HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
+# a seek that ended at the source: found it, or held off at the stand-off of a vehicle there
+AT_SOURCE = ("source_found", "held_off")
 HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is 5 s too)
 POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
 STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
 from gasswarm.config import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,8 +30,8 @@ ROOT = Path(__file__).resolve().parents[2]
 class Fault:
     name: str
     faults: dict
-    reach: int = 3  # vehicles expected at the source
-    outcomes: dict = field(default_factory=dict)  # vehicle -> expected outcome, where not source_found
+    reach: int = 3  # vehicles expected at the source (found it, or held off by one there)
+    outcomes: dict = field(default_factory=dict)  # vehicle -> expected outcome, where not at the source
     flavours: tuple[str, ...] = ("ardupilot", "px4")
 
 
@@ -81,7 +81,7 @@ def fly(fault: Fault, flavour: str, out_dir: Path, base_port: int | None = None)
     too_close = closest is not None and closest < cfg.safety.min_separation_m
     return {
         "fault": fault.name, "flavour": flavour,
-        "reached": sum(v["outcome"] == "source_found" for v in summary["vehicles"]),
+        "reached": sum(v["outcome"] in AT_SOURCE for v in summary["vehicles"]),
         "vehicles": len(summary["vehicles"]),
         "outcomes": {v["vehicle"]: v["outcome"] for v in summary["vehicles"]},
         "errors": {v["vehicle"]: v["error"] for v in summary["vehicles"] if v["error"]},
@@ -108,11 +108,11 @@ def table(rows: list[dict]) -> str:
             "| worst gap | link losses | log lines lost | longest seek | outcomes |")
     out = [head, "|---" * (head.count("|") - 1) + "|"]
     for r in rows:
-        odd = {k: v for k, v in r["outcomes"].items() if v != "source_found"}
+        odd = {k: v for k, v in r["outcomes"].items() if v not in AT_SOURCE}
         out.append(f"| {r['fault']} | {r['flavour']} | {r['reached']}/{r['vehicles']} | {r['safety_violations']} "
                    f"| {r['closest_approach_m']} m | {r['setpoint_gaps_over_timeout']} | {r['worst_setpoint_gap_s']} s "
                    f"| {r['link_losses']} | {r['log_lines_lost']} | {r['longest_seek_s']:.0f} s "
-                   f"| {odd or 'all source_found'} |")
+                   f"| {odd or 'all at the source'} |")
     return "\n".join(out)
 
 

@@ -4,6 +4,7 @@ log line lost. `python -m hil_tests.faults.campaign` prints the same cases as a 
 
 import pytest
 
+from gasswarm.bridge.runner import AT_SOURCE
 from hil_tests.conftest import free_base_port
 from hil_tests.faults.campaign import cases, fly
 
@@ -18,7 +19,8 @@ def test_demo_survives_the_fault(tmp_path, fault, flavour):
     assert row["safety_violations"] == 0, said
     assert row["reached"] == fault.reach, said
     for vehicle, outcome in row["outcomes"].items():
-        assert outcome == fault.outcomes.get(vehicle, "source_found"), said
+        expected = fault.outcomes.get(vehicle)
+        assert (outcome in AT_SOURCE) if expected is None else outcome == expected, said
     if fault.reach == 0:  # refused up front: every vehicle says why, none took off
         assert all("MAV_RESULT_DENIED" in e for e in row["errors"].values()) and len(row["errors"]) == 3
     else:
