@@ -1,25 +1,34 @@
-# Two commands on a fresh machine: `make demo` and `make test`.
-# Each creates .venv and installs the project into it when missing.
+# Two commands on a fresh machine: `make demo` and `make test`. Each creates .venv when missing.
+# `make demo` installs what flying needs (the core dependencies); `make test` adds the `dev` and
+# `rl` extras (pytest, MAVSDK, torch, gymnasium, ...). Either order works in one checkout.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
+CORE := $(VENV)/.installed-core
+FULL := $(VENV)/.installed-full
 
 .PHONY: demo test env clean
 
-env: $(STAMP)
+env: $(FULL)
 
-$(STAMP): pyproject.toml
+$(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
+
+$(CORE): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e .
+	touch $(CORE)
+
+$(FULL): pyproject.toml | $(BIN)/python
 	# the CPU build from the machine's local file; an unpinned torch would pull a CUDA build
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[dev,rl]'
-	touch $(STAMP)
+	touch $(CORE) $(FULL)
 
-demo: $(STAMP)
+# the full environment has everything flying needs: no second install after `make test`
+demo: $(if $(wildcard $(FULL)),$(FULL),$(CORE))
 	$(BIN)/gasswarm demo
 
-test: $(STAMP)
+test: $(FULL)
 	$(BIN)/python -m pytest
 
 clean:

@@ -224,3 +224,45 @@ def test_can_bench_shows_the_array_and_records_the_bus(tmp_path, suffix):
     frames = list(can.LogReader(str(record)))
     assert len(frames) >= 6 * 50 and {f.arbitration_id for f in frames} == {0x301, 0x701}
     assert result["counters"]["frames"] >= len(frames) - 10
+
+
+class LinearField:
+    """A field rising at `slope` per metre towards `bearing_deg` (a PlumeModel stand-in), below
+    the config's source threshold."""
+
+    source_ne_m = np.zeros(2)
+
+    def __init__(self, bearing_deg: float, slope: float = 200.0, level: float = 100.0) -> None:
+        self.d = np.array([np.cos(np.radians(bearing_deg)), np.sin(np.radians(bearing_deg))])
+        self.slope, self.level = slope, level
+
+    def advance_to(self, time_s):
+        pass
+
+    def concentration(self, points, height_m=0.0):
+        return self.level + self.slope * (np.asarray(points) @ self.d)
+
+
+@pytest.mark.parametrize("faulty", [(3,), (0, 3), (1, 2, 4)])
+def test_can_bench_heading_stays_true_with_sensors_flagged_faulty(tmp_path, faulty):
+    """A 6-sensor ring in a field rising towards 60 deg, sensors flagged faulty on the bus: the
+    bench leaves them out and the heading stays within 2 deg (with sensor 3 out it was 70.9)."""
+    kw = udp_bus_kwargs()
+    data = yaml.safe_load((ROOT / "configs" / "can_demo.yaml").read_text())
+    data["sensors"]["bus"] = {"interface": "udp_multicast", "channel": kw["channel"], "options": {"port": kw["port"]}}
+    path = tmp_path / "bench.yaml"
+    path.write_text(yaml.safe_dump(data))
+    board_bus = can.Bus(**kw)
+    board = EmulatedGasBoard(board_bus, GasArrayProtocol(node_id=1), SPECS, LinearField(60.0), pose_at(0.0, 0.0),
+                             ScaledClock(1.0), rate_hz=50, faulty=frozenset(faulty)).start()
+    try:
+        out = subprocess.run([sys.executable, "-m", "gasswarm", "can-bench", str(path), "--duration", "2.0", "--json"],
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        board.stop()
+        board_bus.shutdown()
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert [s["index"] for s in result["sensors"] if not s["valid"]] == sorted(faulty)
+    bearing = float(result["heading"].split()[1].rstrip("°"))
+    assert abs(bearing - 60.0) <= 2.0, result["heading"]

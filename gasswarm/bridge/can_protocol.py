@@ -1,4 +1,4 @@
-"""The gas-sensor array's CAN protocol, described in configs/gas_sensor_array.dbc and coded by
+"""The gas-sensor array's CAN protocol, described in gasswarm/configs/gas_sensor_array.dbc and coded by
 cantools (no hand-written bit twiddling).
 
 Two messages, each at `base id + node id` (11-bit ids, like CANopen's function code + node):
@@ -16,7 +16,7 @@ from pathlib import Path
 import can
 import cantools
 
-DEFAULT_DBC = Path(__file__).resolve().parents[2] / "configs" / "gas_sensor_array.dbc"
+DEFAULT_DBC = Path(__file__).resolve().parents[1] / "configs" / "gas_sensor_array.dbc"  # package data
 MEASUREMENT, STATUS = "GasMeasurement", "GasBoardStatus"
 BOARD_STATES = ("BOOT", "WARMUP", "RUN", "FAULT")
 

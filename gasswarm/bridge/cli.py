@@ -15,14 +15,28 @@ from gasswarm.config import ConfigError, load_scenario
 from gasswarm.sim.mock_process import MockProcessError
 from gasswarm.sim.sitl_process import SitlError
 
-DEMO_CONFIG = "configs/demo.yaml"
+# modules of the `rl` extra: training and the RL experiments need them, flying does not
+RL_MODULES = ("torch", "gymnasium", "pettingzoo", "tensorboard")
 
 
-def _find_demo_config() -> Path:
-    for base in (Path.cwd(), Path(__file__).resolve().parents[2]):
-        if (base / DEMO_CONFIG).is_file():
-            return base / DEMO_CONFIG
-    raise ConfigError(f"cannot find {DEMO_CONFIG} (run from the gasswarm checkout, or use `gasswarm fly FILE`)")
+def _examples(args) -> int:
+    from gasswarm import examples
+
+    try:
+        if args.to is None and args.name is None:
+            for name in examples.names():
+                print(f"{name:<22} {examples.summary(name) if name.endswith('.yaml') else 'the CAN protocol (cantools)'}")
+            print(f"\n(in {examples.EXAMPLES_DIR}; `gasswarm examples NAME --to DIR` copies one out to edit)")
+            return 0
+        if args.to is None:
+            print(examples.path(args.name))
+            return 0
+        for p in examples.copy_out(args.name, Path(args.to)):
+            print(p)
+        return 0
+    except examples.ExampleError as e:
+        print(f"gasswarm examples: {e}", file=sys.stderr)
+        return 2
 
 
 def _pair(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -290,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     fly = sub.add_parser("fly", help="fly a scenario (YAML) and write its log, plot and summary")
     fly.add_argument("config", type=Path)
-    demo = sub.add_parser("demo", help=f"fly {DEMO_CONFIG}: 3 vehicles on the mock autopilot")
+    demo = sub.add_parser("demo", help="fly the shipped demo.yaml: 3 vehicles on the mock autopilot")
     for sp in (fly, demo):
         sp.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
         sp.add_argument("--no-live", action="store_true", help="no live terminal view")
@@ -354,6 +368,10 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("--drop-for", type=float, default=5.0, help="vehicle seconds")
     cs.add_argument("--duration", type=float, default=None, help="wall seconds, default until Ctrl-C")
 
+    ex = sub.add_parser("examples", help="list the shipped example scenarios, or copy one out to edit")
+    ex.add_argument("name", nargs="?", help="an example (demo, sitl_px4, ...); without --to its path is printed")
+    ex.add_argument("--to", help="copy it (without NAME: all of them) into this directory")
+
     st = sub.add_parser("sitl", help="real autopilots in software (ArduCopter SITL, PX4 SIH) for a config")
     st_sub = st.add_subparsers(dest="sitl_command", required=True)
     up = st_sub.add_parser("up", help="start the config's SITL instances alone, until Ctrl-C")
@@ -391,7 +409,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "fly":
             return _fly(args.config, args)
         if args.command == "demo":
-            return _fly(_find_demo_config(), args)
+            from gasswarm.examples import path as example_path
+
+            return _fly(example_path("demo"), args)
+        if args.command == "examples":
+            return _examples(args)
         if args.command == "mock-autopilot":
             return _mock_autopilot(args)
         if args.command == "sitl":
@@ -421,4 +443,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("gasswarm: interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as e:
+        if (e.name or "").split(".")[0] not in RL_MODULES:
+            raise
+        print(f"gasswarm {args.command}: needs the 'rl' extra ({e.name} is not installed): "
+              "pip install 'gasswarm[rl]' (for torch, first the build for your machine, e.g. the CPU one: "
+              "pip install torch --index-url https://download.pytorch.org/whl/cpu)", file=sys.stderr)
+        return 2
     return 2

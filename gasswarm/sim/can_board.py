@@ -40,7 +40,7 @@ class EmulatedGasBoard:
     def __init__(self, bus: can.BusABC, protocol: GasArrayProtocol, sensors: list[CanSensorSpec],
                  plume: PlumeModel, pose: Callable[[], VehicleState | None], clock: ScaledClock,
                  rate_hz: float = 50.0, noise_sigma: float = 0.0, rng: np.random.Generator | None = None,
-                 dropouts: tuple[SensorDropout, ...] = ()) -> None:
+                 dropouts: tuple[SensorDropout, ...] = (), faulty: frozenset[int] = frozenset()) -> None:
         if rate_hz <= 0:
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
         self.bus, self.protocol, self.specs = bus, protocol, list(sensors)
@@ -50,6 +50,7 @@ class EmulatedGasBoard:
         self.noise_sigma = noise_sigma
         self.rng = rng if rng is not None else np.random.default_rng()
         self.dropouts = tuple(dropouts)
+        self.faulty = frozenset(faulty)  # sensor indices whose readings carry the fault flag
         self.sequence = np.zeros(len(self.specs), dtype=int)
         self.status_sequence = 0
         self.sent = 0
@@ -76,7 +77,8 @@ class EmulatedGasBoard:
             raw = int(spec.raw_for(values[k]))
             self.sequence[k] = (self.sequence[k] + 1) % 256
             msg = self.protocol.encode_measurement(
-                Measurement(spec.index, raw, int(self.sequence[k]), False, raw >= 65535, False, False))
+                Measurement(spec.index, raw, int(self.sequence[k]), spec.index in self.faulty, raw >= 65535,
+                            False, False))
             self.bus.send(msg)
             sent += 1
         self.sent += sent

@@ -1,0 +1,3 @@
+from gasswarm.bridge.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,96 @@
+"""How ArduPilot and PX4 differ on the wire: autopilot id, mode encoding, and a few semantics.
+
+Used by the MAVLink adapter to speak to either autopilot and by the mock autopilot to imitate
+them, so both sides share one table. Sources: shared/PROTOCOLS.md, the autopilots' docs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from gasswarm.bridge.mavlink_dialect import mavlink
+
+
+@dataclass(frozen=True)
+class Flavour:
+    name: str
+    autopilot: int  # HEARTBEAT.autopilot
+    modes: dict[str, int]  # mode name -> HEARTBEAT.custom_mode
+    velocity_mode: str  # the mode that follows SET_POSITION_TARGET_LOCAL_NED
+    hold_mode: str
+    land_mode: str
+    # ArduPilot's NAV_TAKEOFF param7 is metres above home; PX4's is metres AMSL.
+    takeoff_alt_amsl: bool
+    # MAV_RESULT an autopilot gives when arming or a mode switch is refused.
+    refusal_result: int
+    # how long it keeps flying the last velocity setpoint when they stop (default parameters:
+    # ArduPilot GUID_TIMEOUT, PX4 COM_OF_LOSS_T), so how far a vehicle we lost may have gone
+    setpoint_timeout_s: float
+
+    def mode_name(self, custom_mode: int) -> str:
+        for name, value in self.modes.items():
+            if value == custom_mode:
+                return name
+        return f"MODE({custom_mode:#x})" if self is PX4 else f"MODE({custom_mode})"
+
+    def mode_params(self, mode: str) -> tuple[float, float, float]:
+        """param1..param3 of MAV_CMD_DO_SET_MODE for `mode`."""
+        custom = self.modes[mode]
+        flag = float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+        if self is PX4:
+            return flag, float((custom >> 16) & 0xFF), float((custom >> 24) & 0xFF)
+        return flag, float(custom), 0.0
+
+    def mode_from_params(self, param2: float, param3: float) -> str | None:
+        """Inverse of mode_params (for the mock): the mode name, or None if unknown."""
+        if not (math.isfinite(param2) and math.isfinite(param3 if self is PX4 else 0.0)):
+            return None
+        if self is PX4:
+            custom = (int(param2) << 16) | (int(param3) << 24)
+        else:
+            custom = int(param2)
+        for name, value in self.modes.items():
+            if value == custom:
+                return name
+        return None
+
+
+def _px4(main: int, sub: int = 0) -> int:
+    """PX4 custom_mode: main mode in bits 16-23, sub mode in bits 24-31."""
+    return (main << 16) | (sub << 24)
+
+
+ARDUPILOT = Flavour(
+    name="ardupilot",
+    autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+    modes={"STABILIZE": 0, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17},
+    velocity_mode="GUIDED",
+    hold_mode="BRAKE",
+    land_mode="LAND",
+    takeoff_alt_amsl=False,
+    refusal_result=mavlink.MAV_RESULT_FAILED,
+    setpoint_timeout_s=3.0,
+)
+
+PX4 = Flavour(
+    name="px4",
+    autopilot=mavlink.MAV_AUTOPILOT_PX4,
+    modes={"MANUAL": _px4(1), "POSCTL": _px4(3), "OFFBOARD": _px4(6), "READY": _px4(4, 1),
+           "TAKEOFF": _px4(4, 2), "HOLD": _px4(4, 3), "RTL": _px4(4, 5), "LAND": _px4(4, 6)},
+    velocity_mode="OFFBOARD",
+    hold_mode="HOLD",
+    land_mode="LAND",
+    takeoff_alt_amsl=True,
+    refusal_result=mavlink.MAV_RESULT_TEMPORARILY_REJECTED,
+    setpoint_timeout_s=1.0,
+)
+
+FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}
+
+
+def flavour_for_autopilot(autopilot: int) -> Flavour | None:
+    for f in FLAVOURS.values():
+        if f.autopilot == autopilot:
+            return f
+    return None

@@ -1,0 +1,648 @@
+"""SwarmRunner: flies every vehicle of a scenario, one decentralised control loop each.
+
+Each vehicle's loop sees only its own sensors and its own telemetry (as in the paper); the
+runner only starts them, watches them, and collects the log, the plot and the summary. A thread
+per vehicle takes it through the blocking steps (connect, take-off, landing); the seek phase is
+a coroutine per vehicle on one control loop, and every link's I/O runs on one I/O loop
+(loop_thread.py says why: at 50 vehicles, thread switching was the bridge's latency). Any
+failure or interruption puts every vehicle still flying into a safe state (stop, then land or
+RTL per `safety.safe_action`).
+
+Between controller and link every command passes the safety envelope (speed, acceleration,
+separation from the others' shared positions, geofence, altitude band). Each loop supervises
+its link: without fresh telemetry the vehicle is held and marked lost while the rest fly on;
+when telemetry returns its state is read again (armed? which mode?) before setpoints resume.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import json
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.bridge.flavours import PX4
+from gasswarm.bridge.flight_log import FlightLog
+from gasswarm.bridge.loop_thread import LoopThread
+from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
+from gasswarm.bridge.sensor_array import SensorArray
+from gasswarm.bridge.simulated_array import SimulatedSensorArray
+from gasswarm.bridge.trajectory_plot import plot_trajectories
+from gasswarm.bridge.vehicle_link import LinkError
+from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.clock import ScaledClock
+from gasswarm.config import ScenarioConfig
+from gasswarm.controllers.base import Controller
+from gasswarm.sim.mock_process import MockAutopilotProcess
+
+
+# outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
+HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
+# a seek that ended at the source: found it, or held off at the stand-off of a vehicle there
+AT_SOURCE = ("source_found", "held_off")
+HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is 5 s too)
+POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
+STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
+CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
+# s: a PX4 HOLD this soon after an outage the bridge recorded (link lost, setpoint stream
+# silent) is its offboard-loss failsafe, and OFFBOARD is entered again; any other HOLD (a pilot,
+# a GCS, PX4's own geofence) is a hand-over
+OUTAGE_RESUME_WINDOW_S = 10.0
+HELD_OFF_MARGIN_M = 1.0  # a finished vehicle this far beyond the separation it is kept at holds one off
+
+
+class ControlStalled(RuntimeError):
+    """The control loop stopped running: a controller hangs (every vehicle's decisions wait)."""
+
+
+@dataclass
+class VehicleRun:
+    """One vehicle's flight: its parts and what the live view and summary report."""
+
+    name: str
+    link: MavlinkVehicle
+    array: SensorArray
+    controller: Controller
+    phase: str = "waiting"
+    outcome: str = ""
+    error: str = ""
+    last_state: VehicleState | None = None
+    last_level: float | None = None
+    last_reason: str = ""
+    path_length_m: float = 0.0
+    seek_time_s: float = 0.0
+    envelope: SafetyEnvelope | None = None
+    holding: bool = False
+    abandoned: bool = False  # the seek was given up (control loop stalled): it must not command
+    link_lost_since_s: float | None = None
+    link_losses: int = 0
+    link_lost_s: float = 0.0
+    streams_requested_s: float = -math.inf
+    outage_end_s: float | None = None  # when the last outage the bridge recorded ended
+    stream_gaps_seen: int = 0
+    no_heading: bool = False  # holding for want of a fresh ATTITUDE
+    best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
+    best_ne_m: np.ndarray | None = None
+    violations: dict = field(default_factory=dict)  # breach -> ticks in breach
+    breaching: set = field(default_factory=set)
+    interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
+    track: list = field(default_factory=list)
+
+    def summary(self, source_ne_m: np.ndarray) -> dict:
+        s = self.last_state
+        dist = None if s is None else float(np.linalg.norm(s.pos_ne_m - source_ne_m))
+        return {"vehicle": self.name, "outcome": self.outcome or ("error" if self.error else "unfinished"),
+                "final_distance_m": None if dist is None else round(dist, 3),
+                "path_length_m": round(self.path_length_m, 3), "time_s": round(self.seek_time_s, 2),
+                "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
+                "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
+                "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
+                "source_estimate": None if self.best_ne_m is None else {
+                    "position_ne_m": [round(float(x), 3) for x in self.best_ne_m],
+                    "reading": round(self.best_level, 4)},
+                "sensor_counters": getattr(self.array, "counters", None),
+                "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
+                "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
+                "link_counters": self.link.counters.public(),
+                "error": self.error or None}
+
+
+class SwarmRunner:
+    def __init__(self, cfg: ScenarioConfig, out_dir: Path | None = None, live: bool = True,
+                 log: Callable[[str], None] | None = None) -> None:
+        self.cfg = cfg
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        self.run_dir = Path(out_dir or cfg.output.dir) / f"{cfg.name}-{stamp}"
+        self.live = live
+        self.clock = ScaledClock(cfg.autopilot.speedup)
+        self.frame = cfg.origin.build()
+        self.plume = cfg.plume.build()
+        self.abort = threading.Event()
+        self.interrupted = False
+        self.messages: list[str] = []
+        self._log_fn = log or (lambda m: print(m, file=sys.stderr, flush=True))
+        self._log_lock = threading.Lock()
+        self.runs: list[VehicleRun] = []
+        self.flight_log: FlightLog | None = None
+        self.t0 = 0.0
+        self.mock_stats: dict | None = None
+        self.mock_process: MockAutopilotProcess | None = None  # while a run has one
+        self.sitl = None  # the SitlSwarm, with autopilot.kind sitl
+        self._positions_cache: tuple | None = None
+        self.io: LoopThread | None = None  # every link's I/O, while a run has links
+        self.control: LoopThread | None = None  # every vehicle's seek phase
+        self._control_alive_s = 0.0  # clock time the control loop last ran
+
+    def log(self, text: str) -> None:
+        # every vehicle's thread and both loops log: one line at a time (print() writes the text
+        # and its newline separately, so two at once came out on one line)
+        with self._log_lock:
+            self.messages.append(text)
+            if not self.live:
+                self._log_fn(text)
+
+    # ------------------------------------------------------------------ setup
+    def _connections(self, autopilots) -> list[tuple[str, int]]:
+        if autopilots is None:
+            return [(v.connection, v.sysid) for v in self.cfg.vehicles]
+        ports = autopilots.start()
+        return [(p["connection"], p["sysid"]) for p in ports]
+
+    def _autopilots(self):
+        """What the runner starts for the vehicles to fly on: the mock, SITL instances, or nothing
+        (external autopilots). Anything it returns has start() -> connections, and stop()."""
+        if self.cfg.autopilot.kind == "sitl":
+            vehicles = self.cfg.vehicles
+            homes = [self.frame.to_geodetic(*v.start_ne_m) for v in vehicles]
+            self.sitl = self.cfg.autopilot.build([v.name for v in vehicles], [v.sysid for v in vehicles], homes,
+                                                 self.run_dir / "sitl")
+            return self.sitl
+        self.mock_process = self._mock()
+        return self.mock_process
+
+    def _mock(self) -> MockAutopilotProcess | None:
+        ap = self.cfg.autopilot
+        if ap.kind != "mock":
+            return None
+        keys = {v.sysid: v.signing.key() for v in self.cfg.vehicles if v.signing is not None}
+        return MockAutopilotProcess(len(self.cfg.vehicles), ap.flavour, ap.speedup,
+                                    [v.start_ne_m for v in self.cfg.vehicles], [v.sysid for v in self.cfg.vehicles],
+                                    self.frame, ap.ekf_ready_s, ap.transport, ap.base_port, ap.faults, keys,
+                                    ap.gcs_failsafe, ap.gcs_timeout_s, ap.response)
+
+    def _build_runs(self, connections: list[tuple[str, int]]) -> None:
+        cfg = self.cfg
+        geometry = cfg.sensors.build_geometry()
+        seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
+        limits = cfg.safety.build()
+        self.io = LoopThread(f"{cfg.name}-io", log=self.log)
+        self.control = LoopThread(f"{cfg.name}-control", log=self.log)
+        self._control_alive_s = self.clock.now()
+        self.control.call_soon(self._control_beat)
+        for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
+            settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
+                                    signing_key=vcfg.signing.key() if vcfg.signing else None)
+            link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log,
+                                  io_loop=self.io)
+            self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
+                                        cfg.controller.build(geometry), envelope=SafetyEnvelope(limits, sysid)))
+
+    def _sensor_array(self, vcfg, geometry, seed) -> SensorArray:
+        sens = self.cfg.sensors
+        if sens.kind == "can":
+            return CanSensorArray(sens.bus.kwargs(vcfg.can_channel), sens.protocol(vcfg.can_node_id),
+                                  [s.build() for s in sens.sensors], self.clock, sens.stale_s, sens.stuck_s,
+                                  sens.board_timeout_s, log=self.log, name=f"{vcfg.name} sensors")
+        dynamics = sens.dynamics.build() if sens.dynamics else None
+        return SimulatedSensorArray(geometry, self.plume, sens.noise_sigma, np.random.default_rng(seed), dynamics)
+
+    # ------------------------------------------------------------------ flight
+    def run(self) -> dict:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "config.json").write_text(self.cfg.model_dump_json(indent=2))
+        log_path = self.run_dir / f"flight_log.{self.cfg.output.log_format}"
+        self.flight_log = FlightLog(log_path, self.cfg.output.log_format)
+        threads: list[threading.Thread] = []
+        autopilots = None
+        try:
+            autopilots = self._autopilots()
+            self._build_runs(self._connections(autopilots))
+            self.t0 = self.clock.now()
+            for r in self.runs:
+                t = threading.Thread(target=self._fly, args=(r,), name=f"fly-{r.name}", daemon=True)
+                t.start()
+                threads.append(t)
+            self._watch(threads)
+        except KeyboardInterrupt:
+            self.interrupted = True
+            self.log("interrupted: stopping and landing every vehicle")
+        finally:
+            self.abort.set()
+            for t in threads:
+                t.join(timeout=self.clock.wall(60) + 5)
+            for r in self.runs:
+                r.link.close()
+                r.array.close()
+            for loop in (self.control, self.io):
+                if loop is not None:
+                    loop.close()
+            self.flight_log.close()
+            if autopilots is not None:
+                autopilots.stop()
+                self.mock_stats = getattr(autopilots, "stats", None)
+        return self._finish(log_path)
+
+    def _watch(self, threads: list[threading.Thread]) -> None:
+        if not self.live:
+            while any(t.is_alive() for t in threads):
+                time.sleep(0.1)
+            return
+        from rich.console import Console
+        from rich.live import Live
+
+        from gasswarm.bridge.live_view import render
+
+        console = Console(stderr=True)
+        with Live(render(self.runs, 0.0), console=console, refresh_per_second=4) as live:
+            shown = 0
+            while any(t.is_alive() for t in threads):
+                time.sleep(0.25)
+                for m in self.messages[shown:]:
+                    live.console.print(m)
+                shown = len(self.messages)
+                live.update(render(self.runs, self.clock.now() - self.t0))
+            for m in self.messages[shown:]:
+                live.console.print(m)
+
+    def _fly(self, r: VehicleRun) -> None:
+        """One vehicle, start to finish. Never raises: errors are recorded and the vehicle landed."""
+        try:
+            r.phase = "connecting"
+            r.link.connect()
+            if not self.abort.is_set():
+                r.phase = "take-off"
+                r.link.prepare_flight(self.cfg.flight.altitude_m)
+            if not self.abort.is_set():
+                r.phase = "seeking"
+                self._seek_watched(r)
+            else:
+                r.outcome = "aborted"
+            if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
+                r.link.stop_setpoints()
+                r.phase = "handed over"
+                return
+            r.link.command_velocity(np.zeros(3))
+            if r.outcome == "link_lost":
+                r.phase = "lost"
+                self._safe_state(r)
+                return
+            if r.outcome == "source_found":
+                self._report_source(r)
+            if r.link.armed:
+                # a finished search ends as flight.on_source says; an aborted one takes the
+                # configured safe action; any other end lands where it is
+                action = "land"
+                if r.outcome == "aborted":
+                    action = self.cfg.safety.safe_action
+                elif r.outcome == "source_found":
+                    action = self._on_source(r)
+                r.phase = "returning" if action == "rtl" else "landing"
+                self._send_away(r, action)
+                r.link.wait_disarmed()
+            r.last_state = r.link.state() or r.last_state
+            r.phase = "landed"
+        except LinkError as e:
+            r.error = str(e)
+            r.phase = "failed"
+            self.log(f"{r.name}: {e}")
+            self._safe_state(r)
+        except Exception as e:  # a bug must still leave the vehicle safe
+            r.error = f"{type(e).__name__}: {e}"
+            r.phase = "failed"
+            self.log(f"{r.name}: internal error: {r.error}")
+            self._safe_state(r)
+
+    def _report_source(self, r: VehicleRun) -> None:
+        """The vehicle's estimate of the source (where its reading peaked) to the operator: the
+        log, and a STATUSTEXT a GCS shows."""
+        if r.best_ne_m is None:
+            return
+        n, e = (float(x) for x in r.best_ne_m)
+        self.log(f"{r.name}: SOURCE at N {n:.1f} m E {e:.1f} m (reading {r.best_level:.1f})")
+        r.link.announce(f"{r.name} source N{n:.1f} E{e:.1f} m lvl {r.best_level:.0f}")
+
+    def _on_source(self, r: VehicleRun) -> str:
+        """flight.on_source for a vehicle that found the source: 'land' or 'rtl' now; 'hover'
+        holds it in place (streaming zero) until every seek has ended, then lands it."""
+        choice = self.cfg.flight.on_source
+        if choice != "hover":
+            return choice
+        r.phase = "hovering"
+        while not self.abort.is_set() and any(o.phase in ("waiting", "connecting", "take-off", "seeking")
+                                               for o in self.runs):
+            r.link.command_velocity(np.zeros(3))  # hold; the others keep their distance from it
+            self.clock.sleep(0.2)
+        return "land" if not self.abort.is_set() else self.cfg.safety.safe_action
+
+    def _safe_state(self, r: VehicleRun) -> None:
+        try:
+            state = r.link.state()
+            if state is not None and state.armed:
+                r.link.command_velocity(np.zeros(3))
+                self._send_away(r, self.cfg.safety.safe_action)
+                self.log(f"{r.name}: commanded to {self.cfg.safety.safe_action}")
+        except Exception as e:  # noqa: BLE001 - the link may be the thing that failed
+            self.log(f"{r.name}: could not command a safe state: {e}")
+
+    @staticmethod
+    def _send_away(r: VehicleRun, action: str) -> None:
+        """LAND where it is, or RTL; without waiting for the touchdown."""
+        if action == "rtl":
+            r.link.return_to_launch()
+        else:
+            r.link.land(wait=False)
+
+    def _control_beat(self) -> None:
+        """On the control loop: it is alive. A controller that blocks stops these beats."""
+        self._control_alive_s = self.clock.now()
+        self.control.call_later(self.clock.wall(CONTROL_BEAT_S), self._control_beat)
+
+    def _seek_watched(self, r: VehicleRun) -> None:
+        """Run the vehicle's seek on the control loop and wait for it, watching the loop: silent
+        for control_stall_s, the seek is given up (ControlStalled: the vehicle takes the safe
+        action from this thread, over the links, which run on the I/O loop)."""
+        stall_s = self.cfg.flight.control_stall_s
+        future = self.control.submit(self._seek(r))
+        while True:
+            try:
+                return future.result(self.clock.wall(min(stall_s / 4, 1.0)))
+            except concurrent.futures.TimeoutError:
+                silent_s = self.clock.now() - self._control_alive_s
+                if silent_s > stall_s:
+                    r.abandoned = True
+                    future.cancel()
+                    raise ControlStalled(f"the control loop has not run for {silent_s:.1f} s "
+                                         f"(control_stall_s = {stall_s:g}): a controller hangs") from None
+
+    async def _seek(self, r: VehicleRun) -> None:
+        """The seek phase of one vehicle, on the control loop: sense, decide, pass the safety
+        envelope, send; until the controller is done, the time is up, or the link is lost.
+        No wait is longer than one control period, so an abort, the flight time and the link
+        are checked at least at the control rate whatever the sensors do."""
+        f = self.cfg.flight
+        period = 1.0 / f.control_rate_hz
+        wall = self.clock.wall
+        # on-demand arrays (simulated) have no frame events: they run on the timer
+        frame_ready = self._frame_event(r) if f.control_trigger == "sensor" else None
+        start = self.clock.now()
+        next_tick = start
+        prev = None
+        last_sent_s: float | None = None  # when the envelope last passed a command
+        first = r.link.state()
+        r.envelope.reset(None if first is None else first.vel_ned_mps)
+        while True:
+            now = self.clock.now()
+            if self.abort.is_set():
+                r.outcome = "aborted"
+                return
+            if now - start > f.max_flight_time_s:
+                r.outcome = "timeout"
+                self.log(f"{r.name}: no result within max_flight_time_s = {f.max_flight_time_s:g} s")
+                return
+            state = r.link.state()
+            if not await self._supervise(r, state, now) or not self._heading_known(r, state, now):
+                if r.outcome:
+                    return
+                last_sent_s = None
+                next_tick = self.clock.now() + period
+                await asyncio.sleep(wall(period))
+                continue
+            # telemetry is a link latency old when it arrives: the sensors (on board) and the
+            # safety layers work with where the vehicle is now
+            here = state.extrapolated(now, r.link.latency_s)
+            read_wall_s = time.perf_counter()
+            frame = r.array.read(here, now)
+            cmd = r.controller.decide(frame, here)
+            climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
+            wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
+            # the acceleration limit over the time that really passed (sensor-triggered ticks
+            # come faster than the control period)
+            dt_s = period if last_sent_s is None else max(now - last_sent_s, 0.0)
+            vel, limits = self._envelope(r, wanted, here, now, dt_s)
+            if r.abandoned:  # a hung controller came back after its vehicle was sent away
+                return
+            r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s)
+            last_sent_s = now
+            if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
+                r.holding = cmd.hold
+                if not cmd.done:
+                    self.log(f"{r.name}: {'holding: ' + cmd.reason if cmd.hold else 'resuming: ' + cmd.reason}")
+            if prev is not None:
+                r.path_length_m += float(np.linalg.norm(state.pos_ne_m - prev))
+            prev = state.pos_ne_m
+            r.track.append(state.pos_ne_m)
+            r.last_state, r.last_level, r.last_reason = state, frame.mean_valid(), cmd.reason
+            if r.last_level > r.best_level:
+                r.best_level, r.best_ne_m = r.last_level, here.pos_ne_m
+            r.seek_time_s = now - start
+            self.flight_log.write(self._record(r.name, now, state, frame, vel, cmd, limits))
+            if cmd.done:
+                r.outcome = cmd.outcome
+                blocker = self._held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
+                if blocker:  # it got no closer because a vehicle that is done holds the spot
+                    r.outcome = "held_off"
+                    self.log(f"{r.name}: held off by {blocker}, which holds the spot ahead: stopping "
+                             f"after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+                else:
+                    self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+                return
+            if frame_ready is not None:
+                # the next complete sensor frame, or one control period from this decision,
+                # whichever comes first (a fixed schedule advanced per frame ran ahead of the
+                # clock at 50 Hz frames and then slept through a silent board and an abort)
+                try:
+                    await asyncio.wait_for(frame_ready.wait(), wall(max(now + period - self.clock.now(), 0.0)))
+                except asyncio.TimeoutError:
+                    pass
+                frame_ready.clear()
+            else:
+                next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
+                await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
+        """The vehicle done with its seek (landed, landing, hovering) that stands within the
+        separation layer's reach of this one, if any."""
+        limits = r.envelope.limits
+        if not limits.min_separation_m:
+            return None
+        reach = limits.min_separation_m + limits.separation_buffer_m + HELD_OFF_MARGIN_M
+        for other in self.runs:
+            s = other.link.state() if other is not r else None
+            if s is not None and other.phase not in ("waiting", "connecting", "take-off", "seeking") \
+                    and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
+                return other.name
+        return None
+
+    def _heading_known(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
+        """The sensor directions need the heading: without a fresh ATTITUDE (none yet, or none
+        for telemetry_timeout_s) the vehicle holds. Yaw 0 taken on trust flew a vehicle facing
+        south away from the source."""
+        age = state.yaw_age_s(now)
+        ok = age <= self.cfg.flight.telemetry_timeout_s
+        if not ok:
+            r.link.command_velocity(np.zeros(3))
+            if not r.no_heading:
+                self.log(f"{r.name}: NO HEADING ({'no ATTITUDE yet' if math.isinf(age) else f'ATTITUDE {age:.1f} s old'})"
+                         ": holding")
+        elif r.no_heading:
+            self.log(f"{r.name}: heading back: resuming")
+        r.no_heading = not ok
+        return ok
+
+    def _frame_event(self, r: VehicleRun) -> asyncio.Event | None:
+        """An event the array's reader sets on each complete frame; None for arrays sampled on
+        demand (simulated), which run on the timer."""
+        if not r.array.supports_frame_events:
+            return None
+        event, loop = asyncio.Event(), asyncio.get_running_loop()
+        r.array.add_frame_listener(lambda: loop.call_soon_threadsafe(event.set))
+        return event
+
+    def _neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every other vehicle's shared position now (local NED), in whatever phase it is,
+        whether to give way to it (it is not seeking: landing, taking off, handed over), and its
+        sysid."""
+        names, positions, settled, ids = self._swarm_positions(now)
+        others = [k for k, name in enumerate(names) if name != r.name]
+        return positions[others], settled[others], ids[others]
+
+    def _swarm_positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Each vehicle's last report dead-reckoned by its age and link latency, in the air or on
+        the ground (landed, disarmed, fallen: an obstacle to land beside, not on). One whose
+        link is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
+        timeout, so it is placed where that leaves it. Shared by all control loops for
+        POSITIONS_REUSE_S: recomputing it per loop per tick is O(N^2) and, at 50 vehicles, most
+        of the bridge's CPU."""
+        cached = self._positions_cache
+        if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
+            return cached[1:]
+        names, out, settled, ids = [], [], [], []
+        for other in self.runs:
+            link = other.link
+            s = link.state()
+            if s is not None:
+                on_ground = not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
+                drift_s = 0.0 if on_ground else (link.flavour.setpoint_timeout_s if link.flavour else 3.0)
+                names.append(other.name)
+                out.append(s.pos_ned_m if on_ground else
+                           s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
+                settled.append(other.phase != "seeking")
+                ids.append(link.sysid)
+        positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
+        ids = np.array(ids, dtype=int)
+        self._positions_cache = (now, names, positions, settled, ids)
+        return names, positions, settled, ids
+
+    def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
+        neighbours, give_way, ids = self._neighbours(r, now)
+        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids)
+        for layer in result.acted:
+            r.interventions[layer] = r.interventions.get(layer, 0) + 1
+        breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, neighbours)
+        now_breaching = set()
+        for kind, text in breaches:
+            now_breaching.add(kind)
+            if kind not in r.breaching:  # log the first tick of each breach, count them all
+                self.log(f"{r.name}: SAFETY VIOLATION: {text}")
+            r.violations[kind] = r.violations.get(kind, 0) + 1
+        r.breaching = now_breaching
+        return result.vel_ned_mps, result.acted
+
+    async def _supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
+        """Link supervision for one tick. False: don't run the controller this tick (link lost,
+        or the vehicle is no longer ours: then r.outcome says why)."""
+        f = self.cfg.flight
+        link = r.link
+        heartbeat_ok = link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
+        heartbeat_recent = link.seconds_since_heartbeat <= 2.0  # not one beat missed
+        if heartbeat_ok and not link.armed:  # the heartbeat tells even when positions stopped
+            r.outcome = "disarmed"
+            self.log(f"{r.name}: disarmed while seeking (autopilot rebooted, or landed by a failsafe)")
+            return False
+        if heartbeat_ok and link.mode in (link.flavour.land_mode, "RTL"):
+            r.outcome = "autopilot_failsafe"
+            self.log(f"{r.name}: the autopilot switched to {link.mode}: giving it control")
+            return False
+        if link.seconds_since_position > f.telemetry_timeout_s or not heartbeat_ok:
+            if r.link_lost_since_s is None:
+                r.link_lost_since_s = now
+                r.link_losses += 1
+                what = ("NO POSITION (heartbeat still coming)" if heartbeat_ok else
+                        f"LINK LOST (no heartbeat for {link.seconds_since_heartbeat:.1f} s)")
+                self.log(f"{r.name}: {what}, no position for {link.seconds_since_position:.1f} s: holding; "
+                         "the others fly on")
+            link.command_velocity(np.zeros(3))  # what the vehicle gets if a setpoint gets through
+            if heartbeat_recent and now - r.streams_requested_s > STREAMS_AGAIN_S \
+                    and now - r.link_lost_since_s > STREAMS_AGAIN_S:
+                # alive but silent: an autopilot that rebooted forgot its streams. Ask again
+                # without waiting for the ACKs: the loop must keep supervising meanwhile
+                if r.streams_requested_s < r.link_lost_since_s:
+                    self.log(f"{r.name}: heartbeat but no position: asking for the telemetry streams again")
+                r.streams_requested_s = now
+                link.request_streams(wait=False)
+            if now - r.link_lost_since_s > f.link_lost_abort_s:
+                r.outcome = "link_lost"
+                self.log(f"{r.name}: link lost for more than link_lost_abort_s = {f.link_lost_abort_s:g} s: "
+                         "left to its own failsafe")
+            return False
+        if r.link_lost_since_s is not None:  # back: read its state again before going on
+            lost_for = now - r.link_lost_since_s
+            r.link_lost_s += lost_for
+            r.link_lost_since_s = None
+            r.outage_end_s = now
+            r.envelope.reset(state.vel_ned_mps)  # the acceleration limit from what it does now
+            self.log(f"{r.name}: link back after {lost_for:.1f} s: {'armed' if state.armed else 'DISARMED'}, "
+                     f"mode {state.mode}")
+        if link.counters.stream_gaps != r.stream_gaps_seen:  # our setpoints stopped for a while
+            r.stream_gaps_seen = link.counters.stream_gaps
+            r.outage_end_s = now
+        flavour = link.flavour
+        if state.mode != flavour.velocity_mode:
+            after_outage = r.outage_end_s is not None and now - r.outage_end_s <= OUTAGE_RESUME_WINDOW_S
+            if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe and after_outage:
+                self.log(f"{r.name}: autopilot fell back to {state.mode} after the setpoint outage: re-entering "
+                         f"{flavour.velocity_mode}")
+                r.outage_end_s = None
+                await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
+                r.envelope.reset(np.zeros(3))
+                return False
+            r.outcome = "mode_changed"  # LAND and RTL were handed over above, as autopilot_failsafe
+            self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")
+            return False
+        return True
+
+    def _record(self, name, now, state, frame, vel, cmd, limits) -> dict:
+        return {"t_s": round(now - self.t0, 3), "vehicle": name, "boot_s": state.boot_time_s,
+                "pos_n_m": round(float(state.pos_ned_m[0]), 3), "pos_e_m": round(float(state.pos_ned_m[1]), 3),
+                "pos_d_m": round(float(state.pos_ned_m[2]), 3), "alt_rel_m": round(state.alt_rel_m, 3),
+                "vel_n_mps": float(state.vel_ned_mps[0]), "vel_e_mps": float(state.vel_ned_mps[1]),
+                "vel_d_mps": float(state.vel_ned_mps[2]), "yaw_rad": round(state.yaw_rad, 4), "mode": state.mode,
+                "armed": state.armed, "values": [round(float(v), 5) for v in frame.values],
+                "valid": [bool(v) for v in frame.valid], "cmd_vn_mps": round(float(vel[0]), 4),
+                "cmd_ve_mps": round(float(vel[1]), 4), "cmd_vd_mps": round(float(vel[2]), 4),
+                "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits)}
+
+    # ------------------------------------------------------------------ results
+    def _final_separation(self) -> dict | None:
+        """The closest two vehicles at the end, horizontally, from their last telemetry."""
+        last = [(r.name, r.last_state) for r in self.runs if r.last_state is not None]
+        if len(last) < 2:
+            return None
+        best = min(((float(np.linalg.norm(a.pos_ne_m - b.pos_ne_m)), na, nb)
+                    for k, (na, a) in enumerate(last) for nb, b in last[k + 1:]), key=lambda x: x[0])
+        return {"distance_m": round(best[0], 3), "vehicles": [best[1], best[2]]}
+
+    def _finish(self, log_path: Path) -> dict:
+        tracks = {r.name: np.array(r.track).reshape(-1, 2) for r in self.runs}
+        plot_path = None
+        if any(len(t) for t in tracks.values()):
+            plot_path = plot_trajectories(self.run_dir / "trajectories.png", self.plume, tracks,
+                                          self.cfg.flight.altitude_m, f"{self.cfg.name}: {self.cfg.controller.kind}")
+        summary = {"scenario": self.cfg.name, "run_dir": str(self.run_dir), "flight_log": str(log_path),
+                   "log_lines": self.flight_log.lines, "plot": str(plot_path) if plot_path else None,
+                   "source_ne_m": [float(x) for x in self.plume.source_ne_m],
+                   "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
+                   "final_separation_m": self._final_separation(),
+                   "autopilot": self.mock_stats}
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        return summary

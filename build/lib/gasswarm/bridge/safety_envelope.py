@@ -1,0 +1,327 @@
+"""SafetyEnvelope: the layers every velocity command passes before it is sent.
+
+Whatever the controller asks, the setpoint that leaves the bridge respects, in this order:
+1. maximum speed (horizontal and vertical) and maximum acceleration (the change from the last
+   command over the tick);
+2. minimum horizontal separation from every other swarm member, in the air or on the ground
+   (from their shared telemetry): the speed closing on a neighbour is limited to
+   `min(separation_gain_per_s * g, sqrt(2 * max_accel * g)) / 2` at a gap g = d - keep (keep =
+   min_separation_m + separation_buffer_m), each vehicle taking half: past a peer by sliding,
+   behind one that is landing or taking off by waiting; one already too close is pushed apart.
+   Horizontal, because each vehicle's altitude carries its own GPS bias (2-5 m is common) while
+   all fly at one height above their homes: a 3-D distance let that bias switch the layer off;
+3. the geofence (circle or polygon, in the shared NE frame): the speed towards the fence is
+   limited to `min(fence_gain_per_s * b, sqrt(2 * max_accel * b))` at distance b inside it
+   (less `fence_standoff_m`), so the vehicle slows down near the fence and stops before it;
+   outside, it is sent back in;
+4. the altitude band, the same way in the vertical.
+A command that is not finite (NaN, inf) becomes a stop before any layer ("nonfinite"). The
+barrier layers (2-4) come last so that no comfort limit can undo them. Each returns which
+layers changed the command; `violations()` checks the state itself (a breach, not a
+correction) so the runner can log the first tick of every breach.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from matplotlib.path import Path as PolygonPath
+
+CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
+RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
+ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
+
+
+class Geofence:
+    """A region of the shared NE plane (metres)."""
+
+    def inside(self, pos_ne_m: np.ndarray) -> bool:
+        raise NotImplementedError
+
+    def boundary(self, pos_ne_m: np.ndarray) -> list[tuple[float, np.ndarray]]:
+        """(signed distance inside the fence, outward unit normal) for each nearby piece of
+        boundary: positive inside, negative outside."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class CircleFence(Geofence):
+    centre_ne_m: tuple[float, float]
+    radius_m: float
+
+    def inside(self, pos_ne_m):
+        return float(np.linalg.norm(np.asarray(pos_ne_m) - self.centre_ne_m)) <= self.radius_m
+
+    def boundary(self, pos_ne_m):
+        r = np.asarray(pos_ne_m, dtype=float) - self.centre_ne_m
+        d = float(np.linalg.norm(r))
+        normal = r / d if d > 1e-9 else np.array([1.0, 0.0])
+        return [(self.radius_m - d, normal)]
+
+
+@dataclass(frozen=True)
+class PolygonFence(Geofence):
+    vertices_ne_m: tuple[tuple[float, float], ...]
+    _path: PolygonPath = field(init=False, repr=False, compare=False)
+    _winding: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        if len(self.vertices_ne_m) < 3:
+            raise ValueError(f"a polygon fence needs at least 3 vertices, got {len(self.vertices_ne_m)}")
+        v = np.asarray(self.vertices_ne_m, dtype=float)
+        object.__setattr__(self, "_path", PolygonPath(v))
+        # sign of the shoelace area in (north, east): +1 when the right-hand normal of each edge
+        # points out of the polygon
+        area2 = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+        if abs(area2) < 1e-12:
+            raise ValueError("a polygon fence needs a non-zero area; its vertices are collinear")
+        object.__setattr__(self, "_winding", 1.0 if area2 > 0 else -1.0)
+
+    def inside(self, pos_ne_m):
+        return bool(self._path.contains_point(tuple(pos_ne_m)))
+
+    def boundary(self, pos_ne_m):
+        p = np.asarray(pos_ne_m, dtype=float)
+        sign = 1.0 if self.inside(p) else -1.0
+        v = np.asarray(self.vertices_ne_m, dtype=float)
+        out = []
+        for a, b in zip(v, np.roll(v, -1, axis=0)):
+            ab = b - a
+            t = float(np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
+            nearest = a + t * ab
+            gap = p - nearest
+            d = float(np.linalg.norm(gap))
+            if d > 1e-9:
+                normal = -sign * gap / d  # from the vehicle towards the edge when inside
+            else:  # on the edge: the outward normal, whichever way the vertices wind
+                normal = self._winding * np.array([ab[1], -ab[0]]) / max(float(np.linalg.norm(ab)), 1e-12)
+            out.append((sign * d, normal))
+        return out
+
+
+@dataclass(frozen=True)
+class EnvelopeLimits:
+    max_speed_mps: float = 5.0
+    max_climb_mps: float = 1.5
+    max_accel_mps2: float = 3.0
+    min_separation_m: float | None = None
+    separation_gain_per_s: float = 0.5
+    # neighbours further than this are not looked at; None: separation_range_for() these limits
+    separation_range_m: float | None = None
+    separation_buffer_m: float = 1.0  # the layer keeps min_separation_m + this
+    fence: Geofence | None = None
+    fence_gain_per_s: float = 0.5
+    fence_standoff_m: float = 1.0  # the vehicle stops this far inside the fence
+    alt_min_m: float | None = None
+    alt_max_m: float | None = None
+    alt_gain_per_s: float = 0.5
+
+
+# s: on top of the braking distance, the range covers this long of both vehicles closing at full
+# speed before either responds (telemetry age, the autopilot's dead time and its rise)
+SEPARATION_REACTION_S = 1.0
+
+
+def separation_range_for(limits: EnvelopeLimits) -> float:
+    """The distance inside which neighbours must be looked at: where the closing-speed limit of
+    the separation layer (each vehicle's half) has fallen to max_speed_mps, plus the distance
+    both close in SEPARATION_REACTION_S at full speed. Beyond it the limit does not bind, so
+    entering the range is no step in the allowed speed (a fixed 15 m range was a step from 5 to
+    2.75 m/s: a head-on at 5 m/s came to 2.16 m against a 3 m minimum)."""
+    keep = (limits.min_separation_m or 0.0) + limits.separation_buffer_m
+    v = limits.max_speed_mps
+    # 0.5 * min(k g, sqrt(2 a g)) >= v  <=>  g >= max(2 v / k, 2 v^2 / a)
+    gap = max(2.0 * v / limits.separation_gain_per_s, 2.0 * v * v / limits.max_accel_mps2)
+    return keep + gap + 2.0 * v * SEPARATION_REACTION_S
+
+
+@dataclass
+class EnvelopeResult:
+    vel_ned_mps: np.ndarray
+    acted: tuple[str, ...]  # layers that changed the command
+
+
+def _cap_along(v: np.ndarray, n: np.ndarray, cap: float) -> np.ndarray:
+    """Remove what exceeds `cap` of v's component along unit vector n."""
+    along = float(np.dot(v, n))
+    return v - (along - cap) * n if along > cap else v
+
+
+class SafetyEnvelope:
+    """`own_id` (the sysid) breaks the tie between two vehicles at the same horizontal spot:
+    the lower id moves south, the higher north, instead of both the same way."""
+
+    def __init__(self, limits: EnvelopeLimits, own_id: int = 0) -> None:
+        self.limits = limits
+        self.own_id = own_id
+        self.separation_range_m = (limits.separation_range_m if limits.separation_range_m is not None
+                                   else separation_range_for(limits))
+        self._prev: np.ndarray | None = None
+
+    def reset(self, vel_ned_mps: np.ndarray | None = None) -> None:
+        """Start again from the vehicle's measured velocity (link back, a new seek): the
+        acceleration limit then counts from what the vehicle does, not from nothing."""
+        ok = vel_ned_mps is not None and bool(np.all(np.isfinite(vel_ned_mps)))
+        self._prev = np.asarray(vel_ned_mps, dtype=float).copy() if ok else None
+
+    def apply(self, vel_ned_mps: np.ndarray, pos_ned_m: np.ndarray, alt_rel_m: float,
+              neighbours_ned_m: np.ndarray, dt_s: float, give_way: np.ndarray | None = None,
+              neighbour_ids: np.ndarray | None = None) -> EnvelopeResult:
+        """`give_way` (bool per neighbour): wait for those (landing, taking off: they will clear
+        the space) rather than slide past them as past peers. `neighbour_ids`: their sysids,
+        for the tie-break. `dt_s`: vehicle seconds since the last command."""
+        L = self.limits
+        v = np.asarray(vel_ned_mps, dtype=float).copy()
+        acted = []
+        if not np.all(np.isfinite(v)):  # a controller's NaN must not reach the vehicle
+            v = np.zeros(3)
+            acted.append("nonfinite")
+
+        def step(name: str, new: np.ndarray) -> np.ndarray:
+            d = new - v
+            if math.sqrt(float(d @ d)) > CHANGED_MPS:
+                acted.append(name)
+            return new
+
+        v = step("speed", self._speed(v))
+        v = step("accel", self._accel(v, dt_s))
+        pos = np.asarray(pos_ned_m, dtype=float)
+        if L.min_separation_m and len(neighbours_ned_m):
+            v = step("separation", self._separation(v, pos, np.asarray(neighbours_ned_m, dtype=float), give_way,
+                                                    neighbour_ids))
+        if L.fence is not None:
+            v = step("fence", self._fence(v, pos[:2]))
+        if L.alt_min_m is not None or L.alt_max_m is not None:
+            v = step("altitude", self._altitude(v, alt_rel_m))
+        self._prev = v.copy()
+        return EnvelopeResult(v, tuple(acted))
+
+    # ------------------------------------------------------------------ layers
+    def _speed(self, v: np.ndarray) -> np.ndarray:
+        L = self.limits
+        v = v.copy()
+        h = float(np.hypot(v[0], v[1]))
+        if h > L.max_speed_mps:
+            v[:2] *= L.max_speed_mps / h
+        v[2] = float(np.clip(v[2], -L.max_climb_mps, L.max_climb_mps))
+        return v
+
+    def _accel(self, v: np.ndarray, dt_s: float) -> np.ndarray:
+        if self._prev is None or dt_s <= 0:
+            return v
+        dv = v - self._prev
+        max_dv = self.limits.max_accel_mps2 * dt_s
+        n = float(np.linalg.norm(dv))
+        return self._prev + dv * (max_dv / n) if n > max_dv else v
+
+    def _separation_constraints(self, pos: np.ndarray, others: np.ndarray, give_way: np.ndarray | None = None,
+                                ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per neighbour in range (arrays, one row each): the horizontal unit vector to it, the
+        most this vehicle may close on it horizontally, and whether to wait for it.
+
+        Distance and action are horizontal: the altitude belongs to the altitude hold and band
+        (pushing a vehicle down to make room pinned it against alt_min_m under one that then
+        landed on it), and altitudes carry GPS bias. Two vehicles at the same horizontal spot
+        part along north, the lower sysid south."""
+        L = self.limits
+        keep = L.min_separation_m + L.separation_buffer_m  # aim outside the limit: telemetry lags
+        rel = others[:, :2] - pos[:2]
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        near = d <= self.separation_range_m  # a 50-vehicle swarm: skip the far ones fast
+        rel, d = rel[near], d[near]
+        flat = d > 1e-3
+        normals = np.zeros((len(d), 3))
+        if ids is None:
+            tie = np.ones(len(d))
+        else:
+            tie = np.where(np.asarray(ids)[near] > self.own_id, 1.0, -1.0)  # towards the higher id: north
+        normals[:, 0] = tie
+        normals[flat, 0] = 0.0
+        normals[flat, :2] = rel[flat] / d[flat, None]
+        gap = d - keep
+        room = np.maximum(gap, 0.0)
+        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, np.sqrt(2.0 * L.max_accel_mps2 * room))
+        apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap), RETURN_SPEED_MPS)
+        caps = np.where(gap >= 0, closing, apart)
+        wait = np.zeros(len(d), dtype=bool) if give_way is None else np.asarray(give_way, dtype=bool)[near]
+        return normals, caps, wait
+
+    def _separation(self, v: np.ndarray, pos: np.ndarray, others: np.ndarray,
+                    give_way: np.ndarray | None = None, ids: np.ndarray | None = None) -> np.ndarray:
+        """Past a peer the command slides: the part closing on it too fast is removed, the rest
+        kept (two vehicles crossing would otherwise both stop and wait for ever). For a vehicle
+        given way to, the command keeps its direction and is scaled down: waiting behind one
+        that is landing at the source beats sliding round it and out of the plume. Neighbours
+        already too close add a push apart; boxed in by disagreeing constraints, it only moves
+        apart."""
+        normals, caps, wait = self._separation_constraints(pos, others, give_way, ids)
+        if not len(caps):
+            return v
+        along = normals @ v
+        slowed = wait & (along > np.maximum(caps, 0.0))
+        if slowed.any():
+            v = v * float(np.min(np.maximum(caps[slowed], 0.0) / along[slowed]))
+        peers = np.flatnonzero(~wait)
+        for _ in range(5):  # several peers: project on each constraint, a few passes
+            if not np.any(normals[peers] @ v > caps[peers]):
+                break  # every constraint holds: a pass would change nothing
+            for k in peers:
+                v = _cap_along(v, normals[k], caps[k])
+        boxed_in = bool(np.any(normals @ v > caps + CHANGED_MPS))
+        pushing = (caps < 0) & (boxed_in | wait)
+        push = caps[pushing] @ normals[pushing] if pushing.any() else np.zeros(3)
+        if boxed_in:
+            v = np.zeros(3)
+        # a push apart must not drive it into a third vehicle: scale it to the others' limits
+        along = normals @ push
+        limiting = (caps >= 0) & (along > caps)
+        scale = float(np.min(caps[limiting] / along[limiting])) if limiting.any() else 1.0
+        return v + push * min(scale, 1.0)
+
+    def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> np.ndarray:
+        L = self.limits
+        h = v[:2].copy()
+        pieces = L.fence.boundary(pos_ne)
+        if L.fence.inside(pos_ne):
+            for b, normal in pieces:
+                b -= L.fence_standoff_m  # stop short of the fence, not on it
+                cap = (min(L.fence_gain_per_s * b, math.sqrt(2.0 * L.max_accel_mps2 * b)) if b >= 0
+                       else max(L.fence_gain_per_s * b, -RETURN_SPEED_MPS))
+                h = _cap_along(h, normal, cap)
+        else:  # the nearest edge decides the way back in
+            _, normal = min(pieces, key=lambda x: abs(x[0]))
+            h = _cap_along(h, normal, -RETURN_SPEED_MPS)
+        return np.array([h[0], h[1], v[2]])
+
+    def _altitude(self, v: np.ndarray, alt_m: float) -> np.ndarray:
+        L = self.limits
+        climb = -v[2]
+        if L.alt_max_m is not None:
+            room = L.alt_max_m - alt_m
+            climb = min(climb, L.alt_gain_per_s * room if room >= 0 else -RETURN_SPEED_MPS)
+        if L.alt_min_m is not None:
+            room = alt_m - L.alt_min_m
+            climb = max(climb, -L.alt_gain_per_s * room if room >= 0 else RETURN_SPEED_MPS)
+        return np.array([v[0], v[1], -climb])
+
+    # ------------------------------------------------------------------ breaches
+    def violations(self, pos_ned_m: np.ndarray, alt_rel_m: float,
+                   neighbours_ned_m: np.ndarray) -> list[tuple[str, str]]:
+        """(kind, description) of every limit the state itself breaks now."""
+        L = self.limits
+        out = []
+        if L.fence is not None and not L.fence.inside(np.asarray(pos_ned_m)[:2]):
+            out.append(("geofence", f"outside the geofence at NE {np.round(pos_ned_m[:2], 2).tolist()} m"))
+        if L.alt_max_m is not None and alt_rel_m > L.alt_max_m + ALT_TOLERANCE_M:
+            out.append(("altitude", f"altitude {alt_rel_m:.2f} m above alt_max_m {L.alt_max_m:g}"))
+        if L.alt_min_m is not None and alt_rel_m < L.alt_min_m - ALT_TOLERANCE_M:
+            out.append(("altitude", f"altitude {alt_rel_m:.2f} m below alt_min_m {L.alt_min_m:g}"))
+        if L.min_separation_m and len(neighbours_ned_m):
+            rel = np.asarray(neighbours_ned_m)[:, :2] - np.asarray(pos_ned_m)[:2]
+            d = float(np.min(np.hypot(rel[:, 0], rel[:, 1])))
+            if d < L.min_separation_m:
+                out.append(("separation", f"{d:.2f} m (horizontal) from the nearest vehicle, min_separation_m "
+                                          f"{L.min_separation_m:g}"))
+        return out

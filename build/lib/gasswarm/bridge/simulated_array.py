@@ -1,0 +1,41 @@
+"""SimulatedSensorArray: samples a plume model at each sensor's position on the vehicle."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gasswarm.bridge.sensor_array import SensorArray
+from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.sim.mox_sensor import MoxSensorModel
+from gasswarm.sim.plumes import PlumeModel
+
+
+class SimulatedSensorArray(SensorArray):
+    """Sensors at `geometry` on a vehicle whose pose comes from telemetry, reading `plume` at the
+    vehicle's height above home, through optional sensor `dynamics` (e.g. a MOX lag), plus
+    additive Gaussian noise N(0, noise_sigma) from a seeded RNG."""
+
+    def __init__(self, geometry: SensorGeometry, plume: PlumeModel, noise_sigma: float = 0.0,
+                 rng: np.random.Generator | None = None, dynamics: MoxSensorModel | None = None) -> None:
+        super().__init__(geometry)
+        if noise_sigma < 0:
+            raise ValueError(f"noise_sigma must be >= 0, got {noise_sigma}")
+        self.plume = plume
+        self.noise_sigma = float(noise_sigma)
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.dynamics = dynamics
+        self._last_time_s: float | None = None
+
+    def _sample(self, state: VehicleState, time_s: float):
+        self.plume.advance_to(time_s)
+        points = self.geometry.positions_ned_m(state.pos_ne_m, state.yaw_rad)
+        values = self.plume.concentration(points, state.alt_rel_m)
+        if self.dynamics is not None:
+            dt = 0.0 if self._last_time_s is None else max(time_s - self._last_time_s, 0.0)
+            values = self.dynamics.update(values, dt)
+        self._last_time_s = time_s
+        if self.noise_sigma > 0:
+            values = values + self.rng.normal(0.0, self.noise_sigma, size=values.shape)
+        valid = np.full(values.shape, state.has_position, dtype=bool)
+        return values, valid

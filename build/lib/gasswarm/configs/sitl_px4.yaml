@@ -1,0 +1,55 @@
+# The demo scenario on 3 PX4 SITL instances with SIH (physics inside PX4, no Gazebo) that the
+# runner starts itself, each at its start_ne_m: `gasswarm fly configs/sitl_px4.yaml`.
+# The binary: autopilot.binary, else $PX4_SITL, else `px4` on PATH; its ROMFS: autopilot.etc,
+# else $PX4_SITL_ETC, else the etc/ folder beside the binary's bin/. Instance i is MAVLink system
+# i + 1 and sends its offboard link to UDP 14540 + i, so each vehicle's sysid picks its
+# instance. `gasswarm sitl up configs/sitl_px4.yaml` starts the instances alone.
+name: sitl_px4
+seed: 7
+origin: {lat_deg: 47.397742, lon_deg: 8.545594, alt_amsl_m: 488.0}
+
+plume:
+  kind: gaussian
+  source_ne_m: [0.0, 0.0]
+  source_height_m: 5.0      # a release at the flight altitude (a vent or a tank top)
+  emission_rate_gps: 1.0
+  wind_speed_mps: 2.0
+  wind_from_deg: 270.0      # from the west: the plume spreads towards +east
+  stability: D
+  sigma0_m: 0.5
+
+sensors:
+  kind: simulated
+  geometry: {kind: ring, count: 6, radius_m: 0.25}
+  noise_sigma: 0.02         # mg/m^3, per sensor per reading
+
+controller:
+  kind: vector_sum
+  speed_gain_mps: 2.0
+  max_speed_mps: 3.0
+  stopping:
+    # mean reading at which the vehicle declares the source found: an alarm level the
+    # operator chooses; in this plume it is reached about 1.3 m downwind of the source
+    source_threshold: 230.0
+    confirm_ticks: 3
+    no_progress_s: 30.0
+
+autopilot:
+  kind: sitl
+  flavour: px4
+  speedup: 1.0
+
+vehicles:
+  - {name: alpha, sysid: 1, start_ne_m: [-6.0, 35.0]}
+  - {name: bravo, sysid: 2, start_ne_m: [0.0, 40.0]}
+  - {name: charlie, sysid: 3, start_ne_m: [6.0, 30.0]}
+
+flight:
+  altitude_m: 5.0
+  control_rate_hz: 10.0
+  setpoint_rate_hz: 10.0
+  max_flight_time_s: 120.0
+
+output:
+  dir: runs
+  log_format: jsonl

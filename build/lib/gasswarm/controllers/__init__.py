@@ -1,0 +1,1 @@
+"""Controllers: turn a SensorFrame and a VehicleState into a Command."""

@@ -1,0 +1,20 @@
+"""The Controller interface: one object per vehicle, pure (no I/O), used by sim and bridge alike."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+from gasswarm.bridge.sensor_frame import SensorFrame
+from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.controllers.command import Command
+
+
+class Controller(ABC):
+    """Turns the vehicle's own sensor frame and state into a Command. Holds per-vehicle memory
+    (e.g. a stopping rule's history) but does no I/O, so it runs unchanged in simulation."""
+
+    @abstractmethod
+    def decide(self, frame: SensorFrame, state: VehicleState) -> Command: ...
+
+    def reset(self) -> None:
+        """Forget per-flight memory."""

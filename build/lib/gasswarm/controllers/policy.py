@@ -1,0 +1,126 @@
+"""The paper's policy network for flying: a numpy forward pass over exported weights, so the
+live bridge needs no torch. Trained by controllers/reinforce.py, which writes the .npz file.
+
+File format (.npz): arrays W0, b0, W1, b1, ... (layer i maps h_i -> h_{i+1} as h @ W + b, tanh
+between layers, logits out) and `meta`, a JSON string: obs_scale (multiplied into the input),
+n_actions, frame_radius_m and n_sensors of the training world, how it was trained.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gasswarm.bridge.calibration import Eq2Calibration
+from gasswarm.bridge.sensor_frame import SensorFrame
+from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.controllers.base import Controller
+from gasswarm.controllers.batch import BatchCommand, BatchObservation
+from gasswarm.controllers.command import Command
+from gasswarm.controllers.stopping import StoppingRule
+
+DEFAULT_POLICY = Path(__file__).resolve().parents[1] / "policies" / "default.npz"
+
+
+class NumpyPolicy:
+    def __init__(self, weights: list[tuple[np.ndarray, np.ndarray]], meta: dict) -> None:
+        self.weights = weights
+        self.meta = meta
+        self.obs_scale = np.asarray(meta["obs_scale"], dtype=float)
+        self.n_actions = int(meta["n_actions"])
+        k = np.arange(self.n_actions)
+        self.action_vectors = np.stack([np.cos(2 * np.pi * k / self.n_actions),
+                                        np.sin(2 * np.pi * k / self.n_actions)], axis=-1)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "NumpyPolicy":
+        try:
+            data = np.load(str(path), allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise ValueError(f"cannot read policy file {path}: {e}") from None
+        meta = json.loads(str(data["meta"]))
+        layers = len([k for k in data.files if k.startswith("W")])
+        return cls([(data[f"W{i}"], data[f"b{i}"]) for i in range(layers)], meta)
+
+    def save(self, path: str | Path) -> None:
+        arrays = {f"W{i}": w for i, (w, _) in enumerate(self.weights)}
+        arrays.update({f"b{i}": b for i, (_, b) in enumerate(self.weights)})
+        np.savez(str(path), meta=np.array(json.dumps(self.meta)), **arrays)
+
+    def logits(self, obs: np.ndarray) -> np.ndarray:
+        h = np.asarray(obs, dtype=np.float64) * self.obs_scale
+        for i, (w, b) in enumerate(self.weights):
+            h = h @ w + b
+            if i < len(self.weights) - 1:
+                h = np.tanh(h)
+        return h
+
+    def act(self, obs: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
+        """Greedy action indices, or sampled from the softmax when `rng` is given."""
+        z = self.logits(obs)
+        if rng is None:
+            return np.argmax(z, axis=-1)
+        p = np.exp(z - z.max(axis=-1, keepdims=True))
+        p /= p.sum(axis=-1, keepdims=True)
+        u = rng.random(p.shape[:-1] + (1,))
+        return np.minimum((np.cumsum(p, axis=-1) < u).sum(axis=-1), self.n_actions - 1)
+
+
+class PolicyController(Controller):
+    """The RL policy behind the Controller interface.
+
+    The state is Eq. 5: sensor-to-source distances from each sensor's Eq. 2 calibration (the
+    frame's own, or `calibration`), as differences to sensor 0, plus d_min and theta_min. A
+    vehicle without a ranging sensor reports nothing in range (d_min = range, theta 0). The
+    differences scale with the frame radius, so a frame of another size than the training one is
+    rescaled; the policy acts in the body frame, rotated to NED by the vehicle's yaw.
+    """
+
+    def __init__(self, policy: NumpyPolicy, calibration: Eq2Calibration, speed_mps: float = 1.0,
+                 frame_radius_m: float | None = None, stopping: StoppingRule | None = None) -> None:
+        self.policy, self.calibration, self.speed_mps = policy, calibration, float(speed_mps)
+        self.frame_radius_m = frame_radius_m
+        self.stopping = stopping
+        self.ranging_max_m = float(policy.meta.get("ranging_max_m", 5.0))
+        self._done: Command | None = None
+
+    def reset(self) -> None:
+        self._done = None
+        if self.stopping:
+            self.stopping.reset()
+
+    def _state(self, distances: np.ndarray, radius_m: float, d_min=None, theta=None) -> np.ndarray:
+        scale = float(self.policy.meta.get("frame_radius_m", radius_m)) / max(radius_m, 1e-9)
+        diffs = (distances[..., 1:] - distances[..., :1]) * scale
+        shape = distances.shape[:-1]
+        d_min = np.full(shape, self.ranging_max_m) if d_min is None else d_min
+        theta = np.zeros(shape) if theta is None else theta
+        return np.concatenate([diffs, d_min[..., None], theta[..., None]], axis=-1)
+
+    def decide_batch(self, obs: BatchObservation) -> BatchCommand:
+        d = self.calibration.distance(obs.values) if obs.distances_m is None else obs.distances_m
+        radius = float(np.linalg.norm(obs.basis_ned_m, axis=-1).max())
+        a = self.policy.act(self._state(d, radius))
+        vel = self.policy.action_vectors[a] * self.speed_mps
+        return BatchCommand(vel, np.zeros(vel.shape[:-1], dtype=bool))
+
+    def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
+        if self._done is not None:
+            return self._done
+        expected = int(self.policy.meta.get("n_sensors", frame.geometry.count))
+        if frame.geometry.count != expected or not frame.valid.all():
+            return Command.stop(f"policy needs all {expected} sensors valid: holding")
+        if self.stopping is not None:
+            outcome = self.stopping.update(frame.time_s, frame.mean_valid())
+            if outcome is not None:
+                self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
+                return self._done
+        d = frame.distance_m if frame.distance_m is not None and np.isfinite(frame.distance_m).all() \
+            else self.calibration.distance(frame.values)
+        a = int(self.policy.act(self._state(d, frame.geometry.radius_m)))
+        body = self.policy.action_vectors[a]
+        c, s = np.cos(state.yaw_rad), np.sin(state.yaw_rad)
+        v = self.speed_mps * np.array([c * body[0] - s * body[1], s * body[0] + c * body[1]])
+        return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason=f"policy action {a}")

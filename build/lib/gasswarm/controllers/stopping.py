@@ -1,0 +1,44 @@
+"""Stopping rules a real vehicle can apply from its own data (it cannot know the true source)."""
+
+from __future__ import annotations
+
+import math
+
+
+class StoppingRule:
+    """Decides when a search is over, from the mean sensor level alone.
+
+    - source_found: the level has been >= `threshold` for `confirm_ticks` ticks in a row (a
+      single noisy spike does not end a flight). `threshold=None` disables it.
+    - no_progress: the best level seen has not risen by `min_gain_frac` (relative) for
+      `no_progress_s` seconds. `no_progress_s=None` disables it.
+    """
+
+    def __init__(self, threshold: float | None = None, confirm_ticks: int = 3,
+                 no_progress_s: float | None = None, min_gain_frac: float = 0.02) -> None:
+        if confirm_ticks < 1:
+            raise ValueError(f"confirm_ticks must be >= 1, got {confirm_ticks}")
+        self.threshold = threshold
+        self.confirm_ticks = confirm_ticks
+        self.no_progress_s = no_progress_s
+        self.min_gain_frac = min_gain_frac
+        self.reset()
+
+    def reset(self) -> None:
+        self._above = 0
+        self._best = -math.inf
+        self._best_time_s: float | None = None
+
+    def update(self, time_s: float, level: float) -> str | None:
+        """Feed one tick's mean level; returns the outcome name when the search should end."""
+        if not math.isfinite(level):
+            return None
+        if self.threshold is not None:
+            self._above = self._above + 1 if level >= self.threshold else 0
+            if self._above >= self.confirm_ticks:
+                return "source_found"
+        if self._best_time_s is None or level > self._best + self.min_gain_frac * abs(self._best):
+            self._best, self._best_time_s = level, time_s
+        elif self.no_progress_s is not None and time_s - self._best_time_s > self.no_progress_s:
+            return "no_progress"
+        return None

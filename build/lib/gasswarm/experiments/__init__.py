@@ -1,0 +1,1 @@
+"""Experiments that reproduce (and extend) the paper's evaluation, one module each."""

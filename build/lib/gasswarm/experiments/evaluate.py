@@ -1,0 +1,151 @@
+"""Evaluate a controller on a seeded set of held-out maps of the RL world (GasWorld).
+
+Controllers: `policy` (the shipped policy), `policy:PATH`, `vector-sum`, `source-estimator`.
+The batched controllers of the live bridge fly their own headings at the world's speed; the
+policy flies its discrete actions. Held-out: map seeds are drawn from `seed` + 1,000,003, so they
+never coincide with a training run's seed stream.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.controllers.batch import BatchObservation
+from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
+from gasswarm.controllers.source_estimator import SourceEstimatorController
+from gasswarm.controllers.vector_sum import VectorSumController
+from gasswarm.sim.gas_world import GasWorld, WorldConfig
+
+HELD_OUT_OFFSET = 1_000_003
+
+
+@dataclass
+class Evaluation:
+    controller: str
+    episodes: int
+    robots: int
+    success_rate: float  # fraction of robots that reached the source
+    collisions_per_episode: float  # cancelled moves per episode (all robots)
+    episodes_with_collision: float
+    episodes_without_robot_collision: float
+    steps_to_source: float  # mean over robots that reached it
+    path_efficiency: float  # straight line / path flown, robots that reached it
+    trajectories: list | None = None
+
+    def public(self) -> dict:
+        d = dict(self.__dict__)
+        d.pop("trajectories")
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()}
+
+
+def load_controller(spec: str):
+    """'policy' | 'policy:PATH' | 'vector-sum' | 'source-estimator' -> (kind, object)."""
+    if spec == "policy" or spec.startswith("policy:"):
+        path = DEFAULT_POLICY if spec == "policy" else Path(spec.split(":", 1)[1])
+        return "policy", NumpyPolicy.load(path)
+    if spec in ("vector-sum", "source-estimator"):
+        return spec, None
+    raise ValueError(f"controller must be policy, policy:PATH, vector-sum or source-estimator, got {spec!r}")
+
+
+def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0, batch: int = 250,
+             keep_trajectories: int = 0, sample: bool = True) -> Evaluation:
+    """sample: draw the policy's actions from its softmax (as trained; a greedy policy can repeat
+    a blocked move forever) rather than taking the most likely one."""
+    kind, policy = load_controller(spec)
+    if kind == "policy" and (policy.meta.get("n_sensors") != world.n_sensors):
+        raise ValueError(f"policy was trained with {policy.meta.get('n_sensors')} sensors, the world has "
+                         f"{world.n_sensors}")
+    rng = np.random.default_rng(seed + HELD_OUT_OFFSET)
+    act_rng = np.random.default_rng(seed + 2 * HELD_OUT_OFFSET)
+    results = {k: [] for k in ("success", "collisions", "robot_collisions", "steps", "eff")}
+    trajectories = []
+    done = 0
+    while done < episodes:
+        n = min(batch, episodes - done)
+        w = GasWorld(world, n, rng)
+        obs = w.reset()
+        ctl = _batched(kind, w)
+        for _ in range(world.max_steps):
+            if kind == "policy":
+                obs, _, _, over = w.step(policy.act(obs, act_rng if sample else None))
+            else:
+                d = world.calibration.distance(w.plume.concentration(w.sim.sensor_positions()
+                                                                     - w.sim.offsets[:, None, None, :]))
+                if world.mu_noise > 0:
+                    d = d + act_rng.normal(0, world.mu_noise, d.shape)
+                values = world.calibration.value(d)
+                cmd = ctl.decide_batch(BatchObservation(values, np.ones(values.shape, bool), w.sim.basis_ned(),
+                                                        w.sim.pos, 1.0, d))
+                obs, _, _, over = w.step_vectors(cmd.vel_ne_mps)
+            if over.all():
+                break
+        m = w.metrics()
+        results["success"].append(m["success"])
+        results["collisions"].append(m["collisions"].sum(axis=1))
+        results["robot_collisions"].append(m["robot_collisions"].sum(axis=1))
+        reached = m["success"]
+        results["steps"].append(m["steps_to_source"][reached])
+        results["eff"].append(m["path_efficiency"][reached])
+        if len(trajectories) < keep_trajectories:
+            traj = np.stack(w.trajectory)
+            for e in range(min(n, keep_trajectories - len(trajectories))):
+                trajectories.append({"trajectory": traj[:, e], "source": w.sources[e], "obstacles": w.sim.obstacles[e],
+                                     "success": m["success"][e]})
+        done += n
+    success = np.concatenate(results["success"])
+    coll = np.concatenate(results["collisions"])
+    rcoll = np.concatenate(results["robot_collisions"])
+    steps, eff = np.concatenate(results["steps"]), np.concatenate(results["eff"])
+    return Evaluation(spec, episodes, world.n_robots, float(success.mean()), float(coll.mean()),
+                      float((coll > 0).mean()), float((rcoll == 0).mean()),
+                      float(steps.mean()) if steps.size else float("nan"),
+                      float(eff.mean()) if eff.size else float("nan"), trajectories or None)
+
+
+def _batched(kind: str, w: GasWorld):
+    if kind == "vector-sum":
+        layout = w.sim.sensors if w.sim.sensors.ndim == 2 else w.sim.sensors[0, 0]
+        return VectorSumController(SensorGeometry(layout), speed_gain_mps=w.cfg.speed_mps, max_speed_mps=w.cfg.speed_mps,
+                                   allow_unbalanced=True)
+    if kind == "source-estimator":
+        return SourceEstimatorController(w.cfg.calibration, speed_mps=w.cfg.speed_mps)
+    return None
+
+
+def plot_trajectories(ev: Evaluation, path: Path, title: str) -> Path:
+    """Fig. 9-11 style: each kept episode's map, obstacles, source and every robot's track."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eps = ev.trajectories or []
+    cols = min(3, max(len(eps), 1))
+    rows = max(1, int(np.ceil(len(eps) / cols)))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.2 * rows), dpi=100, squeeze=False)
+    for ax in axes.flat:
+        ax.set_visible(False)
+    for ax, ep in zip(axes.flat, eps):
+        ax.set_visible(True)
+        for n, e, r in ep["obstacles"]:
+            if r > 0:
+                ax.add_patch(plt.Circle((e, n), r, color="0.6"))
+        traj = ep["trajectory"]
+        for i in range(traj.shape[1]):
+            ax.plot(traj[:, i, 1], traj[:, i, 0], lw=1)
+            ax.plot(traj[0, i, 1], traj[0, i, 0], "o", ms=3, color="k")
+        ax.plot(ep["source"][1], ep["source"][0], "r*", ms=14)
+        ax.set_xlim(0, 50)
+        ax.set_ylim(0, 50)
+        ax.set_aspect("equal")
+        ax.set_title(f"{int(np.sum(ep['success']))}/{traj.shape[1]} reached", fontsize=9)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)

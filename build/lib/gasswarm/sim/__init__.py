@@ -1,0 +1,1 @@
+"""Simulation: plume models, vehicle dynamics and the mock autopilot."""
