@@ -50,6 +50,16 @@ flight:
   setpoint_rate_hz: 10.0
   max_flight_time_s: 120.0
 
+safety:
+  # as in demo.yaml: without it the three meet, and land, at the source
+  min_separation_m: 2.0
+  max_speed_mps: 3.0
+  max_accel_mps2: 6.0
+  geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
+  alt_min_m: 2.0
+  alt_max_m: 15.0
+  safe_action: land
+
 output:
   dir: runs
   log_format: jsonl

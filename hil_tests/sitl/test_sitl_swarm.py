@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gasswarm.bridge.flight_log import read_log
-from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import heading_span_rad, sitl_config
 
@@ -17,19 +17,24 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
     cfg = parse_scenario(sitl_config(flavour, tmp_path))
     summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
     rows = read_log(Path(summary["flight_log"]))
-    source = np.array(summary["source_ne_m"])
+    keep = cfg.safety.min_separation_m + cfg.safety.separation_buffer_m
     for v, vcfg in zip(summary["vehicles"], cfg.vehicles):
         assert v["error"] is None, v
-        assert v["outcome"] == "source_found", v
-        assert v["final_distance_m"] < 2.0
-        straight = float(np.linalg.norm(np.array(vcfg.start_ne_m) - source))
-        # measured 0.85-1.0 (README); the weave of Eq. 1 alone on a real autopilot is 0.53-0.80
-        assert straight / v["path_length_m"] > 0.75, v
+        assert v["outcome"] in AT_SOURCE, v
+        assert v["final_distance_m"] < (2.0 if v["outcome"] == "source_found" else 2.0 + 2 * keep), v
+        if v["outcome"] == "source_found":  # one held off waits at the stand-off: its path says little
+            straight = float(np.linalg.norm(np.array(vcfg.start_ne_m) - np.array(v["final_position_ne_m"])))
+            # measured 0.82-1.0 (README); the weave of Eq. 1 alone on a real autopilot is 0.53-0.80
+            assert straight / v["path_length_m"] > 0.7, v
         assert not v["safety_violations"], v
         mine = [r for r in rows if r["vehicle"] == v["vehicle"]]
         # the heading is held (yaw rate 0 in every setpoint): on ArduCopter the nose used to
-        # swing along the track, turning the body-fixed sensor ring with it
-        assert heading_span_rad([r["yaw_rad"] for r in mine]) < math.radians(15)
+        # swing along the track, up to 2.5 rad, turning the body-fixed sensor ring with it;
+        # held, it drifts a little over a long wait at a stand-off (0.39 rad seen)
+        assert heading_span_rad([r["yaw_rad"] for r in mine]) < math.radians(30)
+    assert sum(v["outcome"] == "source_found" for v in summary["vehicles"]) >= 1
+    # no vehicle ends on another, by the autopilots' own telemetry
+    assert summary["final_separation_m"]["distance_m"] >= cfg.safety.min_separation_m
     # every instance's console output is kept with the run
     logs = sorted(p.name for p in (Path(summary["run_dir"]) / "sitl").iterdir())
     assert logs == [f"{n}-{flavour}.log" for n in ("alpha", "bravo", "charlie")]

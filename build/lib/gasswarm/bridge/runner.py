@@ -58,7 +58,11 @@ CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle 
 # silent) is its offboard-loss failsafe, and OFFBOARD is entered again; any other HOLD (a pilot,
 # a GCS, PX4's own geofence) is a hand-over
 OUTAGE_RESUME_WINDOW_S = 10.0
-HELD_OFF_MARGIN_M = 1.0  # a finished vehicle this far beyond the separation it is kept at holds one off
+# a vehicle whose seek ends without progress was held off by one that is done (landed,
+# hovering) within the separation it keeps plus this, or farther while the separation layer
+# acted on it in the last HELD_OFF_RECENT_S (a weaving approach under link latency)
+HELD_OFF_MARGIN_M = 1.0
+HELD_OFF_RECENT_S = 10.0
 
 
 class ControlStalled(RuntimeError):
@@ -91,6 +95,7 @@ class VehicleRun:
     outage_end_s: float | None = None  # when the last outage the bridge recorded ended
     stream_gaps_seen: int = 0
     no_heading: bool = False  # holding for want of a fresh ATTITUDE
+    separation_acted_s: float = -math.inf  # when the separation layer last changed its command
     best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
     best_ne_m: np.ndarray | None = None
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
@@ -465,7 +470,9 @@ class SwarmRunner:
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
-        reach = limits.min_separation_m + limits.separation_buffer_m + HELD_OFF_MARGIN_M
+        keep = limits.min_separation_m + limits.separation_buffer_m
+        recent = now - r.separation_acted_s <= HELD_OFF_RECENT_S
+        reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
         for other in self.runs:
             s = other.link.state() if other is not r else None
             if s is not None and other.phase not in ("waiting", "connecting", "take-off", "seeking") \
@@ -538,6 +545,8 @@ class SwarmRunner:
         result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids)
         for layer in result.acted:
             r.interventions[layer] = r.interventions.get(layer, 0) + 1
+        if "separation" in result.acted:
+            r.separation_acted_s = now
         breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, neighbours)
         now_breaching = set()
         for kind, text in breaches:

@@ -104,6 +104,8 @@ FIELD_MIN_SPREAD_M = 0.2  # positions closer together than this give no field mo
 PREDICTION_MAX_GAIN = 2.0  # the predicted change of M is at most this many times |M|
 DEFAULT_TURN_SPEED_FRAC = 0.3  # turning round, the vehicle slows to this fraction of its speed
 TURN_MIN_SPEED_FRAC = 0.3  # below this fraction of its speed the vehicle is taken as not moving
+DEFAULT_SCALE_TIME_S = 0.8  # s: the field's length scale is covered in at least this long
+MIN_SCALE_SPEED_FRAC = 0.1  # the length scale slows the vehicle to this fraction of its speed at most
 
 
 class LocalField:
@@ -170,7 +172,7 @@ class VectorSumController(Controller):
                  stopping: StoppingRule | None = None, allow_unbalanced: bool = False,
                  min_gradient: float = 1e-9, lead_s: float = DEFAULT_LEAD_S,
                  response_dead_s: float = RESPONSE_DEAD_S, response_tau_s: float = RESPONSE_TAU_S,
-                 turn_speed_frac: float = DEFAULT_TURN_SPEED_FRAC) -> None:
+                 turn_speed_frac: float = DEFAULT_TURN_SPEED_FRAC, scale_time_s: float = DEFAULT_SCALE_TIME_S) -> None:
         check_geometry(geometry, allow_unbalanced)
         if speed_gain_mps <= 0 or max_speed_mps <= 0:
             raise ValueError(f"speeds must be > 0, got gain {speed_gain_mps}, max {max_speed_mps}")
@@ -185,6 +187,11 @@ class VectorSumController(Controller):
             raise ValueError(f"turn_speed_frac must be in (0, 1], got {turn_speed_frac}")
         self.lead_s, self.response_dead_s, self.response_tau_s = lead_s, response_dead_s, response_tau_s
         self.turn_speed_frac = turn_speed_frac
+        if not scale_time_s >= 0:
+            raise ValueError(f"scale_time_s must be >= 0 s, got {scale_time_s}")
+        self.scale_time_s = scale_time_s
+        centred = geometry.positions_body_m - geometry.positions_body_m.mean(axis=0)
+        self._moment_inv = np.linalg.inv(centred.T @ centred)  # the array's C (rotation-invariant norm)
         self.field = LocalField()
         self._done: Command | None = None
         self._last_cmd = np.zeros(2)  # NE m/s: what the vehicle is converging on
@@ -222,6 +229,19 @@ class VectorSumController(Controller):
             return self.speed_mps
         return self.speed_mps * max(float(heading @ v) / sv, self.turn_speed_frac)
 
+    def _scale_speed(self, frame: SensorFrame, m: np.ndarray) -> float:
+        """The speed at which the vehicle covers the field's length scale L = mean / |gradient|
+        in `scale_time_s` (the response lag): near the source, and off the axis of a narrow
+        plume, the field changes within a metre and a vehicle at full speed overshoots what it
+        has just found. Far out L is tens of metres and this does not bind; 0 turns it off."""
+        level = frame.mean_valid()
+        if self.scale_time_s <= 0 or not level > 0:
+            return self.speed_mps
+        gradient = float(np.linalg.norm(self._moment_inv @ m))  # M = C g: back to per metre
+        if gradient <= 0:
+            return self.speed_mps
+        return max(level / gradient / self.scale_time_s, MIN_SCALE_SPEED_FRAC * self.speed_mps)
+
     def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
         if self._done is not None:  # a finished search stays finished
             return self._done
@@ -237,12 +257,14 @@ class VectorSumController(Controller):
         if outcome is not None:
             self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
             return self._done
-        m = self._ahead(frame, state, masked_vector_sum(frame.values, valid, basis)[0])
+        m_here = masked_vector_sum(frame.values, valid, basis)[0]
+        m = self._ahead(frame, state, m_here)
         norm = float(np.linalg.norm(m))
         if norm <= self.min_gradient:
             self._last_cmd = np.zeros(2)
             return Command.stop("no gradient across the sensors: holding")
-        v = self._speed(m / norm, state.vel_ned_mps[:2]) * m / norm
+        speed = min(self._speed(m / norm, state.vel_ned_mps[:2]), self._scale_speed(frame, m_here))
+        v = speed * m / norm
         self._last_cmd = v
         return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason="following M")
 
