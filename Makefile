@@ -28,8 +28,9 @@ $(FULL): pyproject.toml | $(BIN)/python
 demo: $(if $(wildcard $(FULL)),$(FULL),$(CORE))
 	$(BIN)/gasswarm demo
 
+# two workers (the machine's two cores); tests on fixed ports share one (xdist_group)
 test: $(FULL)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

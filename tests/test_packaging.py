@@ -11,6 +11,10 @@ from pathlib import Path
 
 import pytest
 
+# fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
+# on one pytest-xdist worker (`make test` runs two)
+pytestmark = pytest.mark.xdist_group("fixed_ports")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

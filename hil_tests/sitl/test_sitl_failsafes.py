@@ -17,6 +17,10 @@ from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import (SPEEDUP, PassiveMonitor, _frame, external, observer, sitl_config,
                                      wait_for)
 
+# fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
+# on one pytest-xdist worker (`make test` runs two)
+pytestmark = pytest.mark.xdist_group("fixed_ports")
+
 M = mavlink
 
 

@@ -11,6 +11,10 @@ from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import heading_span_rad, sitl_config
 
+# fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
+# on one pytest-xdist worker (`make test` runs two)
+pytestmark = pytest.mark.xdist_group("fixed_ports")
+
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):

@@ -58,9 +58,9 @@ CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle 
 # silent) is its offboard-loss failsafe, and OFFBOARD is entered again; any other HOLD (a pilot,
 # a GCS, PX4's own geofence) is a hand-over
 OUTAGE_RESUME_WINDOW_S = 10.0
-# a vehicle whose seek ends without progress was held off by one that is done (landed,
-# hovering) within the separation it keeps plus this, or farther while the separation layer
-# acted on it in the last HELD_OFF_RECENT_S (a weaving approach under link latency)
+# a vehicle whose seek ends without progress was held off by another (done, or itself waiting)
+# within the separation it keeps plus this, or farther while the separation layer acted on it in
+# the last HELD_OFF_RECENT_S (a weaving approach under link latency)
 HELD_OFF_MARGIN_M = 1.0
 HELD_OFF_RECENT_S = 10.0
 
@@ -465,8 +465,9 @@ class SwarmRunner:
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
 
     def _held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
-        """The vehicle done with its seek (landed, landing, hovering) that stands within the
-        separation layer's reach of this one, if any."""
+        """The vehicle that stands within the separation layer's reach of this one, if any: one
+        done with its seek (landed, hovering) or one waiting at a stand-off itself (a queue
+        along the plume)."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
@@ -475,7 +476,7 @@ class SwarmRunner:
         reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
         for other in self.runs:
             s = other.link.state() if other is not r else None
-            if s is not None and other.phase not in ("waiting", "connecting", "take-off", "seeking") \
+            if s is not None and other.phase not in ("waiting", "connecting", "take-off") \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
         return None

@@ -28,7 +28,7 @@ controller:
     # operator chooses; in this plume it is reached about 1.3 m downwind of the source
     source_threshold: 230.0
     confirm_ticks: 3
-    no_progress_s: 30.0
+    no_progress_s: 15.0     # at a stand-off (held off) or lost: end the seek after this long
 
 autopilot:
   kind: mock

@@ -32,7 +32,7 @@ controller:
     # operator chooses; in this plume it is reached about 1.3 m downwind of the source
     source_threshold: 230.0
     confirm_ticks: 3
-    no_progress_s: 30.0
+    no_progress_s: 15.0     # at a stand-off (held off) or lost: end the seek after this long
 
 autopilot:
   kind: sitl
@@ -49,6 +49,16 @@ flight:
   control_rate_hz: 10.0
   setpoint_rate_hz: 10.0
   max_flight_time_s: 120.0
+
+safety:
+  # as in demo.yaml: without it the three meet, and land, at the source
+  min_separation_m: 2.0
+  max_speed_mps: 3.0
+  max_accel_mps2: 6.0
+  geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
+  alt_min_m: 2.0
+  alt_max_m: 15.0
+  safe_action: land
 
 output:
   dir: runs
