@@ -126,3 +126,37 @@ def test_a_mock_that_cannot_bind_is_a_clear_error(tmp_path):
         data["autopilot"]["base_port"] = busy.getsockname()[1]
         with pytest.raises(MockProcessError, match="cannot open its sockets: .*Address already in use"):
             SwarmRunner(parse_scenario(data), live=False, log=lambda m: None).run()
+
+
+def test_on_source_hover_holds_the_finders_until_every_seek_has_ended(tmp_path):
+    data = demo_config("ardupilot", tmp_path)
+    data["flight"]["on_source"] = "hover"
+    messages = []
+    cfg = parse_scenario(data)
+    summary = SwarmRunner(cfg, live=False, log=messages.append).run()
+    assert all(v["outcome"] in AT_SOURCE and v["landed"] for v in summary["vehicles"]), summary["vehicles"]
+    found = [v for v in summary["vehicles"] if v["outcome"] == "source_found"]
+    assert found and all(v["source_estimate"]["reading"] >= 230.0 for v in found)
+    assert any(m.startswith(f"{found[0]['vehicle']}: SOURCE at N") for m in messages)
+    assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
+
+
+def test_the_source_is_announced_as_a_statustext_on_the_link():
+    """What a GCS behind the autopilot (or a router) is shown."""
+    from gasswarm.bridge.mavlink_dialect import mavutil
+    from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+    from gasswarm.clock import ScaledClock
+    from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+
+    listener = mavutil.mavlink_connection("udpin:127.0.0.1:0")
+    port = listener.port.getsockname()[1]
+    link = MavlinkVehicle("alpha", f"udpout:127.0.0.1:{port}", 1, DEFAULT_ORIGIN, ScaledClock(1.0), log=lambda m: None)
+    link._conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+    try:
+        link.announce("alpha source N0.0 E0.6 m lvl 262")
+        msg = listener.recv_match(type="STATUSTEXT", blocking=True, timeout=5)
+        assert msg is not None and msg.text == "alpha source N0.0 E0.6 m lvl 262"
+        assert msg.get_srcSystem() == 255
+    finally:
+        link._conn.close()
+        listener.close()
