@@ -58,6 +58,9 @@ safety:
   min_separation_m: 2.0
   max_speed_mps: 3.0
   max_accel_mps2: 6.0
+  # ArduCopter brakes at 2.5 m/s^2 with a jerk limit of 5 m/s^3 (WPNAV_ACCEL, PSC_JERK_XY):
+  # the braking distance to another vehicle is taken at 2 m/s^2
+  separation_decel_mps2: 2.0
   geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
   alt_min_m: 2.0
   alt_max_m: 15.0

@@ -231,3 +231,14 @@ def test_reset_seeds_the_acceleration_limit_with_the_measured_velocity():
     env.reset(np.array([2.0, 0.0, 0.0]))
     r = env.apply(np.array([-2.0, 0.0, 0.0]), np.zeros(3), 5.0, np.empty((0, 3)), DT)
     np.testing.assert_allclose(r.vel_ned_mps, [1.7, 0.0, 0.0])  # before: -2 at once
+
+
+def test_the_braking_distance_uses_the_vehicle_s_own_deceleration():
+    kw = dict(min_separation_m=3.0, max_accel_mps2=6.0, separation_gain_per_s=5.0)  # braking binds, not the gain
+    quick = SafetyEnvelope(EnvelopeLimits(**kw))
+    sluggish = SafetyEnvelope(EnvelopeLimits(**kw, separation_decel_mps2=1.0))
+    other = np.array([[6.0, 0.0, -5.0]])  # 2 m of gap beyond keep = 4 m
+    fast = quick.apply(np.array([5.0, 0.0, 0.0]), np.zeros(3), 5.0, other, 1.0).vel_ned_mps[0]
+    slow = sluggish.apply(np.array([5.0, 0.0, 0.0]), np.zeros(3), 5.0, other, 1.0).vel_ned_mps[0]
+    assert slow < fast and slow == pytest.approx(0.5 * math.sqrt(2 * 1.0 * 2.0))
+    assert sluggish.separation_range_m > quick.separation_range_m

@@ -443,6 +443,8 @@ class SafetyConfig(Strict):
     min_separation_m: PositiveFloat | None = None  # None: no separation layer
     separation_gain_per_s: PositiveFloat = 0.5
     separation_buffer_m: float = Field(1.0, ge=0)  # kept on top of min_separation_m (telemetry lags)
+    # the vehicle's real deceleration for its braking distance to another (default max_accel_mps2)
+    separation_decel_mps2: PositiveFloat | None = None
     geofence: Annotated[Union[CircleFenceConfig, PolygonFenceConfig], Field(discriminator="kind")] | None = None
     fence_gain_per_s: PositiveFloat = 0.5
     alt_min_m: float | None = Field(None, ge=0)
@@ -459,6 +461,7 @@ class SafetyConfig(Strict):
     def build(self) -> EnvelopeLimits:
         return EnvelopeLimits(self.max_speed_mps, self.max_climb_mps, self.max_accel_mps2, self.min_separation_m,
                               self.separation_gain_per_s, separation_buffer_m=self.separation_buffer_m,
+                              separation_decel_mps2=self.separation_decel_mps2,
                               fence=self.geofence.build() if self.geofence else None,
                               fence_gain_per_s=self.fence_gain_per_s, alt_min_m=self.alt_min_m,
                               alt_max_m=self.alt_max_m)

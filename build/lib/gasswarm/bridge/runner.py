@@ -466,7 +466,7 @@ class SwarmRunner:
 
     def _held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
         """The vehicle that stands within the separation layer's reach of this one and further up
-        the field, if any: one done with its seek (landed, hovering) or one waiting at a
+        the field (its reading now is higher), if any: one done with its seek (landed, hovering) or one waiting at a
         stand-off itself (a queue along the plume)."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
@@ -476,10 +476,10 @@ class SwarmRunner:
         reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
         for other in self.runs:
             s = other.link.state() if other is not r else None
-            # it stands further up the field (a higher best reading): ahead in the queue, not a
+            # it stands further up the field (a higher reading now): ahead in the queue, not a
             # vehicle that happens to be near while both are lost
             if s is not None and other.phase not in ("waiting", "connecting", "take-off") \
-                    and other.best_level >= r.best_level \
+                    and (other.last_level or -math.inf) >= (r.last_level or -math.inf) \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
         return None

@@ -111,6 +111,9 @@ class EnvelopeLimits:
     # neighbours further than this are not looked at; None: separation_range_for() these limits
     separation_range_m: float | None = None
     separation_buffer_m: float = 1.0  # the layer keeps min_separation_m + this
+    # the deceleration the vehicle really has (m/s^2), for its braking distance towards another;
+    # None: max_accel_mps2. PX4 SIH brakes at about 1.5 m/s^2 whatever its setpoints ask
+    separation_decel_mps2: float | None = None
     fence: Geofence | None = None
     fence_gain_per_s: float = 0.5
     fence_standoff_m: float = 1.0  # the vehicle stops this far inside the fence
@@ -124,6 +127,10 @@ class EnvelopeLimits:
 SEPARATION_REACTION_S = 1.0
 
 
+def separation_decel(limits: EnvelopeLimits) -> float:
+    return limits.separation_decel_mps2 if limits.separation_decel_mps2 is not None else limits.max_accel_mps2
+
+
 def separation_range_for(limits: EnvelopeLimits) -> float:
     """The distance inside which neighbours must be looked at: where the closing-speed limit of
     the separation layer (each vehicle's half) has fallen to max_speed_mps, plus the distance
@@ -133,7 +140,7 @@ def separation_range_for(limits: EnvelopeLimits) -> float:
     keep = (limits.min_separation_m or 0.0) + limits.separation_buffer_m
     v = limits.max_speed_mps
     # 0.5 * min(k g, sqrt(2 a g)) >= v  <=>  g >= max(2 v / k, 2 v^2 / a)
-    gap = max(2.0 * v / limits.separation_gain_per_s, 2.0 * v * v / limits.max_accel_mps2)
+    gap = max(2.0 * v / limits.separation_gain_per_s, 2.0 * v * v / separation_decel(limits))
     return keep + gap + 2.0 * v * SEPARATION_REACTION_S
 
 
@@ -242,7 +249,7 @@ class SafetyEnvelope:
         normals[flat, :2] = rel[flat] / d[flat, None]
         gap = d - keep
         room = np.maximum(gap, 0.0)
-        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, np.sqrt(2.0 * L.max_accel_mps2 * room))
+        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, np.sqrt(2.0 * separation_decel(L) * room))
         apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap), RETURN_SPEED_MPS)
         caps = np.where(gap >= 0, closing, apart)
         wait = np.zeros(len(d), dtype=bool) if give_way is None else np.asarray(give_way, dtype=bool)[near]
