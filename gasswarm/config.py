@@ -24,8 +24,9 @@ from gasswarm.bridge.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
-from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_TURN_SPEED_FRAC, RESPONSE_DEAD_S,
-                                             RESPONSE_TAU_S, GeometryError, VectorSumController, check_geometry)
+from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_TURN_SPEED_FRAC,
+                                             RESPONSE_DEAD_S, RESPONSE_TAU_S, GeometryError, VectorSumController,
+                                             check_geometry)
 from gasswarm.sim.link_faults import LinkFaults
 from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
@@ -240,13 +241,15 @@ class VectorSumConfig(Strict):
     response_tau_s: float = Field(RESPONSE_TAU_S, gt=0, le=5)
     # turning round, slow to this fraction of the speed (the cosine to M); 1: constant speed
     turn_speed_frac: float = Field(DEFAULT_TURN_SPEED_FRAC, gt=0, le=1)
+    # the field's length scale (mean / |gradient|) is covered in no less than this; 0: off
+    scale_time_s: float = Field(DEFAULT_SCALE_TIME_S, ge=0, le=10)
     stopping: StoppingConfig = StoppingConfig()
 
     def build(self, geometry: SensorGeometry) -> VectorSumController:
         return VectorSumController(geometry, self.speed_gain_mps, self.max_speed_mps, self.stopping.build(),
                                    self.allow_unbalanced_geometry, lead_s=self.lead_s,
                                    response_dead_s=self.response_dead_s, response_tau_s=self.response_tau_s,
-                                   turn_speed_frac=self.turn_speed_frac)
+                                   turn_speed_frac=self.turn_speed_frac, scale_time_s=self.scale_time_s)
 
 
 class CalibrationConfig(Strict):

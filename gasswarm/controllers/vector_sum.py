@@ -94,8 +94,8 @@ def check_geometry(geometry: SensorGeometry, allow_unbalanced: bool = False) -> 
 
 
 # How the vehicle answers a velocity setpoint, as the bridge sees it (command out, telemetry
-# back): a dead time, then a first-order approach. Fitted to ArduCopter 4.7 SITL through the
-# bridge (dead 0.3 s, tau 0.5 s, 2.5 m/s^2); PX4 SIH is a little quicker.
+# back), for the prediction: a dead time, then a first-order approach. A first-order fit to
+# ArduCopter 4.7 SITL through the bridge (dead 0.3 s, tau 0.5 s); PX4 SIH is slower (tau 1.4 s).
 RESPONSE_DEAD_S = 0.3
 RESPONSE_TAU_S = 0.5
 DEFAULT_LEAD_S = 0.8  # s: where the vehicle will be this far ahead is where the heading is taken
@@ -165,7 +165,9 @@ class VectorSumController(Controller):
     from its velocity and the last command (predicted_displacement), times the local field's
     dM/dp (LocalField, fitted to the last frames). And the speed falls with the cosine between
     the vehicle's velocity and M (`turn_speed_frac` at the least, 1 = constant speed): turning
-    round it slows first. lead_s = 0 with turn_speed_frac = 1 is Eq. 1 as the paper has it.
+    round it slows first; and it covers the field's length scale in no less than
+    `scale_time_s` (slower near the source). lead_s = 0, turn_speed_frac = 1 and
+    scale_time_s = 0 are Eq. 1 as the paper has it.
     """
 
     def __init__(self, geometry: SensorGeometry, speed_gain_mps: float = 1.0, max_speed_mps: float = 3.0,

@@ -215,7 +215,7 @@ def test_looking_ahead_flies_straight_where_eq1_weaves_behind_a_lagging_autopilo
     g = SensorGeometry.ring(6, 0.25)
     stop = lambda: StoppingRule(threshold=230.0, confirm_ticks=3)  # noqa: E731
     straight = float(np.hypot(*start))
-    eq1 = VectorSumController(g, 2.0, 3.0, stop(), lead_s=0.0, turn_speed_frac=1.0)
+    eq1 = VectorSumController(g, 2.0, 3.0, stop(), lead_s=0.0, turn_speed_frac=1.0, scale_time_s=0.0)
     ahead = VectorSumController(g, 2.0, 3.0, stop())
     path_eq1, _ = _fly_lagging(eq1, start)
     path_ahead, final = _fly_lagging(ahead, start)
