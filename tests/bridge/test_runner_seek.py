@@ -3,6 +3,7 @@ sockets): tick timing with a sensor-triggered loop, the envelope's time step, PX
 the heading's age. Issue 16, items 1, 3 and 5."""
 
 import asyncio
+import json
 import math
 import threading
 import time
@@ -140,13 +141,15 @@ def test_the_acceleration_limit_uses_the_time_that_passed(tmp_path):
         asyncio.run(runner._seek(run))
     finally:
         board.close()
-    t = np.array([s[0] for s in link.sent])
-    v = np.array([s[1][0] for s in link.sent])
+    runner.flight_log.close()
+    # the flight log's time is the tick's own (the one the envelope used), to the millisecond
+    rows = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
+    t = np.array([r["t_s"] for r in rows])
+    v = np.array([r["cmd_vn_mps"] for r in rows])
     dv, dt = np.abs(np.diff(v)), np.diff(t)
     fast = dt < 0.06  # triggered by a frame, not by the 10 Hz timer
     assert fast.sum() > 20
-    # max_accel_mps2 5 over the real time step (each stamp also carries the decision's own time)
-    assert np.all(dv <= 5.0 * dt + 0.05)
+    assert np.all(dv <= 5.0 * (dt + 0.0011) + 2e-4)  # max_accel_mps2 5 over the real time step
     assert dv[fast].max() < 0.35  # the old dt = 0.1 s allowed 0.5 m/s on every tick
 
 
