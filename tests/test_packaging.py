@@ -4,6 +4,7 @@ to install, with no traceback."""
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -21,8 +22,12 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.timeout(300)
 def test_the_wheel_flies_the_demo_outside_the_checkout(tmp_path):
     dist = tmp_path / "dist"
+    # built from a copy: setuptools leaves build/ in the tree it builds
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "runs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis"))
     built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                            "-w", str(dist), str(ROOT)], capture_output=True, text=True, timeout=240)
+                            "-w", str(dist), str(src)], capture_output=True, text=True, timeout=240)
     assert built.returncode == 0, built.stderr
     (wheel,) = dist.glob("gasswarm-*.whl")
     venv = tmp_path / "venv"

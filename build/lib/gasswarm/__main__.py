@@ -1,3 +1,0 @@
-from gasswarm.bridge.cli import main
-
-raise SystemExit(main())

@@ -1,1 +1,0 @@
-"""The live bridge: sensor arrays, the MAVLink vehicle link, the swarm runner and the CLI."""

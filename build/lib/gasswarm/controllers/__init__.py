@@ -1,1 +1,0 @@
-"""Controllers: turn a SensorFrame and a VehicleState into a Command."""

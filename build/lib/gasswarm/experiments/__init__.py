@@ -1,1 +1,0 @@
-"""Experiments that reproduce (and extend) the paper's evaluation, one module each."""
