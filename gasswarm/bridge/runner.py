@@ -122,6 +122,11 @@ class VehicleRun:
                 "error": self.error or None}
 
 
+def _level(r: VehicleRun) -> float:
+    """The vehicle's last mean reading; -inf before its first (a reading of 0 is a reading)."""
+    return -math.inf if r.last_level is None else r.last_level
+
+
 class SwarmRunner:
     def __init__(self, cfg: ScenarioConfig, out_dir: Path | None = None, live: bool = True,
                  log: Callable[[str], None] | None = None) -> None:
@@ -142,7 +147,6 @@ class SwarmRunner:
         self.t0 = 0.0
         self.mock_stats: dict | None = None
         self.mock_process: MockAutopilotProcess | None = None  # while a run has one
-        self.sitl = None  # the SitlSwarm, with autopilot.kind sitl
         self._positions_cache: tuple | None = None
         self.io: LoopThread | None = None  # every link's I/O, while a run has links
         self.control: LoopThread | None = None  # every vehicle's seek phase
@@ -169,9 +173,8 @@ class SwarmRunner:
         if self.cfg.autopilot.kind == "sitl":
             vehicles = self.cfg.vehicles
             homes = [self.frame.to_geodetic(*v.start_ne_m) for v in vehicles]
-            self.sitl = self.cfg.autopilot.build([v.name for v in vehicles], [v.sysid for v in vehicles], homes,
-                                                 self.run_dir / "sitl")
-            return self.sitl
+            return self.cfg.autopilot.build([v.name for v in vehicles], [v.sysid for v in vehicles], homes,
+                                            self.run_dir / "sitl")
         self.mock_process = self._mock()
         return self.mock_process
 
@@ -466,8 +469,8 @@ class SwarmRunner:
 
     def _held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
         """The vehicle that stands within the separation layer's reach of this one and further up
-        the field (its reading now is higher), if any: one done with its seek (landed, hovering) or one waiting at a
-        stand-off itself (a queue along the plume)."""
+        the field (its reading now is higher), if any: one done with its seek (landed, hovering)
+        or one waiting at a stand-off itself (a queue along the plume)."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
@@ -479,7 +482,7 @@ class SwarmRunner:
             # it stands further up the field (a higher reading now): ahead in the queue, not a
             # vehicle that happens to be near while both are lost
             if s is not None and other.phase not in ("waiting", "connecting", "take-off") \
-                    and (other.last_level or -math.inf) >= (r.last_level or -math.inf) \
+                    and _level(other) >= _level(r) \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
         return None
