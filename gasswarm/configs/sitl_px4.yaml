@@ -57,7 +57,9 @@ safety:
   max_accel_mps2: 6.0
   # PX4 SIH brakes at about 1.5 m/s^2 (fitted): the braking distance to another vehicle is
   # taken at 1 m/s^2; at max_accel_mps2 a queue came to 51 ticks closer than min_separation_m
-  separation_decel_mps2: 1.0
+  separation_decel_mps2: 0.5
+  # and a wider margin: at 1.0 m/s^2 and 1 m a queue still came closer than 2 m in one idle run
+  separation_buffer_m: 2.0
   geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
   alt_min_m: 2.0
   alt_max_m: 15.0
