@@ -416,8 +416,10 @@ class FlightConfig(Strict):
     control_stall_s: PositiveFloat = 10.0
     # what a vehicle does once it has found the source: land where it stands (the separation
     # layer keeps it clear of every other vehicle, landed ones too), hover there until every
-    # vehicle's seek has ended and then land, or return to launch
+    # vehicle's seek has ended and then land, or return to launch: flown home by the bridge
+    # through the safety envelope (the autopilot's RTL knows nothing of the others), landed there
     on_source: Literal["land", "hover", "rtl"] = "land"
+    return_speed_mps: PositiveFloat = 2.0  # on_source rtl: the bridge flies it home at this speed
 
 
 class CircleFenceConfig(Strict):
@@ -446,8 +448,12 @@ class SafetyConfig(Strict):
     min_separation_m: PositiveFloat | None = None  # None: no separation layer
     separation_gain_per_s: PositiveFloat = 0.5
     separation_buffer_m: float = Field(1.0, ge=0)  # kept on top of min_separation_m (telemetry lags)
-    # the vehicle's real deceleration for its braking distance to another (default max_accel_mps2)
-    separation_decel_mps2: PositiveFloat | None = None
+    # the vehicle's real deceleration, for its stopping distance to another and to the fence
+    # (default max_accel_mps2)
+    braking_decel_mps2: PositiveFloat | None = None
+    # s from a command to the vehicle braking on it (dead time + velocity time constant), for the
+    # same stopping distances: v T + v^2 / 2a
+    response_time_s: float = Field(0.0, ge=0, le=10)
     geofence: Annotated[Union[CircleFenceConfig, PolygonFenceConfig], Field(discriminator="kind")] | None = None
     fence_gain_per_s: PositiveFloat = 0.5
     alt_min_m: float | None = Field(None, ge=0)
@@ -464,7 +470,8 @@ class SafetyConfig(Strict):
     def build(self) -> EnvelopeLimits:
         return EnvelopeLimits(self.max_speed_mps, self.max_climb_mps, self.max_accel_mps2, self.min_separation_m,
                               self.separation_gain_per_s, separation_buffer_m=self.separation_buffer_m,
-                              separation_decel_mps2=self.separation_decel_mps2,
+                              braking_decel_mps2=self.braking_decel_mps2,
+                              response_time_s=self.response_time_s,
                               fence=self.geofence.build() if self.geofence else None,
                               fence_gain_per_s=self.fence_gain_per_s, alt_min_m=self.alt_min_m,
                               alt_max_m=self.alt_max_m)

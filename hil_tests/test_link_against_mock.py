@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gasswarm.bridge.mavlink_dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.mavlink_vehicle import VEHICLE_TIME_SLACK, LinkSettings, MavlinkVehicle
 from gasswarm.bridge.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
@@ -91,7 +91,8 @@ def test_refused_command_names_the_mav_result(mock_factory):
 class SilentAutopilot:
     """A UDP peer that sends heartbeats but never answers a command."""
 
-    def __init__(self):
+    def __init__(self, base_mode: int = 0):
+        self.base_mode = base_mode
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.listen = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -107,7 +108,7 @@ class SilentAutopilot:
 
     def _beat(self):
         while not self.stop.is_set():
-            self.mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 0)
+            self.mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, self.base_mode, 0, 0)
             self.stop.wait(0.1)
 
 
@@ -123,6 +124,75 @@ def test_command_without_ack_times_out_after_bounded_retries():
         assert time.monotonic() - t0 < 2.0  # 2 x 1 s of vehicle time at speed-up 10
     finally:
         peer.stop.set()
+        link.close()
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_a_slowed_autopilot_gets_its_own_seconds_to_take_off(mock_factory, flavour):
+    """A lockstep SITL on a busy machine runs slower than the bridge's clock. Here the
+    autopilot's time runs at half the bridge's: its take-off (3.3 of its seconds) takes 6.6 of
+    the bridge's, past a 5 s timeout on the bridge's clock, inside 5 of the autopilot's."""
+    mock = mock_factory(flavour, speedup=5.0)
+    port = mock.ports[0]
+    link = MavlinkVehicle("v0", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(10.0),
+                          LinkSettings(takeoff_timeout_s=5.0), log=lambda m: None)
+    try:
+        link.connect()
+        link.prepare_flight(5.0)
+        assert link.state().alt_rel_m >= 4.75
+    finally:
+        link.close()
+
+
+def test_an_autopilot_whose_time_stands_still_still_times_out():
+    """Armed, heartbeats coming, but no message with a boot time: the autopilot's clock does
+    not advance, so the wait is bounded by the bridge's (VEHICLE_TIME_SLACK times the timeout)."""
+    peer = SilentAutopilot(base_mode=M.MAV_MODE_FLAG_SAFETY_ARMED)
+    link = MavlinkVehicle("v", f"udpin:127.0.0.1:{peer.port}", 1, DEFAULT_ORIGIN, ScaledClock(10.0),
+                          LinkSettings(), log=lambda m: None)
+    try:
+        link.connect()
+        assert link.armed
+        start = link.clock.now()
+        with pytest.raises(LinkTimeout, match="landed and disarmed not reached within 1 s of the autopilot's time"):
+            link.wait_disarmed(timeout_s=1.0)
+        assert link.clock.now() - start >= 1.0 * VEHICLE_TIME_SLACK
+    finally:
+        peer.stop.set()
+        link.close()
+
+
+@pytest.mark.parametrize("corrected", [True, False])
+def test_a_biased_velocity_estimate_is_taken_out_of_the_setpoints(mock_factory, corrected):
+    """PX4 SIH's velocity estimate is off its own position track by 0.2-0.4 m/s: told to hold
+    still, it crept 0.22 m/s. Corrected, the vehicle holds; the state reports ground velocity."""
+    from gasswarm.sim.mock_vehicle import MockVehicleParams
+
+    mock = mock_factory("px4", params=MockVehicleParams(ekf_ready_s=1.0, velocity_estimate_error_ne_mps=(0.0, 0.3)))
+    port = mock.ports[0]
+    link = MavlinkVehicle("v0", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
+                          LinkSettings(velocity_bias_tau_s=2.0 if corrected else None), log=lambda m: None)
+    try:
+        link.connect()
+        link.prepare_flight(5.0)
+        clock = link.clock
+        end = clock.now() + 10.0  # the estimate settles
+        while clock.now() < end:
+            link.command_velocity(np.zeros(3))
+            clock.sleep(0.1)
+        p0 = link.state().pos_ne_m
+        end = clock.now() + 10.0
+        while clock.now() < end:
+            link.command_velocity(np.zeros(3))
+            clock.sleep(0.1)
+        crept_m = float(np.linalg.norm(link.state().pos_ne_m - p0))
+        if corrected:
+            assert crept_m < 0.3, crept_m
+            assert link.counters.velocity_bias_max_mps == pytest.approx(0.3, abs=0.05)
+            assert abs(link.state().vel_ned_mps[1]) < 0.05  # over the ground, not the estimate
+        else:
+            assert crept_m > 2.5, crept_m  # 0.3 m/s for 10 s: the bias flies the vehicle
+    finally:
         link.close()
 
 

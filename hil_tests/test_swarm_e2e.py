@@ -141,6 +141,24 @@ def test_on_source_hover_holds_the_finders_until_every_seek_has_ended(tmp_path):
     assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
 
 
+def test_on_source_rtl_sends_the_finder_home_and_the_others_keep_clear_of_it(tmp_path):
+    data = demo_config("ardupilot", tmp_path)
+    data["flight"]["on_source"] = "rtl"
+    cfg = parse_scenario(data)
+    summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
+    starts = {v.name: np.array(v.start_ne_m) for v in cfg.vehicles}
+    found = [v for v in summary["vehicles"] if v["outcome"] == "source_found"]
+    assert found, summary["vehicles"]
+    for v in summary["vehicles"]:
+        assert v["outcome"] in AT_SOURCE and v["landed"] and v["error"] is None, v
+        at_home = np.linalg.norm(np.array(v["final_position_ne_m"]) - starts[v["vehicle"]])
+        if v["outcome"] == "source_found":  # landed where it took off, 30-40 m from the source
+            assert at_home < 1.0 and v["source_estimate"] is not None, v
+        else:
+            assert at_home > 20.0, v  # the others end at the source
+    assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
+
+
 def test_the_source_is_announced_as_a_statustext_on_the_link():
     """What a GCS behind the autopilot (or a router) is shown."""
     from gasswarm.bridge.mavlink_dialect import mavutil

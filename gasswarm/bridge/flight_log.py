@@ -10,7 +10,7 @@ from pathlib import Path
 
 COLUMNS = ("t_s", "vehicle", "boot_s", "pos_n_m", "pos_e_m", "pos_d_m", "alt_rel_m", "vel_n_mps", "vel_e_mps",
            "vel_d_mps", "yaw_rad", "mode", "armed", "values", "valid", "cmd_vn_mps", "cmd_ve_mps", "cmd_vd_mps",
-           "hold", "reason", "limits")
+           "hold", "reason", "limits", "nearest_m")
 
 
 class FlightLog:
@@ -64,6 +64,8 @@ def read_log(path: Path) -> list[dict]:
                     r[k] = [json.loads(x.lower()) for x in r[k].split(";") if x]
                 elif k in ("armed", "hold"):
                     r[k] = r[k] == "True"
+                elif r[k] == "":  # None written (nearest_m of a vehicle flying alone)
+                    r[k] = None
                 else:
                     r[k] = float(r[k])
         return rows

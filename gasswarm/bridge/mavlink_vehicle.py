@@ -30,6 +30,7 @@ from gasswarm.bridge.local_frame import LocalFrame
 from gasswarm.bridge.mavlink_dialect import VELOCITY_TYPE_MASK, command_name, mavlink, mavutil, result_name
 from gasswarm.bridge.vehicle_link import CommandRefused, LinkError, LinkTimeout, VehicleLink
 from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.bridge.velocity_bias import VelocityBias
 from gasswarm.clock import ScaledClock
 
 M = mavlink
@@ -40,6 +41,9 @@ RECONNECT_PAUSE_S = 1.0  # wall seconds between reconnect rounds (each: connect_
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 TRIGGERED_BACKSTOP = 1.2  # periods after a triggered setpoint before the stream sends again
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
+# a flight procedure's timeout counts the autopilot's own seconds, but at most this many times
+# as many of the bridge's: an autopilot whose time stands still (hung) still ends the wait
+VEHICLE_TIME_SLACK = 4.0
 
 
 @dataclass
@@ -63,6 +67,10 @@ class LinkSettings:
     gcs_sysid: int = 255
     signing_key: bytes | None = None  # 32 bytes: sign everything, accept only signed telemetry
     timesync_period_s: float = 1.0  # TIMESYNC round trips measure the link's latency
+    # the autopilot's velocity estimate off its own position track (PX4 SIH: 0.29 m/s rms,
+    # wandering over seconds) is measured and taken out of every setpoint, low-passed over this
+    # long (1 s was the best of 1-5 s offline); None: not corrected
+    velocity_bias_tau_s: float | None = 1.0
     # TCP: connection attempts per round and the wall seconds between them (pymavlink's); after a
     # failed round the link waits RECONNECT_PAUSE_S and tries again until it is closed
     connect_tries: int = 10
@@ -82,6 +90,7 @@ class LinkCounters:
     bad_position: int = 0  # GLOBAL_POSITION_INT without a fix or off the globe, dropped
     bad_attitude: int = 0  # ATTITUDE with a yaw that is not a finite number, dropped
     stream_gaps: int = 0  # setpoint stream silent longer than the autopilot's setpoint timeout
+    velocity_bias_max_mps: float = 0.0  # the largest velocity-estimate bias taken out of the setpoints
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
     # wall seconds from a decision's sensor read (command_velocity's input_wall_s) to its setpoint
     # leaving the socket; commands without inputs (the zero of a hold or a stop) are not counted
@@ -90,7 +99,8 @@ class LinkCounters:
     def public(self) -> dict:
         return {k: getattr(self, k) for k in ("messages", "foreign", "setpoints_sent", "stale_commands",
                                                "unsigned_rejected", "bad_signature", "reboots", "command_retries",
-                                               "bad_position", "bad_attitude", "stream_gaps")}
+                                               "bad_position", "bad_attitude", "stream_gaps",
+                                               "velocity_bias_max_mps")}
 
 
 class MavlinkVehicle(VehicleLink):
@@ -130,6 +140,7 @@ class MavlinkVehicle(VehicleLink):
         self._yaw_time_s = -math.inf
         self._last_setpoint_s: float | None = None  # clock time of the stream's last setpoint
         self._boot_s = 0.0
+        self._bias = VelocityBias(tau_s=self.settings.velocity_bias_tau_s or 1.0)
         self._pos_time_s = -math.inf
         self._pos_boot_ms = 0
         self._streaming = False
@@ -344,9 +355,14 @@ class MavlinkVehicle(VehicleLink):
             # relative_alt jumps by up to 1.5 m in one report in seven while alt stays smooth
             self._home_samples.append(alt_amsl - msg.relative_alt / 1000.0)
             home = float(np.median(self._home_samples))
+            vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
+            if self.settings.velocity_bias_tau_s is not None:
+                self._bias.update(msg.time_boot_ms / 1000.0, pos, vel)
+                self.counters.velocity_bias_max_mps = round(max(self.counters.velocity_bias_max_mps,
+                                                                float(np.hypot(*self._bias.bias_ne_mps))), 3)
             with self._lock:
                 self._pos_ned = pos
-                self._vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
+                self._vel_ned = vel
                 self._alt_rel_m = alt_amsl - home
                 self._home_amsl_m = home
                 self._boot_time(msg.time_boot_ms / 1000.0)
@@ -390,8 +406,10 @@ class MavlinkVehicle(VehicleLink):
         if not self._position_seen.is_set():
             return None
         with self._lock:
+            # over the ground, as the positions go: what the envelope and the swarm work in
+            ground = self._vel_ned + np.array([*self._bias.bias_ne_mps, 0.0])
             return VehicleState(time_s=self._pos_time_s, pos_ned_m=self._pos_ned.copy(),
-                                vel_ned_mps=self._vel_ned.copy(), alt_rel_m=self._alt_rel_m,
+                                vel_ned_mps=ground, alt_rel_m=self._alt_rel_m,
                                 yaw_rad=self._yaw_rad, armed=self._armed, mode=self._mode,
                                 boot_time_s=self._boot_s, yaw_time_s=self._yaw_time_s,
                                 yaw_rate_radps=self._yaw_rate_radps)
@@ -454,6 +472,7 @@ class MavlinkVehicle(VehicleLink):
             self.counters.stale_commands += 1
         else:
             self._stale = False
+        vel[:2] -= self._bias.bias_ne_mps  # flown against the autopilot's own (biased) estimate
         boot_ms = int(self._boot_s * 1000) & 0xFFFFFFFF
         # yaw rate 0: hold the heading (the sensor ring keeps its bearing on both autopilots)
         self._send("set_position_target_local_ned_send", boot_ms, self.sysid, self.compid,
@@ -544,12 +563,24 @@ class MavlinkVehicle(VehicleLink):
         texts = [t for (ts, _, t) in self.counters.statustexts if now - ts <= within_s]
         return texts[-1] if texts else ""
 
-    def _wait_for(self, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
-        deadline = self.clock.now() + timeout_s
+    def _wait_vehicle_time(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
+        """Wait until `predicate` holds or `timeout_s` of the autopilot's time has passed (its boot
+        time, from its messages) and as much of the bridge's; False if it timed out. A lockstep
+        SITL on a busy machine runs slower than the bridge's clock: a take-off that takes it 20
+        of its seconds took 60 of ours, and a bridge-clock timeout failed a healthy vehicle.
+        Bounded by VEHICLE_TIME_SLACK times `timeout_s` of the bridge's clock."""
+        start, boot0 = self.clock.now(), self._boot_s
         while not predicate():
-            if self.clock.now() > deadline:
-                raise LinkTimeout(f"{self.name}: {what} not reached within {timeout_s:g} s")
+            elapsed = self.clock.now() - start
+            vehicle_elapsed = self._boot_s - boot0  # negative after a reboot: the bound ends it
+            if elapsed > timeout_s * VEHICLE_TIME_SLACK or (elapsed > timeout_s and vehicle_elapsed > timeout_s):
+                return False
             self.clock.sleep(0.05)
+        return True
+
+    def _wait_for(self, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
+        if not self._wait_vehicle_time(predicate, timeout_s):
+            raise LinkTimeout(f"{self.name}: {what} not reached within {timeout_s:g} s of the autopilot's time")
 
     def set_mode(self, mode: str) -> None:
         self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode))
@@ -590,7 +621,7 @@ class MavlinkVehicle(VehicleLink):
                     raise
                 self.log(f"{self.name}: arming refused ({e.result}{': ' + e.reason if e.reason else ''}); "
                          f"retry {attempt}/{s.arm_attempts - 1} in {s.arm_retry_s:g} s")
-                self.clock.sleep(s.arm_retry_s)
+                self._wait_vehicle_time(lambda: False, s.arm_retry_s)  # its EKF needs its seconds
                 continue
             self._wait_for(lambda: self._armed, 5.0, "armed state in HEARTBEAT")
             return

@@ -63,6 +63,7 @@ OUTAGE_RESUME_WINDOW_S = 10.0
 # the last HELD_OFF_RECENT_S (a weaving approach under link latency)
 HELD_OFF_MARGIN_M = 1.0
 HELD_OFF_RECENT_S = 10.0
+ARRIVE_HOME_M = 0.5  # on_source rtl: this close to the launch spot, it lands
 
 
 class ControlStalled(RuntimeError):
@@ -96,6 +97,10 @@ class VehicleRun:
     stream_gaps_seen: int = 0
     no_heading: bool = False  # holding for want of a fresh ATTITUDE
     separation_acted_s: float = -math.inf  # when the separation layer last changed its command
+    nearest_m: float | None = None  # horizontal distance to the nearest other vehicle, last tick
+    launch_ne_m: np.ndarray | None = None  # where it took off: home for on_source rtl
+    returned: str | None = None  # on_source rtl: how the flight home ended
+    closest_m: float = math.inf  # the least nearest_m of the seek
     best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
     best_ne_m: np.ndarray | None = None
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
@@ -118,6 +123,8 @@ class VehicleRun:
                 "sensor_counters": getattr(self.array, "counters", None),
                 "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
+                "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
+                "returned": self.returned,
                 "link_counters": self.link.counters.public(),
                 "error": self.error or None}
 
@@ -280,9 +287,11 @@ class SwarmRunner:
             if not self.abort.is_set():
                 r.phase = "take-off"
                 r.link.prepare_flight(self.cfg.flight.altitude_m)
+                climbed = r.link.state()  # straight up from the launch spot
+                r.launch_ne_m = None if climbed is None else climbed.pos_ne_m.copy()
             if not self.abort.is_set():
                 r.phase = "seeking"
-                self._seek_watched(r)
+                self._run_watched(r, self._seek(r))
             else:
                 r.outcome = "aborted"
             if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
@@ -304,6 +313,13 @@ class SwarmRunner:
                     action = self.cfg.safety.safe_action
                 elif r.outcome == "source_found":
                     action = self._on_source(r)
+                if action == "rtl" and r.outcome == "source_found":
+                    action = self._return_home(r)
+                    if action is None:  # handed over on the way: the autopilot or its pilot has it
+                        r.link.stop_setpoints()
+                        r.last_state = r.link.state() or r.last_state
+                        r.phase = "handed over"
+                        return
                 r.phase = "returning" if action == "rtl" else "landing"
                 self._send_away(r, action)
                 r.link.wait_disarmed()
@@ -342,6 +358,77 @@ class SwarmRunner:
             self.clock.sleep(0.2)
         return "land" if not self.abort.is_set() else self.cfg.safety.safe_action
 
+    def _return_home(self, r: VehicleRun) -> str | None:
+        """on_source rtl, flown by the bridge: home at the flight altitude through the safety
+        envelope, as a peer the others slide past, then 'land' there. The autopilot's own RTL
+        knows nothing of the swarm: on the mock it flew the finder back through the queue
+        behind it, 1.5 m from a vehicle that was waiting at its stand-off. Returns the action
+        that follows ('land'; the safe action if the flight home failed), or None: handed over."""
+        if r.launch_ne_m is None:
+            r.returned = "no_home"
+            return self.cfg.safety.safe_action
+        found = r.outcome
+        r.outcome, r.phase = "", "returning"
+        try:
+            self._run_watched(r, self._fly_home(r))
+        finally:
+            r.returned, r.outcome = r.outcome or "home", found
+        self.log(f"{r.name}: return {'home' if r.returned == 'home' else 'ended: ' + r.returned}")
+        if r.returned in HANDED_OVER:
+            return None
+        return "land" if r.returned == "home" else self.cfg.safety.safe_action
+
+    def _start_flight(self, r: VehicleRun) -> float:
+        """A controlled flight begins: the envelope's acceleration limit counts from the
+        vehicle's measured velocity. Returns the start time."""
+        first = r.link.state()
+        r.envelope.reset(None if first is None else first.vel_ned_mps)
+        return self.clock.now()
+
+    def _flight_over(self, r: VehicleRun, elapsed_s: float, what: str) -> bool:
+        """Aborted, or out of max_flight_time_s: r.outcome says which."""
+        if self.abort.is_set():
+            r.outcome = "aborted"
+        elif elapsed_s > self.cfg.flight.max_flight_time_s:
+            r.outcome = "timeout"
+            self.log(f"{r.name}: no result within max_flight_time_s = {self.cfg.flight.max_flight_time_s:g} s {what}")
+        return r.outcome in ("aborted", "timeout")
+
+    async def _fly_home(self, r: VehicleRun) -> None:
+        """Towards the launch spot at the flight altitude until within ARRIVE_HOME_M, each
+        command through the envelope; supervised like the seek. Ends with r.outcome empty at
+        home, else why not ('aborted', 'timeout', 'link_lost', a hand-over)."""
+        f = self.cfg.flight
+        period = 1.0 / f.control_rate_hz
+        start = last_sent_s = self._start_flight(r)
+        while True:
+            now = self.clock.now()
+            if self._flight_over(r, now - start, "on the way home"):
+                return
+            state = r.link.state()
+            if not await self._supervise(r, state, now):
+                if r.outcome:
+                    return
+                last_sent_s = None
+            else:
+                here = state.extrapolated(now, r.link.latency_s)
+                to_home = r.launch_ne_m - here.pos_ne_m
+                dist = float(np.linalg.norm(to_home))
+                if dist <= ARRIVE_HOME_M:
+                    return
+                speed = min(f.return_speed_mps, f.altitude_gain_per_s * dist)  # slows into the spot
+                climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps,
+                                f.max_climb_mps)
+                wanted = np.array([*(to_home / dist * speed), -climb])
+                dt_s = period if last_sent_s is None else max(now - last_sent_s, 0.0)
+                vel, _ = self._envelope(r, wanted, here, now, dt_s)
+                if r.abandoned:
+                    return
+                r.link.command_velocity(vel, send_now=True)
+                last_sent_s = now
+                r.track.append(state.pos_ne_m)
+            await asyncio.sleep(self.clock.wall(period))
+
     def _safe_state(self, r: VehicleRun) -> None:
         try:
             state = r.link.state()
@@ -365,12 +452,13 @@ class SwarmRunner:
         self._control_alive_s = self.clock.now()
         self.control.call_later(self.clock.wall(CONTROL_BEAT_S), self._control_beat)
 
-    def _seek_watched(self, r: VehicleRun) -> None:
-        """Run the vehicle's seek on the control loop and wait for it, watching the loop: silent
-        for control_stall_s, the seek is given up (ControlStalled: the vehicle takes the safe
-        action from this thread, over the links, which run on the I/O loop)."""
+    def _run_watched(self, r: VehicleRun, flight) -> None:
+        """Run one vehicle's controlled flight (a coroutine: the seek, the way home) on the
+        control loop and wait for it, watching the loop: silent for control_stall_s, it is given
+        up (ControlStalled: the vehicle takes the safe action from this thread, over the links,
+        which run on the I/O loop)."""
         stall_s = self.cfg.flight.control_stall_s
-        future = self.control.submit(self._seek(r))
+        future = self.control.submit(flight)
         while True:
             try:
                 return future.result(self.clock.wall(min(stall_s / 4, 1.0)))
@@ -392,20 +480,12 @@ class SwarmRunner:
         wall = self.clock.wall
         # on-demand arrays (simulated) have no frame events: they run on the timer
         frame_ready = self._frame_event(r) if f.control_trigger == "sensor" else None
-        start = self.clock.now()
-        next_tick = start
+        start = next_tick = self._start_flight(r)
         prev = None
         last_sent_s: float | None = None  # when the envelope last passed a command
-        first = r.link.state()
-        r.envelope.reset(None if first is None else first.vel_ned_mps)
         while True:
             now = self.clock.now()
-            if self.abort.is_set():
-                r.outcome = "aborted"
-                return
-            if now - start > f.max_flight_time_s:
-                r.outcome = "timeout"
-                self.log(f"{r.name}: no result within max_flight_time_s = {f.max_flight_time_s:g} s")
+            if self._flight_over(r, now - start, "of the seek"):
                 return
             state = r.link.state()
             if not await self._supervise(r, state, now) or not self._heading_known(r, state, now):
@@ -443,7 +523,7 @@ class SwarmRunner:
             if r.last_level > r.best_level:
                 r.best_level, r.best_ne_m = r.last_level, here.pos_ne_m
             r.seek_time_s = now - start
-            self.flight_log.write(self._record(r.name, now, state, frame, vel, cmd, limits))
+            self.flight_log.write(self._record(r, now, state, frame, vel, cmd, limits))
             if cmd.done:
                 r.outcome = cmd.outcome
                 blocker = self._held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
@@ -540,7 +620,7 @@ class SwarmRunner:
                 names.append(other.name)
                 out.append(s.pos_ned_m if on_ground else
                            s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
-                settled.append(other.phase != "seeking")
+                settled.append(other.phase not in ("seeking", "returning"))  # flown by us: a peer
                 ids.append(link.sysid)
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
         ids = np.array(ids, dtype=int)
@@ -554,6 +634,9 @@ class SwarmRunner:
             r.interventions[layer] = r.interventions.get(layer, 0) + 1
         if "separation" in result.acted:
             r.separation_acted_s = now
+        if len(neighbours):  # as the envelope saw it: the log shows what the layer worked from
+            r.nearest_m = float(np.min(np.hypot(*(neighbours[:, :2] - state.pos_ned_m[:2]).T)))
+            r.closest_m = min(r.closest_m, r.nearest_m)
         breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, neighbours)
         now_breaching = set()
         for kind, text in breaches:
@@ -627,8 +710,8 @@ class SwarmRunner:
             return False
         return True
 
-    def _record(self, name, now, state, frame, vel, cmd, limits) -> dict:
-        return {"t_s": round(now - self.t0, 3), "vehicle": name, "boot_s": state.boot_time_s,
+    def _record(self, r: VehicleRun, now, state, frame, vel, cmd, limits) -> dict:
+        return {"t_s": round(now - self.t0, 3), "vehicle": r.name, "boot_s": state.boot_time_s,
                 "pos_n_m": round(float(state.pos_ned_m[0]), 3), "pos_e_m": round(float(state.pos_ned_m[1]), 3),
                 "pos_d_m": round(float(state.pos_ned_m[2]), 3), "alt_rel_m": round(state.alt_rel_m, 3),
                 "vel_n_mps": float(state.vel_ned_mps[0]), "vel_e_mps": float(state.vel_ned_mps[1]),
@@ -636,7 +719,8 @@ class SwarmRunner:
                 "armed": state.armed, "values": [round(float(v), 5) for v in frame.values],
                 "valid": [bool(v) for v in frame.valid], "cmd_vn_mps": round(float(vel[0]), 4),
                 "cmd_ve_mps": round(float(vel[1]), 4), "cmd_vd_mps": round(float(vel[2]), 4),
-                "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits)}
+                "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits),
+                "nearest_m": None if r.nearest_m is None else round(r.nearest_m, 3)}
 
     # ------------------------------------------------------------------ results
     def _final_separation(self) -> dict | None:

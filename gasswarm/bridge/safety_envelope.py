@@ -5,13 +5,14 @@ Whatever the controller asks, the setpoint that leaves the bridge respects, in t
    command over the tick);
 2. minimum horizontal separation from every other swarm member, in the air or on the ground
    (from their shared telemetry): the speed closing on a neighbour is limited to
-   `min(separation_gain_per_s * g, sqrt(2 * max_accel * g)) / 2` at a gap g = d - keep (keep =
+   `min(separation_gain_per_s * g, stop(g)) / 2` at a gap g = d - keep (keep =
    min_separation_m + separation_buffer_m), each vehicle taking half: past a peer by sliding,
    behind one that is landing or taking off by waiting; one already too close is pushed apart.
    Horizontal, because each vehicle's altitude carries its own GPS bias (2-5 m is common) while
    all fly at one height above their homes: a 3-D distance let that bias switch the layer off;
 3. the geofence (circle or polygon, in the shared NE frame): the speed towards the fence is
-   limited to `min(fence_gain_per_s * b, sqrt(2 * max_accel * b))` at distance b inside it
+   limited to `min(fence_gain_per_s * b, stop(b))` at distance b inside it, where stop(x) is
+   the speed that stops within x after the vehicle's response time at its braking deceleration
    (less `fence_standoff_m`), so the vehicle slows down near the fence and stops before it;
    outside, it is sent back in;
 4. the altitude band, the same way in the vertical.
@@ -111,9 +112,13 @@ class EnvelopeLimits:
     # neighbours further than this are not looked at; None: separation_range_for() these limits
     separation_range_m: float | None = None
     separation_buffer_m: float = 1.0  # the layer keeps min_separation_m + this
-    # the deceleration the vehicle really has (m/s^2), for its braking distance towards another;
-    # None: max_accel_mps2. PX4 SIH brakes at about 1.5 m/s^2 whatever its setpoints ask
-    separation_decel_mps2: float | None = None
+    # the deceleration the vehicle really has (m/s^2), for its braking distance towards another
+    # vehicle and the fence; None: max_accel_mps2. PX4 SIH brakes at about 1.5 m/s^2 whatever its
+    # setpoints ask
+    braking_decel_mps2: float | None = None
+    # s from a command to the vehicle braking on it (dead time + velocity time constant): the
+    # stopping distance is v T + v^2 / 2a. PX4 SIH: 1.4 s; at 0 it overshot a fence by 0.01 m
+    response_time_s: float = 0.0
     fence: Geofence | None = None
     fence_gain_per_s: float = 0.5
     fence_standoff_m: float = 1.0  # the vehicle stops this far inside the fence
@@ -127,8 +132,15 @@ class EnvelopeLimits:
 SEPARATION_REACTION_S = 1.0
 
 
-def separation_decel(limits: EnvelopeLimits) -> float:
-    return limits.separation_decel_mps2 if limits.separation_decel_mps2 is not None else limits.max_accel_mps2
+def braking_decel(limits: EnvelopeLimits) -> float:
+    return limits.braking_decel_mps2 if limits.braking_decel_mps2 is not None else limits.max_accel_mps2
+
+
+def stopping_speed(limits: EnvelopeLimits, room_m):
+    """The speed from which the vehicle still stops within room_m (array or float, >= 0): the
+    root of v T + v^2 / 2a = room, sqrt(2 a room) when T = 0."""
+    a, t = braking_decel(limits), limits.response_time_s
+    return a * (np.sqrt(t * t + 2.0 * np.asarray(room_m) / a) - t)
 
 
 def separation_range_for(limits: EnvelopeLimits) -> float:
@@ -139,8 +151,9 @@ def separation_range_for(limits: EnvelopeLimits) -> float:
     2.75 m/s: a head-on at 5 m/s came to 2.16 m against a 3 m minimum)."""
     keep = (limits.min_separation_m or 0.0) + limits.separation_buffer_m
     v = limits.max_speed_mps
-    # 0.5 * min(k g, sqrt(2 a g)) >= v  <=>  g >= max(2 v / k, 2 v^2 / a)
-    gap = max(2.0 * v / limits.separation_gain_per_s, 2.0 * v * v / separation_decel(limits))
+    # 0.5 * min(k g, stopping_speed(g)) >= v  <=>  g >= max(2 v / k, 2 v T + 2 v^2 / a)
+    gap = max(2.0 * v / limits.separation_gain_per_s,
+              2.0 * v * limits.response_time_s + 2.0 * v * v / braking_decel(limits))
     return keep + gap + 2.0 * v * SEPARATION_REACTION_S
 
 
@@ -224,9 +237,12 @@ class SafetyEnvelope:
         return self._prev + dv * (max_dv / n) if n > max_dv else v
 
     def _separation_constraints(self, pos: np.ndarray, others: np.ndarray, give_way: np.ndarray | None = None,
-                                ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                                ids: np.ndarray | None = None
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per neighbour in range (arrays, one row each): the horizontal unit vector to it, the
-        most this vehicle may close on it horizontally, and whether to wait for it.
+        most this vehicle may close on it horizontally (to keep min_separation_m + the buffer),
+        the same against min_separation_m alone (what an urgent push may use of the buffer),
+        and whether to wait for it.
 
         Distance and action are horizontal: the altitude belongs to the altitude hold and band
         (pushing a vehicle down to make room pinned it against alt_min_m under one that then
@@ -247,13 +263,16 @@ class SafetyEnvelope:
         normals[:, 0] = tie
         normals[flat, 0] = 0.0
         normals[flat, :2] = rel[flat] / d[flat, None]
-        gap = d - keep
-        room = np.maximum(gap, 0.0)
-        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, np.sqrt(2.0 * separation_decel(L) * room))
-        apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap), RETURN_SPEED_MPS)
-        caps = np.where(gap >= 0, closing, apart)
         wait = np.zeros(len(d), dtype=bool) if give_way is None else np.asarray(give_way, dtype=bool)[near]
-        return normals, caps, wait
+        return normals, self._caps(d - keep), self._caps(d - L.min_separation_m), wait
+
+    def _caps(self, gap: np.ndarray) -> np.ndarray:
+        """The closing speed allowed at a gap (this vehicle's half); negative: move apart."""
+        L = self.limits
+        room = np.maximum(gap, 0.0)
+        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, stopping_speed(L, room))
+        apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap), RETURN_SPEED_MPS)
+        return np.where(gap >= 0, closing, apart)
 
     def _separation(self, v: np.ndarray, pos: np.ndarray, others: np.ndarray,
                     give_way: np.ndarray | None = None, ids: np.ndarray | None = None) -> np.ndarray:
@@ -262,8 +281,12 @@ class SafetyEnvelope:
         given way to, the command keeps its direction and is scaled down: waiting behind one
         that is landing at the source beats sliding round it and out of the plume. Neighbours
         already too close add a push apart; boxed in by disagreeing constraints, it only moves
-        apart."""
-        normals, caps, wait = self._separation_constraints(pos, others, give_way, ids)
+        apart. A push from one that cannot move (given way to: landed, landing) or out of a
+        breach of min_separation_m goes first, and may use the buffer of a vehicle behind: that
+        one then sees it inside its buffer and backs off itself. (Held to the buffer, a vehicle
+        queued between a landed one and a peer was pushed by neither and drifted inside
+        min_separation_m of the landed one on PX4, whose velocity hold lets it creep.)"""
+        normals, caps, hard, wait = self._separation_constraints(pos, others, give_way, ids)
         if not len(caps):
             return v
         along = normals @ v
@@ -277,14 +300,17 @@ class SafetyEnvelope:
             for k in peers:
                 v = _cap_along(v, normals[k], caps[k])
         boxed_in = bool(np.any(normals @ v > caps + CHANGED_MPS))
-        pushing = (caps < 0) & (boxed_in | wait)
+        urgent = (caps < 0) & (wait | (boxed_in & (hard < 0)))
+        pushing = urgent if urgent.any() else (caps < 0) & boxed_in
         push = caps[pushing] @ normals[pushing] if pushing.any() else np.zeros(3)
         if boxed_in:
             v = np.zeros(3)
-        # a push apart must not drive it into a third vehicle: scale it to the others' limits
+        # a push apart must not drive it into a third vehicle: scale it to the others' limits,
+        # their buffers given up first when the push is urgent
         along = normals @ push
-        limiting = (caps >= 0) & (along > caps)
-        scale = float(np.min(caps[limiting] / along[limiting])) if limiting.any() else 1.0
+        limits = np.where(urgent.any() & ~pushing, hard, caps)
+        limiting = (limits >= 0) & (along > limits)
+        scale = float(np.min(limits[limiting] / along[limiting])) if limiting.any() else 1.0
         return v + push * min(scale, 1.0)
 
     def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> np.ndarray:
@@ -294,7 +320,7 @@ class SafetyEnvelope:
         if L.fence.inside(pos_ne):
             for b, normal in pieces:
                 b -= L.fence_standoff_m  # stop short of the fence, not on it
-                cap = (min(L.fence_gain_per_s * b, math.sqrt(2.0 * L.max_accel_mps2 * b)) if b >= 0
+                cap = (min(L.fence_gain_per_s * b, float(stopping_speed(L, b))) if b >= 0
                        else max(L.fence_gain_per_s * b, -RETURN_SPEED_MPS))
                 h = _cap_along(h, normal, cap)
         else:  # the nearest edge decides the way back in

@@ -59,8 +59,10 @@ safety:
   max_speed_mps: 3.0
   max_accel_mps2: 6.0
   # ArduCopter brakes at 2.5 m/s^2 with a jerk limit of 5 m/s^3 (WPNAV_ACCEL, PSC_JERK_XY):
-  # the braking distance to another vehicle is taken at 2 m/s^2
-  separation_decel_mps2: 2.0
+  # stopping distances (to the others, to the fence) are taken at 2 m/s^2
+  braking_decel_mps2: 2.0
+  # its response (fitted: dead time 0.1 s, time constant 0.5 s) before it brakes
+  response_time_s: 0.6
   geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
   alt_min_m: 2.0
   alt_max_m: 15.0

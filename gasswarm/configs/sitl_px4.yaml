@@ -55,11 +55,14 @@ safety:
   min_separation_m: 2.0
   max_speed_mps: 3.0
   max_accel_mps2: 6.0
-  # PX4 SIH brakes at about 1.5 m/s^2 (fitted): the braking distance to another vehicle is
-  # taken at 1 m/s^2; at max_accel_mps2 a queue came to 51 ticks closer than min_separation_m
-  separation_decel_mps2: 0.5
-  # and a wider margin: at 1.0 m/s^2 and 1 m a queue still came closer than 2 m in one idle run
+  # PX4 SIH brakes at about 1.5 m/s^2 (fitted) after a dead time, and its velocity hold creeps:
+  # stopping distances (to the others, to the fence) are taken at 0.5 m/s^2, with 2 m kept on
+  # top of min_separation_m (at max_accel_mps2 and 1 m a queue came 51 ticks inside 2 m)
+  braking_decel_mps2: 0.5
   separation_buffer_m: 2.0
+  # its response (fitted: dead time 0.05 s, time constant 1.4 s) before it brakes: without it
+  # the braking profile let it overshoot a fence by 0.01 m
+  response_time_s: 1.4
   geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}
   alt_min_m: 2.0
   alt_max_m: 15.0

@@ -66,6 +66,9 @@ class MockVehicleParams:
     # how the vehicle answers a velocity setpoint (sim/vehicle_dynamics.py RESPONSES): "ideal"
     # (quick, no dead time), or "sitl": as the flavour's SITL does (fitted to it)
     response: str = "ideal"
+    # the autopilot's horizontal velocity estimate less the truth, in flight (PX4 SIH: 0.2-0.4
+    # m/s, slowly varying): reported as the velocity, and what velocity setpoints are flown against
+    velocity_estimate_error_ne_mps: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass
@@ -429,8 +432,16 @@ class MockVehicle:
                     self.guided_timed_out = True
                     self.stats.setpoint_timeouts += 1
                 return zero
-            return self._track(self.setpoint)
+            v = self._track(self.setpoint)
+            v[:2] -= self.params.velocity_estimate_error_ne_mps  # its estimate follows the setpoint
+            return v
         return zero
+
+    def _estimated_velocity(self) -> np.ndarray:
+        v = self.dynamics.vel_ned_mps.copy()
+        if self.armed and not self.dynamics.on_ground:
+            v[:2] += self.params.velocity_estimate_error_ne_mps
+        return v
 
     def _track(self, sp: Setpoint) -> np.ndarray:
         v = np.zeros(3) if sp.vel_ned_mps is None else sp.vel_ned_mps.copy()
@@ -464,14 +475,14 @@ class MockVehicle:
                                self.flavour.modes[self.mode], status)
         elif msg_id == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             lat, lon, alt = self.home.to_geodetic(*dyn.pos_ned_m)
-            v = dyn.vel_ned_mps * 100
+            v = self._estimated_velocity() * 100
             hdg = int(math.degrees(self.yaw_rad) * 100) % 36000
             mav.global_position_int_send(boot_ms, int(round(lat * 1e7)), int(round(lon * 1e7)),
                                          int(round(alt * 1000)), int(round(-dyn.pos_ned_m[2] * 1000)),
                                          int(v[0]), int(v[1]), int(v[2]), hdg)
         elif msg_id == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
             x, y, z = dyn.pos_ned_m
-            vx, vy, vz = dyn.vel_ned_mps
+            vx, vy, vz = self._estimated_velocity()
             mav.local_position_ned_send(boot_ms, x, y, z, vx, vy, vz)
         elif msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
             yaw = (self.yaw_rad + math.pi) % (2 * math.pi) - math.pi

@@ -111,9 +111,11 @@ def test_a_mode_change_from_a_gcs_is_a_hand_over(sitl_factory, tmp_path, flavour
         gcs.close()
 
 
-def test_the_geofence_holds_on_a_real_autopilot(tmp_path):
-    """The source lies outside the fence: the vehicle flies to the fence and stops inside it."""
-    data = sitl_config("ardupilot", tmp_path, flight={"max_flight_time_s": 25.0},
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_the_geofence_holds_on_a_real_autopilot(tmp_path, flavour):
+    """The source lies outside the fence: the vehicle flies to the fence and stops inside it
+    (PX4: its slow braking, braking_decel_mps2 0.5, is what keeps it in)."""
+    data = sitl_config(flavour, tmp_path, flight={"max_flight_time_s": 25.0},
                        safety={"geofence": {"kind": "circle", "centre_ne_m": [0.0, 35.0], "radius_m": 12.0}})
     data["vehicles"] = data["vehicles"][:1]  # alpha at (-6, 35)
     summary = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None).run()

@@ -37,6 +37,7 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
             # measured 0.82-1.0 (README); the weave of Eq. 1 alone on a real autopilot is 0.53-0.80
             assert straight / v["path_length_m"] > 0.7, v
         assert not v["safety_violations"], v
+        assert v["closest_approach_m"] >= cfg.safety.min_separation_m, v
         mine = [r for r in rows if r["vehicle"] == v["vehicle"]]
         # the heading is held (yaw rate 0 in every setpoint): on ArduCopter the nose used to
         # swing along the track, up to 2.5 rad, turning the body-fixed sensor ring with it;

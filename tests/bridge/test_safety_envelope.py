@@ -170,7 +170,7 @@ def test_the_separation_range_follows_from_speed_gain_and_acceleration():
     env = SafetyEnvelope(limits)
     assert env.separation_range_m == pytest.approx(separation_range_for(limits))
     # at the edge of the range the allowed closing speed is no less than the top speed: no step
-    normals, caps, _ = env._separation_constraints(np.zeros(3), np.array([[env.separation_range_m - 1e-6, 0, 0]]))
+    normals, caps, _, _ = env._separation_constraints(np.zeros(3), np.array([[env.separation_range_m - 1e-6, 0, 0]]))
     assert caps[0] >= limits.max_speed_mps
     assert SafetyEnvelope(EnvelopeLimits(max_speed_mps=2.0, min_separation_m=3.0)).separation_range_m < env.separation_range_m
 
@@ -236,9 +236,51 @@ def test_reset_seeds_the_acceleration_limit_with_the_measured_velocity():
 def test_the_braking_distance_uses_the_vehicle_s_own_deceleration():
     kw = dict(min_separation_m=3.0, max_accel_mps2=6.0, separation_gain_per_s=5.0)  # braking binds, not the gain
     quick = SafetyEnvelope(EnvelopeLimits(**kw))
-    sluggish = SafetyEnvelope(EnvelopeLimits(**kw, separation_decel_mps2=1.0))
+    sluggish = SafetyEnvelope(EnvelopeLimits(**kw, braking_decel_mps2=1.0))
     other = np.array([[6.0, 0.0, -5.0]])  # 2 m of gap beyond keep = 4 m
     fast = quick.apply(np.array([5.0, 0.0, 0.0]), np.zeros(3), 5.0, other, 1.0).vel_ned_mps[0]
     slow = sluggish.apply(np.array([5.0, 0.0, 0.0]), np.zeros(3), 5.0, other, 1.0).vel_ned_mps[0]
     assert slow < fast and slow == pytest.approx(0.5 * math.sqrt(2 * 1.0 * 2.0))
     assert sluggish.separation_range_m > quick.separation_range_m
+
+
+def test_a_vehicle_queued_between_a_landed_one_and_a_peer_is_pushed_clear_despite_creep():
+    """PX4 SITL: alpha waited behind charlie (landed at the source) with bravo queued behind it.
+    Held to bravo's buffer, alpha's push away from charlie was scaled to nothing, and PX4's
+    velocity hold let it creep inside min_separation_m of charlie for 5 s. Here each vehicle
+    creeps 0.15 m/s towards the source whatever it is told; the push from the landed one must
+    win, and the queue must make room behind."""
+    limits = EnvelopeLimits(min_separation_m=2.0, separation_buffer_m=2.0, max_speed_mps=3.0,
+                            max_accel_mps2=6.0, braking_decel_mps2=0.5)
+    landed = np.array([0.0, 0.0, 0.0])
+    pos = {"alpha": np.array([0.0, 4.0, -5.0]), "bravo": np.array([0.0, 8.0, -5.0])}
+    ids = {"alpha": 1, "bravo": 2}
+    envs = {n: SafetyEnvelope(limits, own_id=i) for n, i in ids.items()}
+    creep = np.array([0.0, -0.15, 0.0])
+    closest = {"alpha-landed": math.inf, "alpha-bravo": math.inf}
+    for _ in range(600):  # 60 s
+        cmds = {}
+        for n, env in envs.items():
+            other = "bravo" if n == "alpha" else "alpha"
+            neighbours = np.array([landed, pos[other]])
+            wanted = np.clip(-pos[n] * np.array([1.0, 1.0, 0.0]), -1.0, 1.0)  # towards the source
+            cmds[n] = env.apply(wanted, pos[n], 5.0, neighbours, DT, give_way=np.array([True, False]),
+                                neighbour_ids=np.array([3, ids[other]])).vel_ned_mps
+        for n in pos:
+            pos[n] = pos[n] + (cmds[n] + creep) * DT
+        closest["alpha-landed"] = min(closest["alpha-landed"], float(np.hypot(*pos["alpha"][:2])))
+        closest["alpha-bravo"] = min(closest["alpha-bravo"], float(np.hypot(*(pos["alpha"] - pos["bravo"])[:2])))
+    assert min(closest.values()) >= 2.0, closest
+
+
+@pytest.mark.parametrize("response_time_s,inside", [(0.0, False), (1.4, True)])
+def test_the_stopping_distance_counts_the_vehicle_s_response_time(response_time_s, inside):
+    """PX4 SIH answers a velocity step with a 1.4 s time constant: braked on sqrt(2 a b) alone
+    it overshot a fence by 0.01 m; counting v T on top, it stops inside."""
+    limits = EnvelopeLimits(max_speed_mps=3.0, max_accel_mps2=6.0, braking_decel_mps2=0.5,
+                            response_time_s=response_time_s, fence_standoff_m=1.0,
+                            fence=CircleFence(np.array([0.0, 0.0]), 12.0))
+    # at 3 m/s from the centre, the position seen 0.3 s late
+    track = fly(SafetyEnvelope(limits), lambda p: [3.0, 0.0, 0.0], [0.0, 0.0, -5.0], steps=300, lag_s=1.4,
+                delay_ticks=3)
+    assert (float(np.max(np.hypot(track[:, 0], track[:, 1]))) < 12.0) == inside
