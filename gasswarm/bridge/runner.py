@@ -100,7 +100,7 @@ class VehicleRun:
     nearest_m: float | None = None  # horizontal distance to the nearest other vehicle, last tick
     launch_ne_m: np.ndarray | None = None  # where it took off: home for on_source rtl
     returned: str | None = None  # on_source rtl: how the flight home ended
-    closest_m: float = math.inf  # the least nearest_m of the seek
+    closest_m: float = math.inf  # the least nearest_m while the bridge flew it (seek, way home)
     best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
     best_ne_m: np.ndarray | None = None
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
