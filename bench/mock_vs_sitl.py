@@ -5,12 +5,15 @@ Flies configs/sitl_<flavour>.yaml (the demo's three starts) on
 - the mock with the response fitted to that SITL (sim/vehicle_dynamics.py),
 - the SITL itself (ArduCopter SITL or PX4 SIH: $ARDUPILOT_SITL / $PX4_SITL, or --binary),
 and prints per vehicle the path length, seek time and final distance with each mock's ratio
-to SITL (target: calibrated mock within 15 % of SITL on path length and seek time). `--fit`
+to SITL (target: calibrated mock within 15 % of SITL on path length and seek time). `--solo`
+flies each start alone instead: in the swarm, which vehicle reaches the source first (and
+which waits at its stand-off) can differ between two flights, and then seek times compare a
+wait with a find; alone, they compare the vehicle's response. `--fit`
 also fits the response model to the SITL flight's log (dead time, tau, acceleration, jerk)
 and prints it. The controllers can be compared the same way with --controller.
 
 Run: `python bench/mock_vs_sitl.py --flavour ardupilot [--speedup 5] [--fit]`
-     `python bench/mock_vs_sitl.py --flavour px4 --speedup 1`
+     `python bench/mock_vs_sitl.py --flavour px4 --speedup 1 [--solo]`
 """
 
 from __future__ import annotations
@@ -51,7 +54,14 @@ def scenario(flavour: str, autopilot: dict, controller: str, out_dir: str) -> di
     return data
 
 
-def fly(data: dict) -> dict:
+def fly(data: dict, solo: bool = False) -> dict:
+    if solo:  # each start on its own: the ones before it are not in its way
+        out = {}
+        for k in range(len(data["vehicles"])):
+            one = fly({**data, "vehicles": data["vehicles"][k:k + 1]})
+            out.update({n: r for n, r in one.items() if n != "_log"})
+            out.setdefault("_logs", []).append(one["_log"])
+        return out
     summary = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None).run()
     starts = {v["name"]: v["start_ne_m"] for v in data["vehicles"]}
     source = summary["source_ne_m"]
@@ -62,18 +72,20 @@ def fly(data: dict) -> dict:
                              "final_m": v["final_distance_m"],
                              "efficiency": round(straight / v["path_length_m"], 3) if v["path_length_m"] else None}
     out["_log"] = summary["flight_log"]
+    out["_logs"] = [summary["flight_log"]]
     return out
 
 
-def fit_response(log_path: str) -> tuple[ResponseModel, float]:
+def fit_response(log_paths: list[str]) -> tuple[ResponseModel, float]:
     """Least squares over a grid: the ResponseModel whose velocity, fed the logged commands,
-    best follows the logged GLOBAL_POSITION_INT velocity; and its rms error (m/s)."""
-    rows = read_log(Path(log_path))
+    best follows the logged velocity (over the ground: the link takes an autopilot's velocity
+    bias out); and its rms error (m/s)."""
+    rows = [r for path in log_paths for r in read_log(Path(path))]
     best = (math.inf, None)
     grid = itertools.product((0.0, 0.05, 0.1, 0.2, 0.3), (0.3, 0.5, 0.7, 1.0, 1.4, 2.0), (1.5, 2.5, 3.0, 5.0),
                              (3.0, 5.0, 8.0, None))
     series = []
-    for name in sorted({r["vehicle"] for r in rows}):
+    for name in sorted({r["vehicle"] for r in rows}):  # one flight per vehicle name
         mine = [r for r in rows if r["vehicle"] == name]
         series.append((np.array([r["t_s"] for r in mine]), np.array([[r["cmd_vn_mps"], r["cmd_ve_mps"]] for r in mine]),
                        np.array([[r["vel_n_mps"], r["vel_e_mps"]] for r in mine])))
@@ -106,6 +118,7 @@ def main() -> None:
     ap.add_argument("--binary", default=None, help="the SITL executable (default: $ARDUPILOT_SITL / $PX4_SITL, PATH)")
     ap.add_argument("--controller", choices=sorted(CONTROLLERS), default="vector_sum")
     ap.add_argument("--fit", action="store_true", help="fit the response model to the SITL flight")
+    ap.add_argument("--solo", action="store_true", help="fly each start alone (no queue at the source)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     speedup = args.speedup or (5.0 if args.flavour == "ardupilot" else 1.0)
@@ -117,15 +130,16 @@ def main() -> None:
                                                         "ekf_ready_s": 3.0, "response": "sitl"}),
                                  ("SITL", {"kind": "sitl", "flavour": args.flavour, "speedup": speedup,
                                            "binary": args.binary})):
-            results[label] = fly(scenario(args.flavour, autopilot, args.controller, tmp))
-        fitted = fit_response(results["SITL"]["_log"]) if args.fit else None
+            results[label] = fly(scenario(args.flavour, autopilot, args.controller, tmp), args.solo)
+        fitted = fit_response(results["SITL"]["_logs"]) if args.fit else None
     if args.json:
-        print(json.dumps({k: {n: r for n, r in v.items() if n != "_log"} for k, v in results.items()}, indent=2))
+        print(json.dumps({k: {n: r for n, r in v.items() if not n.startswith("_")} for k, v in results.items()},
+                         indent=2))
         return
-    print(f"{args.flavour}, speed-up {speedup:g}, controller {args.controller}")
+    print(f"{args.flavour}, speed-up {speedup:g}, controller {args.controller}{', each alone' if args.solo else ''}")
     print(f"{'vehicle':>8} {'flown on':>18} {'outcome':>13} {'path m':>7} {'eff':>5} {'seek s':>7} {'final m':>7}"
           f" {'path/SITL':>9} {'seek/SITL':>9}")
-    for name in (n for n in results["SITL"] if n != "_log"):
+    for name in (n for n in results["SITL"] if not n.startswith("_")):
         sitl = results["SITL"][name]
         for label, res in results.items():
             r = res[name]

@@ -420,6 +420,10 @@ class FlightConfig(Strict):
     # through the safety envelope (the autopilot's RTL knows nothing of the others), landed there
     on_source: Literal["land", "hover", "rtl"] = "land"
     return_speed_mps: PositiveFloat = 2.0  # on_source rtl: the bridge flies it home at this speed
+    # s: measure how far the autopilot's velocity estimate is off its own position track and take
+    # it out of every setpoint, low-passed over this long (PX4 SIH: 0.29 m/s rms, set 1.0 in
+    # sitl_px4.yaml); None: off, the default: on a real GPS a position glitch becomes setpoint error
+    velocity_bias_tau_s: PositiveFloat | None = None
 
 
 class CircleFenceConfig(Strict):

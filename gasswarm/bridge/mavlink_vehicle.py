@@ -69,8 +69,9 @@ class LinkSettings:
     timesync_period_s: float = 1.0  # TIMESYNC round trips measure the link's latency
     # the autopilot's velocity estimate off its own position track (PX4 SIH: 0.29 m/s rms,
     # wandering over seconds) is measured and taken out of every setpoint, low-passed over this
-    # long (1 s was the best of 1-5 s offline); None: not corrected
-    velocity_bias_tau_s: float | None = 1.0
+    # long (1 s was the best of 1-5 s offline); None: not corrected (the default: on a real GPS
+    # a position glitch would become a setpoint error)
+    velocity_bias_tau_s: float | None = None
     # TCP: connection attempts per round and the wall seconds between them (pymavlink's); after a
     # failed round the link waits RECONNECT_PAUSE_S and tries again until it is closed
     connect_tries: int = 10

@@ -206,6 +206,7 @@ class SwarmRunner:
         self.control.call_soon(self._control_beat)
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
+                                    velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
                                     signing_key=vcfg.signing.key() if vcfg.signing else None)
             link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log,
                                   io_loop=self.io)

@@ -49,6 +49,9 @@ flight:
   control_rate_hz: 10.0
   setpoint_rate_hz: 10.0
   max_flight_time_s: 120.0
+  # SIH's velocity estimate is off its own position track by 0.29 m/s rms: told to hold still
+  # it crept 0.22 m/s. Measured and taken out of every setpoint (README, PX4 SIH)
+  velocity_bias_tau_s: 1.0
 
 safety:
   # as in demo.yaml: without it the three meet, and land, at the source
