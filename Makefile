@@ -28,8 +28,10 @@ $(FULL): pyproject.toml | $(BIN)/python
 demo: $(if $(wildcard $(FULL)),$(FULL),$(CORE))
 	$(BIN)/gasswarm demo
 
-# two workers (the machine's two cores); tests on fixed ports share one (xdist_group)
+# the layers first (.importlinter: an upward import fails the run), then the suite on two
+# workers (the machine's two cores); tests on fixed ports share one (xdist_group)
 test: $(FULL)
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 clean:

@@ -21,12 +21,13 @@ import time
 import can
 import numpy as np
 
-from gasswarm.bridge.can_array import CanSensorArray, CanSensorSpec
-from gasswarm.bridge.can_protocol import GasArrayProtocol, Measurement
+from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.can.sensor_spec import CanSensorSpec
+from gasswarm.can.protocol import GasArrayProtocol, Measurement
 from gasswarm.bridge.can_validation import SensorValidator
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.can_board import EmulatedGasBoard
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN, MockAutopilot

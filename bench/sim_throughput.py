@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from gasswarm.bridge.sensor_frame import SensorGeometry
-from gasswarm.controllers.batch import BatchObservation
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.core.batch import BatchObservation
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.batch_sim import BatchSimulator
 from gasswarm.sim.loop_sim import LoopSimulator, loop_rollout

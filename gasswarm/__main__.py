@@ -1,3 +1,3 @@
-from gasswarm.bridge.cli import main
+from gasswarm.cli import main
 
 raise SystemExit(main())

@@ -14,13 +14,13 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.can_array import CanSensorSpec
-from gasswarm.bridge.can_protocol import DEFAULT_DBC, GasArrayProtocol
-from gasswarm.bridge.local_frame import LocalFrame
-from gasswarm.bridge.mavlink_dialect import signing_key
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.can.sensor_spec import CanSensorSpec
+from gasswarm.can.protocol import DEFAULT_DBC, GasArrayProtocol
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.dialect import signing_key
 from gasswarm.bridge.safety_envelope import CircleFence, EnvelopeLimits, Geofence, PolygonFence
-from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule

@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 import yaml
 
-from gasswarm.bridge.can_array import CanSensorArray, CanSensorSpec
-from gasswarm.bridge.can_protocol import GasArrayProtocol
+from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.can.sensor_spec import CanSensorSpec
+from gasswarm.can.protocol import GasArrayProtocol
 from gasswarm.bridge.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
-from gasswarm.bridge.sensor_frame import SensorGeometry
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.config import load_scenario
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.can_board import EmulatedGasBoard
@@ -69,7 +70,7 @@ def test_virtual_bus_array_reads_the_board():
 
 SENDER = """
 import sys, time, numpy as np, can
-from gasswarm.bridge.can_protocol import GasArrayProtocol, Measurement
+from gasswarm.can.protocol import GasArrayProtocol, Measurement
 kw = dict(interface="udp_multicast", channel=sys.argv[1], port=int(sys.argv[2]))
 bus, proto = can.Bus(**kw), GasArrayProtocol(node_id=4)
 time.sleep(0.5)

@@ -7,10 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.mavlink_vehicle import VEHICLE_TIME_SLACK, LinkSettings, MavlinkVehicle
 from gasswarm.bridge.vehicle_link import CommandRefused, LinkTimeout
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 
 M = mavlink
@@ -140,6 +140,20 @@ def test_a_slowed_autopilot_gets_its_own_seconds_to_take_off(mock_factory, flavo
         link.connect()
         link.prepare_flight(5.0)
         assert link.state().alt_rel_m >= 4.75
+    finally:
+        link.close()
+
+
+def test_a_take_off_that_runs_out_says_where_it_got_to(mock_factory):
+    mock = mock_factory("px4")
+    port = mock.ports[0]
+    link = MavlinkVehicle("v0", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
+                          LinkSettings(takeoff_timeout_s=1.0), log=lambda m: None)
+    try:
+        link.connect()
+        with pytest.raises(LinkTimeout, match=r"take-off altitude 5 m not reached within 1 s of the autopilot's time "
+                                              r"\(at \d+\.\d m above home, mode TAKEOFF, armed\)"):
+            link.prepare_flight(5.0)
     finally:
         link.close()
 

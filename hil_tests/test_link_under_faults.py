@@ -8,10 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.link_faults import LinkFaults
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 from hil_tests.test_link_against_mock import link_to

@@ -16,7 +16,7 @@ from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.offboard import Offboard, VelocityNedYaw  # noqa: E402
 from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
 
-from gasswarm.bridge.local_frame import LocalFrame  # noqa: E402
+from gasswarm.core.local_frame import LocalFrame  # noqa: E402
 
 SPEEDUP = 2.0
 

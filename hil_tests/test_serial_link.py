@@ -9,9 +9,9 @@ import tty
 
 import numpy as np
 
-from gasswarm.bridge.mavlink_dialect import mavlink as M
+from gasswarm.mavlink.dialect import mavlink as M
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 
 

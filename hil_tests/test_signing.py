@@ -2,10 +2,10 @@
 
 import pytest
 
-from gasswarm.bridge.mavlink_dialect import mavlink, signing_key
+from gasswarm.mavlink.dialect import mavlink, signing_key
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
 from gasswarm.bridge.vehicle_link import LinkTimeout
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 from hil_tests.test_link_against_mock import link_to
 

@@ -161,9 +161,9 @@ def test_on_source_rtl_sends_the_finder_home_and_the_others_keep_clear_of_it(tmp
 
 def test_the_source_is_announced_as_a_statustext_on_the_link():
     """What a GCS behind the autopilot (or a router) is shown."""
-    from gasswarm.bridge.mavlink_dialect import mavutil
+    from gasswarm.mavlink.dialect import mavutil
     from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
-    from gasswarm.clock import ScaledClock
+    from gasswarm.core.clock import ScaledClock
     from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 
     listener = mavutil.mavlink_connection("udpin:127.0.0.1:0")

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.vehicle_state import VehicleState
 
 
 def state_at(north: float, east: float, yaw_rad: float = 0.0, alt_m: float = 5.0) -> VehicleState:

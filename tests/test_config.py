@@ -3,7 +3,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from gasswarm.bridge.cli import main
+from gasswarm.cli import main
 from gasswarm.config import ConfigError, load_scenario, parse_scenario
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

@@ -63,7 +63,7 @@ def test_the_wheel_flies_the_demo_outside_the_checkout(tmp_path):
 def test_without_the_rl_extra_training_names_the_extra_to_install(argv):
     code = ("import sys\n"
             "for m in ('torch', 'gymnasium', 'pettingzoo'): sys.modules[m] = None  # not installed\n"
-            "from gasswarm.bridge.cli import main\n"
+            "from gasswarm.cli import main\n"
             f"sys.exit(main({argv!r}))\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr

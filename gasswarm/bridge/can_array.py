@@ -12,36 +12,18 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable
 
 import can
 import numpy as np
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.can_protocol import GasArrayProtocol, Measurement
+from gasswarm.can.protocol import GasArrayProtocol, Measurement
+from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.bridge.can_validation import SensorValidator, Snapshot
 from gasswarm.bridge.sensor_array import SensorArray
-from gasswarm.bridge.sensor_frame import SensorGeometry
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
-
-
-@dataclass(frozen=True)
-class CanSensorSpec:
-    """One sensor of the array: where it sits and how its raw counts are read."""
-
-    index: int  # SensorIndex on the bus
-    position_body_m: tuple[float, float]
-    gain: float = 0.1  # concentration = gain * raw + offset
-    offset: float = 0.0
-    raw_min: float = 1.0  # readings outside [raw_min, raw_max] are out of range
-    raw_max: float = 65534.0
-    eq2: Eq2Calibration | None = None  # this sensor's distance fit
-
-    def raw_for(self, value: np.ndarray) -> np.ndarray:
-        """Inverse calibration, for an emulated board: the counts that read as `value`."""
-        return np.clip(np.rint((np.asarray(value, dtype=float) - self.offset) / self.gain), 0, 65535)
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 
 
 class CanSensorArray(SensorArray):

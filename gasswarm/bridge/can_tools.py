@@ -15,8 +15,8 @@ import can
 import numpy as np
 
 from gasswarm.bridge.can_array import CanSensorArray
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, ScenarioConfig
 
 ARROWS = "↑↗→↘↓↙←↖"  # north-up, clockwise

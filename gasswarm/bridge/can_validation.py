@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gasswarm.bridge.can_protocol import BoardStatus, Measurement, Rejected
+from gasswarm.can.protocol import BoardStatus, Measurement, Rejected
 
 COUNTERS = ("frames", "measurements", "status_frames", "unknown_id", "bad_dlc", "undecodable", "error_frame",
             "remote_frame", "unknown_sensor", "out_of_range", "fault", "warmup", "stuck", "sequence_gap",

@@ -24,14 +24,14 @@ from typing import Callable
 
 import numpy as np
 
-from gasswarm.bridge.flavours import ARDUPILOT, PX4, Flavour, flavour_for_autopilot
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4, Flavour, flavour_for_autopilot
 from gasswarm.bridge.loop_thread import LoopError, LoopThread
-from gasswarm.bridge.local_frame import LocalFrame
-from gasswarm.bridge.mavlink_dialect import VELOCITY_TYPE_MASK, command_name, mavlink, mavutil, result_name
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.dialect import VELOCITY_TYPE_MASK, command_name, mavlink, mavutil, result_name
 from gasswarm.bridge.vehicle_link import CommandRefused, LinkError, LinkTimeout, VehicleLink
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.bridge.velocity_bias import VelocityBias
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 
 M = mavlink
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
@@ -633,8 +633,12 @@ class MavlinkVehicle(VehicleLink):
             self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m)
         else:
             self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
-        self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m, self.settings.takeoff_timeout_s,
-                       f"take-off altitude {altitude_m:g} m")
+        try:
+            self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m, self.settings.takeoff_timeout_s,
+                           f"take-off altitude {altitude_m:g} m")
+        except LinkTimeout as e:  # where it got to says why: not climbing, or climbing slowly
+            raise LinkTimeout(f"{e} (at {self._alt_rel_m:.1f} m above home, mode {self._mode}, "
+                              f"{'armed' if self._armed else 'disarmed'})") from None
 
     def start_setpoints(self) -> None:
         """Start the setpoint stream at zero velocity and enter the velocity-following mode

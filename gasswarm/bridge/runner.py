@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge.can_array import CanSensorArray
-from gasswarm.bridge.flavours import PX4
+from gasswarm.mavlink.flavours import PX4
 from gasswarm.bridge.flight_log import FlightLog
 from gasswarm.bridge.loop_thread import LoopThread
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
@@ -39,8 +39,8 @@ from gasswarm.bridge.sensor_array import SensorArray
 from gasswarm.bridge.simulated_array import SimulatedSensorArray
 from gasswarm.bridge.trajectory_plot import plot_trajectories
 from gasswarm.bridge.vehicle_link import LinkError
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ScenarioConfig
 from gasswarm.controllers.base import Controller
 from gasswarm.sim.mock_process import MockAutopilotProcess

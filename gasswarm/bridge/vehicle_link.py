@@ -11,7 +11,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.vehicle_state import VehicleState
 
 
 class LinkError(RuntimeError):

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-from gasswarm.bridge.sensor_frame import SensorFrame
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.controllers.command import Command
+from gasswarm.core.sensor_frame import SensorFrame
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.command import Command
 
 
 class Controller(ABC):

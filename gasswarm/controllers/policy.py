@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.sensor_frame import SensorFrame
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorFrame
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.controllers.base import Controller
-from gasswarm.controllers.batch import BatchCommand, BatchObservation
-from gasswarm.controllers.command import Command
+from gasswarm.core.batch import BatchCommand, BatchObservation
+from gasswarm.core.command import Command
 from gasswarm.controllers.stopping import StoppingRule
 
 DEFAULT_POLICY = Path(__file__).resolve().parents[1] / "policies" / "default.npz"

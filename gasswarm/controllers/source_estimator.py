@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.controllers.base import Controller
-from gasswarm.controllers.batch import BatchCommand, BatchObservation
-from gasswarm.controllers.command import Command
+from gasswarm.core.batch import BatchCommand, BatchObservation
+from gasswarm.core.command import Command
 from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import masked_vector_sum
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.controllers.base import Controller
-from gasswarm.controllers.batch import BatchCommand, BatchObservation
-from gasswarm.controllers.command import Command
+from gasswarm.core.batch import BatchCommand, BatchObservation
+from gasswarm.core.command import Command
 from gasswarm.controllers.stopping import StoppingRule
 
 MIN_SENSORS = 3

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.bridge.sensor_frame import SensorGeometry
-from gasswarm.controllers.batch import BatchObservation
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.core.batch import BatchObservation
 from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController

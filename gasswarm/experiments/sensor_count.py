@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.batch_rollout import rollout

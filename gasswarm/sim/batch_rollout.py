@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gasswarm.controllers.batch import BatchObservation
+from gasswarm.core.batch import BatchObservation
 from gasswarm.sim.batch_sim import BatchSimulator
 
 

@@ -17,10 +17,10 @@ from typing import Callable
 import can
 import numpy as np
 
-from gasswarm.bridge.can_array import CanSensorSpec
-from gasswarm.bridge.can_protocol import BoardStatus, GasArrayProtocol, Measurement
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.can.sensor_spec import CanSensorSpec
+from gasswarm.can.protocol import BoardStatus, GasArrayProtocol, Measurement
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.plumes import PlumeModel
 
 

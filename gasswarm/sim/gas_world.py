@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gasswarm.bridge.calibration import Eq2Calibration
+from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.sim.batch_sim import BatchSimulator
 from gasswarm.sim.plumes import SqrtDistancePlume
 from gasswarm.sim.sensor_layouts import random_layout, uniform_layout

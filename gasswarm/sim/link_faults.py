@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.dialect import mavlink
 
 Percent = Field(0.0, ge=0, le=100)
 REORDER_HOLD_MAX_S = 0.5  # a held-back message goes out after the next one, or after this long

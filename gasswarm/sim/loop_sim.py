@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.sim.batch_sim import BatchSimulator
 
 

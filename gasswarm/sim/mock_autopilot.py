@@ -15,11 +15,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from gasswarm.bridge.flavours import FLAVOURS
-from gasswarm.bridge.local_frame import LocalFrame
-from gasswarm.clock import ScaledClock
+from gasswarm.mavlink.flavours import FLAVOURS
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.link_faults import FaultyLink, LinkFaults
-from gasswarm.bridge.mavlink_dialect import enable_signing, mavlink
+from gasswarm.mavlink.dialect import enable_signing, mavlink
 from gasswarm.sim.mock_transport import InputGuard, TcpServerEndpoint, UdpEndpoint
 from gasswarm.sim.mock_vehicle import MockVehicle, MockVehicleParams
 

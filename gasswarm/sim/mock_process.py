@@ -15,7 +15,7 @@ import subprocess
 import sys
 import time
 
-from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.core.local_frame import LocalFrame
 from gasswarm.sim.link_faults import LinkFaults
 
 

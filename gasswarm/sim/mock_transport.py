@@ -7,7 +7,7 @@ import selectors
 import socket
 from typing import Callable
 
-from gasswarm.bridge.mavlink_dialect import enable_signing, mavlink
+from gasswarm.mavlink.dialect import enable_signing, mavlink
 
 Handler = Callable[[object], None]
 

@@ -15,9 +15,9 @@ from typing import Callable
 
 import numpy as np
 
-from gasswarm.bridge.flavours import ARDUPILOT, PX4, Flavour
-from gasswarm.bridge.local_frame import LocalFrame
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4, Flavour
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.sim.vehicle_dynamics import RESPONSES, MultirotorDynamics
 
 M = mavlink

@@ -12,7 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from gasswarm.bridge.calibration import Eq2Calibration
+from gasswarm.core.calibration import Eq2Calibration
 
 # Briggs (1973) rural dispersion coefficients, x in metres: (ay, az, bz, pz) with
 # sigma_y = ay x (1 + 1e-4 x)^-1/2 and sigma_z = az x (1 + bz x)^pz.

@@ -10,12 +10,12 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from gasswarm.bridge.can_protocol import GasArrayProtocol
+from gasswarm.can.protocol import GasArrayProtocol
 from gasswarm.bridge.can_validation import SensorValidator
-from gasswarm.bridge.flavours import ARDUPILOT, PX4
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, load_scenario
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 from gasswarm.sim.mock_transport import InputGuard

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 import yaml
 
-from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.core.local_frame import LocalFrame
 from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.sitl_process import ENV_BINARY, SitlSwarm, plan_instances
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -112,8 +112,8 @@ class PassiveMonitor:
     def __init__(self, connection: str, sysid: int, flavour_name: str) -> None:
         import threading
 
-        from gasswarm.bridge.flavours import FLAVOURS
-        from gasswarm.bridge.mavlink_dialect import mavlink, mavutil
+        from gasswarm.mavlink.flavours import FLAVOURS
+        from gasswarm.mavlink.dialect import mavlink, mavutil
 
         self._m = mavlink
         self.flavour = FLAVOURS[flavour_name]

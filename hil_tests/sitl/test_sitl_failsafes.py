@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from gasswarm.bridge.flight_log import read_log
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.runner import SwarmRunner
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import (SPEEDUP, PassiveMonitor, _frame, external, observer, sitl_config,
                                      wait_for)
@@ -86,8 +86,18 @@ def fly_in_thread(cfg):
     return runner, thread, out
 
 
-def wait_seeking(runner, seconds_sim: float, timeout_wall_s: float = 90.0):
-    wait_for(lambda: runner.runs and runner.runs[0].phase == "seeking", timeout_wall_s, "seeking")
+def wait_seeking(runner, seconds_sim: float, timeout_wall_s: float = 180.0):
+    """Until the vehicle seeks (connect and take-off done): 180 s of wall time, for a PX4 SIH
+    starved by a loaded machine (90 s ran out once with two busy processes beside `make test`)."""
+    def seeking():
+        return bool(runner.runs) and runner.runs[0].phase == "seeking"
+    try:
+        wait_for(seeking, timeout_wall_s, "seeking")
+    except AssertionError as e:
+        r = runner.runs[0] if runner.runs else None
+        s = r.link.state() if r else None
+        raise AssertionError(f"{e}; phase {r.phase if r else '-'}, error {r.error if r else '-'}, "
+                             f"{'no position' if s is None else f'{s.alt_rel_m:.1f} m, {s.mode}'}") from None
     runner.clock.sleep(seconds_sim)
 
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from gasswarm.bridge.can_protocol import BoardStatus, Measurement, Rejected
+from gasswarm.can.protocol import BoardStatus, Measurement, Rejected
 from gasswarm.bridge.can_validation import SensorValidator
 
 

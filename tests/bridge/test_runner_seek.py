@@ -12,16 +12,16 @@ import numpy as np
 import pytest
 import yaml
 
-from gasswarm.bridge.flavours import ARDUPILOT, PX4
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.bridge.flight_log import FlightLog
 from gasswarm.bridge.mavlink_vehicle import LinkCounters
 from gasswarm.bridge.runner import SwarmRunner, VehicleRun
 from gasswarm.bridge.safety_envelope import EnvelopeLimits, SafetyEnvelope
 from gasswarm.bridge.sensor_array import SensorArray
-from gasswarm.bridge.sensor_frame import SensorGeometry
-from gasswarm.bridge.vehicle_state import VehicleState
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.config import parse_scenario
-from gasswarm.controllers.command import Command
+from gasswarm.core.command import Command
 from tests.test_config import demo_dict
 
 SPEEDUP = 2.0  # 43 Hz frames stay 86 Hz of wall time: a loaded machine keeps up

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from gasswarm.bridge.local_frame import LocalFrame
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
-from gasswarm.clock import ScaledClock
+from gasswarm.core.clock import ScaledClock
 
 M = mavlink
 HOME = LocalFrame(-35.363261, 149.165230, 584.0)

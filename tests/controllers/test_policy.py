@@ -5,8 +5,8 @@ import sys
 import numpy as np
 import pytest
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy, PolicyController
 from gasswarm.sim.gas_world import WorldConfig, eq2_fit
 from tests.helpers import state_at

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.bridge.simulated_array import SimulatedSensorArray
 from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry, vector_sum
@@ -190,7 +190,7 @@ def test_without_a_heading_it_holds():
 def _fly_lagging(ctl, start, steps=900, dt=0.1):
     """A vehicle answering its velocity setpoint like ArduCopter SITL (the mock's calibrated
     response) in the demo's Gaussian plume; returns (path length, final distance)."""
-    from gasswarm.bridge.vehicle_state import VehicleState
+    from gasswarm.core.vehicle_state import VehicleState
     from gasswarm.sim.vehicle_dynamics import ARDUCOPTER_SITL, MultirotorDynamics
 
     g = SensorGeometry.ring(6, 0.25)

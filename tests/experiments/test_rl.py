@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from gasswarm.bridge.cli import main
+from gasswarm.cli import main
 
 pytest.importorskip("torch")
 

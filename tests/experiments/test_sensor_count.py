@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from gasswarm.bridge.cli import main
+from gasswarm.cli import main
 from gasswarm.experiments.sensor_count import PAPER_REMAINING_M, Settings, fit_for_beta, run
 
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from gasswarm.bridge.calibration import Eq2Calibration
-from gasswarm.bridge.sensor_frame import SensorGeometry
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.batch_rollout import rollout

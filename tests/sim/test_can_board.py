@@ -3,10 +3,10 @@ import threading
 import can
 import numpy as np
 
-from gasswarm.bridge.can_array import CanSensorSpec
-from gasswarm.bridge.can_protocol import GasArrayProtocol
-from gasswarm.bridge.vehicle_state import VehicleState
-from gasswarm.clock import ScaledClock
+from gasswarm.can.sensor_spec import CanSensorSpec
+from gasswarm.can.protocol import GasArrayProtocol
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.can_board import EmulatedGasBoard
 from gasswarm.sim.plumes import GaussianPlume
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from gasswarm.bridge.flavours import ARDUPILOT, FLAVOURS, PX4
-from gasswarm.bridge.local_frame import LocalFrame
-from gasswarm.bridge.mavlink_dialect import VELOCITY_TYPE_MASK, mavlink
+from gasswarm.mavlink.flavours import ARDUPILOT, FLAVOURS, PX4
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.dialect import VELOCITY_TYPE_MASK, mavlink
 from gasswarm.sim.mock_vehicle import MockVehicle, MockVehicleParams
 from gasswarm.sim.vehicle_dynamics import RESPONSES, MultirotorDynamics
 
@@ -313,7 +313,7 @@ def test_gcs_failsafe_defaults_are_the_shipped_ones(h):
 def test_with_the_heading_left_to_the_autopilot_ardupilot_turns_the_nose_along_the_track(flavour, turns):
     """As the real ones do (WP_YAW_BEHAVIOR on ArduCopter; PX4 holds): a setpoint that ignores
     yaw and yaw rate, flown east, turns an ArduPilot vehicle to face east."""
-    from gasswarm.bridge.mavlink_dialect import VELOCITY_ONLY_TYPE_MASK
+    from gasswarm.mavlink.dialect import VELOCITY_ONLY_TYPE_MASK
 
     h = Harness(flavour)
     h.airborne_guided()

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gasswarm.bridge.calibration import Eq2Calibration
+from gasswarm.core.calibration import Eq2Calibration
 
 
 def test_inversion_round_trip_and_clipping():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gasswarm.bridge.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 
 
 @pytest.mark.parametrize("n", [3, 4, 6, 10, 500])

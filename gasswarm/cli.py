@@ -121,7 +121,7 @@ def _sitl_up(args) -> int:
 
 
 def _mock_autopilot(args) -> int:
-    from gasswarm.bridge.local_frame import LocalFrame
+    from gasswarm.core.local_frame import LocalFrame
     from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN, MockAutopilot
     from gasswarm.sim.mock_vehicle import MockVehicleParams
 
@@ -161,7 +161,7 @@ def _signing_keys(text: str | None) -> dict[int, bytes] | None:
     """'SYSID:HEX64,...' -> {sysid: key}."""
     if not text:
         return None
-    from gasswarm.bridge.mavlink_dialect import signing_key
+    from gasswarm.mavlink.dialect import signing_key
 
     keys = {}
     for item in text.split(","):

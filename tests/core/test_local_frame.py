@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gasswarm.bridge.local_frame import LocalFrame
+from gasswarm.core.local_frame import LocalFrame
 
 
 def test_round_trip_and_scale():

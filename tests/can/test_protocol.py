@@ -1,7 +1,7 @@
 import can
 import pytest
 
-from gasswarm.bridge.can_protocol import BoardStatus, GasArrayProtocol, Measurement, Rejected
+from gasswarm.can.protocol import BoardStatus, GasArrayProtocol, Measurement, Rejected
 
 
 @pytest.fixture

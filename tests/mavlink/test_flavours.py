@@ -1,7 +1,7 @@
 import pytest
 
-from gasswarm.bridge.flavours import ARDUPILOT, PX4, flavour_for_autopilot
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4, flavour_for_autopilot
+from gasswarm.mavlink.dialect import mavlink
 
 
 def test_px4_custom_mode_bits():

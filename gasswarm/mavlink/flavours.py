@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from gasswarm.bridge.mavlink_dialect import mavlink
+from gasswarm.mavlink.dialect import mavlink
 
 
 @dataclass(frozen=True)
