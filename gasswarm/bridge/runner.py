@@ -38,7 +38,7 @@ from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.bridge.sensor_array import SensorArray
 from gasswarm.bridge.simulated_array import SimulatedSensorArray
 from gasswarm.bridge.trajectory_plot import plot_trajectories
-from gasswarm.bridge.vehicle_link import LinkError
+from gasswarm.bridge.vehicle_link import LinkError, VehicleLink
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ScenarioConfig
@@ -75,7 +75,7 @@ class VehicleRun:
     """One vehicle's flight: its parts and what the live view and summary report."""
 
     name: str
-    link: MavlinkVehicle
+    link: VehicleLink
     array: SensorArray
     controller: Controller
     phase: str = "waiting"

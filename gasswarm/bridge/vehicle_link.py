@@ -1,6 +1,6 @@
 """VehicleLink: the hardware boundary to one autopilot, and the errors it raises.
 
-The swarm runner only talks to this interface. `MavlinkVehicle` (pymavlink) is the backend for
+The swarm runner only talks to this interface (it is typed on it). `MavlinkVehicle` (pymavlink) is the backend for
 ArduPilot and PX4, real, SITL or the mock autopilot alike: the mock is a MAVLink peer on a
 socket, so the link cannot tell it from SITL.
 """
@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.mavlink.flavours import Flavour
 
 
 class LinkError(RuntimeError):
@@ -30,15 +31,49 @@ class LinkTimeout(LinkError):
 
 
 class VehicleLink(ABC):
-    name: str
+    """Every member the swarm runner uses, and nothing else: a second backend (MAVSDK, ROS 2)
+    implements these. Times are vehicle seconds; positions and velocities local NED."""
 
+    name: str
+    sysid: int
+    flavour: Flavour | None  # None until the first heartbeat names the autopilot
+    counters: object  # what the link counted (messages, setpoints, rejects): .public() -> dict
+
+    # ---------------------------------------------------------------- state
+    @abstractmethod
+    def state(self) -> VehicleState | None:
+        """The latest telemetry, or None before the first position."""
+
+    @property
+    @abstractmethod
+    def armed(self) -> bool: ...
+
+    @property
+    @abstractmethod
+    def mode(self) -> str:
+        """The autopilot's mode by name (GUIDED, OFFBOARD, HOLD, ...)."""
+
+    @property
+    @abstractmethod
+    def seconds_since_heartbeat(self) -> float: ...
+
+    @property
+    @abstractmethod
+    def seconds_since_position(self) -> float: ...
+
+    @property
+    @abstractmethod
+    def latency_s(self) -> float:
+        """One-way link latency (s): the age of a report when it arrives."""
+
+    # ---------------------------------------------------------------- procedures
     @abstractmethod
     def connect(self) -> None:
         """Open the link and wait for the vehicle's heartbeat (bounded)."""
 
     @abstractmethod
-    def state(self) -> VehicleState | None:
-        """The latest telemetry, or None before the first position."""
+    def request_streams(self, wait: bool = True) -> None:
+        """Ask for the telemetry the bridge needs; wait=False: send and do not wait for ACKs."""
 
     @abstractmethod
     def prepare_flight(self, altitude_m: float) -> None:
@@ -46,13 +81,34 @@ class VehicleLink(ABC):
         follows velocity setpoints, with the setpoint stream running."""
 
     @abstractmethod
-    def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False) -> None:
-        """Set the velocity the setpoint stream sends (local NED, m/s); send_now: don't wait for
-        the stream's next period."""
+    def start_setpoints(self) -> None:
+        """Start the setpoint stream at zero and enter the velocity-following mode."""
+
+    @abstractmethod
+    def stop_setpoints(self) -> None:
+        """Stop streaming: the autopilot's own mode, or its pilot, has the vehicle."""
+
+    @abstractmethod
+    def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False,
+                         input_wall_s: float | None = None) -> None:
+        """Set the velocity the setpoint stream sends (local NED, m/s, over the ground); send_now:
+        don't wait for the stream's next period; input_wall_s: when the decision's inputs were
+        read (perf_counter), for the latency counter."""
 
     @abstractmethod
     def land(self, wait: bool = True) -> None:
         """Stop the setpoint stream and land where the vehicle is."""
+
+    @abstractmethod
+    def return_to_launch(self) -> None: ...
+
+    @abstractmethod
+    def wait_disarmed(self, timeout_s: float | None = None) -> None:
+        """Wait (bounded) for the vehicle to land and disarm."""
+
+    @abstractmethod
+    def announce(self, text: str) -> None:
+        """A text for the operator: a STATUSTEXT a GCS shows."""
 
     @abstractmethod
     def close(self) -> None: ...
