@@ -19,12 +19,15 @@ from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import DEFAULT_DBC, GasArrayProtocol
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import signing_key
-from gasswarm.bridge.safety_envelope import CircleFence, EnvelopeLimits, Geofence, PolygonFence
+from gasswarm.bridge.can_validation import DEFAULT_STALE_S
+from gasswarm.bridge.safety_envelope import (DEFAULT_MAX_ACCEL_MPS2, CircleFence, EnvelopeLimits, Geofence,
+                                             PolygonFence)
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
-from gasswarm.controllers.source_estimator import SourceEstimatorController
+from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, DEFAULT_SPEED_MPS, SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
-from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_TURN_SPEED_FRAC,
+from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_GAIN_MPS,
+                                             DEFAULT_TURN_SPEED_FRAC,
                                              RESPONSE_DEAD_S, RESPONSE_TAU_S, GeometryError, VectorSumController,
                                              check_geometry)
 from gasswarm.sim.link_faults import LinkFaults
@@ -201,7 +204,7 @@ class CanSensorsConfig(Strict):
     node_id: int = Field(1, ge=0, le=127)  # vehicles may override it (can_node_id)
     measurement_base_id: int = Field(0x300, ge=0, le=0x7FF)
     status_base_id: int = Field(0x700, ge=0, le=0x7FF)
-    stale_s: PositiveFloat = 0.3
+    stale_s: PositiveFloat = DEFAULT_STALE_S
     stuck_s: PositiveFloat | None = None
     board_timeout_s: PositiveFloat | None = 3.0
     sensors: list[CanSensorConfig] = Field(min_length=1)
@@ -231,7 +234,7 @@ class StoppingConfig(Strict):
 
 class VectorSumConfig(Strict):
     kind: Literal["vector_sum"] = "vector_sum"
-    speed_gain_mps: PositiveFloat = 1.5
+    speed_gain_mps: PositiveFloat = DEFAULT_SPEED_GAIN_MPS
     max_speed_mps: float = Field(3.0, gt=0, le=20)
     allow_unbalanced_geometry: bool = False
     # the heading is taken where the vehicle will be lead_s ahead, for the autopilot's response
@@ -267,11 +270,11 @@ class SourceEstimatorConfig(Strict):
     """Fits Eq. 2 to every reading along the path and flies to the estimated source."""
 
     kind: Literal["source_estimator"]
-    speed_mps: float = Field(1.5, gt=0, le=20)
+    speed_mps: float = Field(DEFAULT_SPEED_MPS, gt=0, le=20)
     calibration: CalibrationConfig = CalibrationConfig()
     history: int = Field(400, ge=10, le=100_000)
     approach_gain_per_s: PositiveFloat = 1.0
-    arrive_m: PositiveFloat = 0.2
+    arrive_m: PositiveFloat = DEFAULT_ARRIVE_M
     stopping: StoppingConfig | None = None
 
     def build(self, geometry: SensorGeometry) -> Controller:
@@ -448,7 +451,7 @@ class SafetyConfig(Strict):
 
     max_speed_mps: PositiveFloat = 5.0
     max_climb_mps: PositiveFloat = 1.5
-    max_accel_mps2: PositiveFloat = 5.0
+    max_accel_mps2: PositiveFloat = DEFAULT_MAX_ACCEL_MPS2
     min_separation_m: PositiveFloat | None = None  # None: no separation layer
     separation_gain_per_s: PositiveFloat = 0.5
     separation_buffer_m: float = Field(1.0, ge=0)  # kept on top of min_separation_m (telemetry lags)

@@ -19,7 +19,7 @@ import numpy as np
 
 from gasswarm.can.protocol import GasArrayProtocol, Measurement
 from gasswarm.can.sensor_spec import CanSensorSpec
-from gasswarm.bridge.can_validation import SensorValidator, Snapshot
+from gasswarm.bridge.can_validation import DEFAULT_STALE_S, SensorValidator, Snapshot
 from gasswarm.bridge.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
@@ -30,7 +30,7 @@ class CanSensorArray(SensorArray):
     supports_frame_events = True
 
     def __init__(self, bus_kwargs: dict, protocol: GasArrayProtocol, sensors: list[CanSensorSpec],
-                 clock: ScaledClock, stale_s: float = 0.2, stuck_s: float | None = None,
+                 clock: ScaledClock, stale_s: float = DEFAULT_STALE_S, stuck_s: float | None = None,
                  board_timeout_s: float | None = 3.0, recorder: can.Listener | None = None,
                  log: Callable[[str], None] = print, name: str = "can", bus: can.BusABC | None = None) -> None:
         self.specs = list(sensors)

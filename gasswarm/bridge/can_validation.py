@@ -11,6 +11,8 @@ import numpy as np
 
 from gasswarm.can.protocol import BoardStatus, Measurement, Rejected
 
+DEFAULT_STALE_S = 0.3  # a reading older than this is not flown on (the one default: config takes it)
+
 COUNTERS = ("frames", "measurements", "status_frames", "unknown_id", "bad_dlc", "undecodable", "error_frame",
             "remote_frame", "unknown_sensor", "out_of_range", "fault", "warmup", "stuck", "sequence_gap",
             "duplicate", "stale", "bus_error", "board_lost", "board_fault")
@@ -40,7 +42,7 @@ class Snapshot:
 
 
 class SensorValidator:
-    def __init__(self, indices: list[int], raw_min: list[float], raw_max: list[float], stale_s: float = 0.2,
+    def __init__(self, indices: list[int], raw_min: list[float], raw_max: list[float], stale_s: float = DEFAULT_STALE_S,
                  stuck_s: float | None = None, board_timeout_s: float | None = None) -> None:
         if len(set(indices)) != len(indices):
             raise ValueError(f"sensor indices must be unique, got {indices}")

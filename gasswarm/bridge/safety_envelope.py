@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.path import Path as PolygonPath
 
+DEFAULT_MAX_ACCEL_MPS2 = 5.0  # the one default: SafetyConfig takes it from here
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
 RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
 ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
@@ -106,7 +107,7 @@ class PolygonFence(Geofence):
 class EnvelopeLimits:
     max_speed_mps: float = 5.0
     max_climb_mps: float = 1.5
-    max_accel_mps2: float = 3.0
+    max_accel_mps2: float = DEFAULT_MAX_ACCEL_MPS2
     min_separation_m: float | None = None
     separation_gain_per_s: float = 0.5
     # neighbours further than this are not looked at; None: separation_range_for() these limits

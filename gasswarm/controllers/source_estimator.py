@@ -32,9 +32,13 @@ from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import masked_vector_sum
 
 
+DEFAULT_SPEED_MPS = 1.5  # the one default of each: config takes them from here
+DEFAULT_ARRIVE_M = 0.2
+
+
 class SourceEstimatorController(Controller):
-    def __init__(self, calibration: Eq2Calibration, speed_mps: float = 1.0, history: int = 400,
-                 iterations: int = 6, damping: float = 1e-3, arrive_m: float = 0.05,
+    def __init__(self, calibration: Eq2Calibration, speed_mps: float = DEFAULT_SPEED_MPS, history: int = 400,
+                 iterations: int = 6, damping: float = 1e-3, arrive_m: float = DEFAULT_ARRIVE_M,
                  approach_gain_per_s: float | None = None, first_dt_s: float = 0.1, geometry: SensorGeometry | None = None, stopping: StoppingRule | None = None) -> None:
         if speed_mps <= 0 or history < 2 or iterations < 1:
             raise ValueError(f"need speed_mps > 0, history >= 2, iterations >= 1; got {speed_mps}, {history}, {iterations}")

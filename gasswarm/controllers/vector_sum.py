@@ -98,6 +98,7 @@ def check_geometry(geometry: SensorGeometry, allow_unbalanced: bool = False) -> 
 # ArduCopter 4.7 SITL through the bridge (dead 0.3 s, tau 0.5 s); PX4 SIH is slower (tau 1.4 s).
 RESPONSE_DEAD_S = 0.3
 RESPONSE_TAU_S = 0.5
+DEFAULT_SPEED_GAIN_MPS = 1.5  # m/s per unit of |M| (the one default: config takes it)
 DEFAULT_LEAD_S = 0.8  # s: where the vehicle will be this far ahead is where the heading is taken
 FIELD_WINDOW_S = 1.5
 FIELD_MIN_SPREAD_M = 0.2  # positions closer together than this give no field model (hovering)
@@ -170,7 +171,7 @@ class VectorSumController(Controller):
     scale_time_s = 0 are Eq. 1 as the paper has it.
     """
 
-    def __init__(self, geometry: SensorGeometry, speed_gain_mps: float = 1.0, max_speed_mps: float = 3.0,
+    def __init__(self, geometry: SensorGeometry, speed_gain_mps: float = DEFAULT_SPEED_GAIN_MPS, max_speed_mps: float = 3.0,
                  stopping: StoppingRule | None = None, allow_unbalanced: bool = False,
                  min_gradient: float = 1e-9, lead_s: float = DEFAULT_LEAD_S,
                  response_dead_s: float = RESPONSE_DEAD_S, response_tau_s: float = RESPONSE_TAU_S,

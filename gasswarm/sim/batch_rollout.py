@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gasswarm.core.batch import BatchObservation
+from gasswarm.core.path_metrics import path_efficiency
 from gasswarm.sim.batch_sim import BatchSimulator
 
 
@@ -21,8 +22,7 @@ class RolloutResult:
     @property
     def path_efficiency(self) -> np.ndarray:
         """Straight-line distance covered / path flown (1 = a straight line to where it ended)."""
-        gained = self.start_distance_m - self.final_distance_m
-        return np.where(self.path_length_m > 0, np.clip(gained, 0, None) / np.maximum(self.path_length_m, 1e-12), 0.0)
+        return path_efficiency(self.start_distance_m, self.final_distance_m, self.path_length_m)
 
 
 def rollout(sim: BatchSimulator, controller, steps: int, record: bool = False) -> RolloutResult:

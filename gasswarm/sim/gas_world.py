@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gasswarm.core.path_metrics import path_efficiency
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.sim.batch_sim import BatchSimulator
 from gasswarm.sim.plumes import SqrtDistancePlume
@@ -227,7 +228,7 @@ class GasWorld:
 
     def metrics(self) -> dict:
         """Per-episode results after the episode ended."""
-        gained = self.start_distance - self.sim.distance_to_source()
-        eff = np.where(self.success, gained / np.maximum(self.path_length, 1e-9), 0.0)
+        eff = np.where(self.success, path_efficiency(self.start_distance, self.sim.distance_to_source(),
+                                                     self.path_length), 0.0)
         return {"success": self.success, "collisions": self.collisions, "robot_collisions": self.robot_collisions,
                 "steps_to_source": self.steps_to_source, "path_efficiency": eff}
