@@ -567,9 +567,9 @@ class MavlinkVehicle(VehicleLink):
     def _wait_vehicle_time(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
         """Wait until `predicate` holds or `timeout_s` of the autopilot's time has passed (its boot
         time, from its messages) and as much of the bridge's; False if it timed out. A lockstep
-        SITL on a busy machine runs slower than the bridge's clock: a take-off that takes it 20
-        of its seconds took 60 of ours, and a bridge-clock timeout failed a healthy vehicle.
-        Bounded by VEHICLE_TIME_SLACK times `timeout_s` of the bridge's clock."""
+        SITL on a busy machine can run slower than the bridge's clock, and a timeout on the
+        bridge's clock alone would fail a vehicle that is merely slow. Bounded by
+        VEHICLE_TIME_SLACK times `timeout_s` of the bridge's clock."""
         start, boot0 = self.clock.now(), self._boot_s
         while not predicate():
             elapsed = self.clock.now() - start
