@@ -41,7 +41,9 @@ def test_a_hung_controller_stops_the_swarm_on_streamed_zeros_then_it_flies_on(tm
         assert v["error"] is None and v["outcome"] in AT_SOURCE, (v, messages)
         # every vehicle was stopped by its own link's watchdog, not by its autopilot's timeout
         assert v["link_counters"]["stale_commands"] >= 30, v
-        assert ap["setpoint_timeouts"] == 0 and ap["max_setpoint_gap_s"] < 1.0, ap
+        # and no gap reached GUID_TIMEOUT (3 s). Tighter bounds are a speed test: at speed-up 5,
+        # with two busy processes beside `make test` (load average 6), one gap was 2.0 s
+        assert ap["setpoint_timeouts"] == 0 and ap["max_setpoint_gap_s"] < 3.0, ap
     for name in ("alpha", "bravo", "charlie"):
         assert any(m.startswith(f"{name}: no command for") and "sending zero velocity" in m for m in messages)
 
