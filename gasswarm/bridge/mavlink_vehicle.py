@@ -44,6 +44,10 @@ HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
 # a flight procedure's timeout counts the autopilot's own seconds, but at most this many times
 # as many of the bridge's: an autopilot whose time stands still (hung) still ends the wait
 VEHICLE_TIME_SLACK = 4.0
+# a silence of the setpoint stream this fraction of the autopilot's setpoint timeout is
+# counted as a gap: on a lossy link the autopilot's gap is ours plus the setpoints lost on
+# either side (PX4 on the mock, 20 % loss + 200 ms: it went to HOLD with no gap counted here)
+STREAM_GAP_FRACTION = 0.5
 
 
 @dataclass
@@ -481,8 +485,9 @@ class MavlinkVehicle(VehicleLink):
                    float(vel[0]), float(vel[1]), float(vel[2]), 0, 0, 0, 0, 0)
         self.counters.setpoints_sent += 1
         timeout_s = self.flavour.setpoint_timeout_s if self.flavour else 1.0
-        if self._last_setpoint_s is not None and now - self._last_setpoint_s > timeout_s:
-            # long enough for the autopilot to give up on us (PX4: HOLD): the runner may take it back
+        if self._last_setpoint_s is not None and now - self._last_setpoint_s > STREAM_GAP_FRACTION * timeout_s:
+            # maybe long enough for the autopilot to give up on us (PX4: HOLD): the runner may
+            # take it back
             self.counters.stream_gaps += 1
             self.log(f"{self.name}: the setpoint stream was silent for {now - self._last_setpoint_s:.1f} s")
         self._last_setpoint_s = now
