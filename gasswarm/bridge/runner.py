@@ -560,10 +560,13 @@ class SwarmRunner:
         reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
         for other in self.runs:
             s = other.link.state() if other is not r else None
-            # it stands further up the field (a higher reading now): ahead in the queue, not a
-            # vehicle that happens to be near while both are lost
-            if s is not None and other.phase not in ("waiting", "connecting", "take-off") \
-                    and _level(other) >= _level(r) \
+            # it ended at the source (found it, or held off there itself), or it stands further
+            # up the field (a higher reading now): ahead in the queue, not a vehicle that happens
+            # to be near while both are lost. (Readings alone: on PX4 SIH the second of a queue,
+            # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
+            # third's 57 at 10.2 m, and the third ended no_progress.)
+            ahead = other.outcome in AT_SOURCE or _level(other) >= _level(r)
+            if s is not None and other.phase not in ("waiting", "connecting", "take-off") and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
         return None
