@@ -24,7 +24,7 @@ import numpy as np
 from gasswarm.bridge.can_array import CanSensorArray
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import GasArrayProtocol, Measurement
-from gasswarm.bridge.can_validation import SensorValidator
+from gasswarm.can.validation import SensorValidator
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock

@@ -174,6 +174,19 @@ def test_can_config_errors(tmp_path):
 def test_shipped_training_configs_load(name):
     from gasswarm.config import load_model
     from gasswarm.controllers.reinforce import TrainArgs
+    from gasswarm.sim.gas_world import WorldConfig
 
     args = load_model(CONFIGS / name, TrainArgs)
-    assert args.total_episodes >= 10_000 and args.world.build() is not None
+    assert args.total_episodes >= 10_000 and all(isinstance(w, WorldConfig) for w in [args.world, *args.extra_worlds])
+
+
+def test_a_training_world_s_bad_value_is_named(tmp_path):
+    from gasswarm.config import ConfigError, load_model
+    from gasswarm.controllers.reinforce import TrainArgs
+
+    path = tmp_path / "train.yaml"
+    path.write_text("world: {n_robots: 0, formation: ring}\n")
+    with pytest.raises(ConfigError) as e:
+        load_model(path, TrainArgs)
+    assert "world.n_robots" in str(e.value) and "greater than or equal to 1" in str(e.value) and "(got 0)" in str(e.value)
+    assert "world.formation" in str(e.value) and "'uniform' or 'random'" in str(e.value)

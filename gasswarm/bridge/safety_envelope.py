@@ -25,107 +25,15 @@ correction) so the runner can log the first tick of every breach.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from matplotlib.path import Path as PolygonPath
 
-DEFAULT_MAX_ACCEL_MPS2 = 5.0  # the one default: SafetyConfig takes it from here
+from gasswarm.core.envelope_limits import EnvelopeLimits
+
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
 RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
 ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
-
-
-class Geofence:
-    """A region of the shared NE plane (metres)."""
-
-    def inside(self, pos_ne_m: np.ndarray) -> bool:
-        raise NotImplementedError
-
-    def boundary(self, pos_ne_m: np.ndarray) -> list[tuple[float, np.ndarray]]:
-        """(signed distance inside the fence, outward unit normal) for each nearby piece of
-        boundary: positive inside, negative outside."""
-        raise NotImplementedError
-
-
-@dataclass(frozen=True)
-class CircleFence(Geofence):
-    centre_ne_m: tuple[float, float]
-    radius_m: float
-
-    def inside(self, pos_ne_m):
-        return float(np.linalg.norm(np.asarray(pos_ne_m) - self.centre_ne_m)) <= self.radius_m
-
-    def boundary(self, pos_ne_m):
-        r = np.asarray(pos_ne_m, dtype=float) - self.centre_ne_m
-        d = float(np.linalg.norm(r))
-        normal = r / d if d > 1e-9 else np.array([1.0, 0.0])
-        return [(self.radius_m - d, normal)]
-
-
-@dataclass(frozen=True)
-class PolygonFence(Geofence):
-    vertices_ne_m: tuple[tuple[float, float], ...]
-    _path: PolygonPath = field(init=False, repr=False, compare=False)
-    _winding: float = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self):
-        if len(self.vertices_ne_m) < 3:
-            raise ValueError(f"a polygon fence needs at least 3 vertices, got {len(self.vertices_ne_m)}")
-        v = np.asarray(self.vertices_ne_m, dtype=float)
-        object.__setattr__(self, "_path", PolygonPath(v))
-        # sign of the shoelace area in (north, east): +1 when the right-hand normal of each edge
-        # points out of the polygon
-        area2 = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
-        if abs(area2) < 1e-12:
-            raise ValueError("a polygon fence needs a non-zero area; its vertices are collinear")
-        object.__setattr__(self, "_winding", 1.0 if area2 > 0 else -1.0)
-
-    def inside(self, pos_ne_m):
-        return bool(self._path.contains_point(tuple(pos_ne_m)))
-
-    def boundary(self, pos_ne_m):
-        p = np.asarray(pos_ne_m, dtype=float)
-        sign = 1.0 if self.inside(p) else -1.0
-        v = np.asarray(self.vertices_ne_m, dtype=float)
-        out = []
-        for a, b in zip(v, np.roll(v, -1, axis=0)):
-            ab = b - a
-            t = float(np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
-            nearest = a + t * ab
-            gap = p - nearest
-            d = float(np.linalg.norm(gap))
-            if d > 1e-9:
-                normal = -sign * gap / d  # from the vehicle towards the edge when inside
-            else:  # on the edge: the outward normal, whichever way the vertices wind
-                normal = self._winding * np.array([ab[1], -ab[0]]) / max(float(np.linalg.norm(ab)), 1e-12)
-            out.append((sign * d, normal))
-        return out
-
-
-@dataclass(frozen=True)
-class EnvelopeLimits:
-    max_speed_mps: float = 5.0
-    max_climb_mps: float = 1.5
-    max_accel_mps2: float = DEFAULT_MAX_ACCEL_MPS2
-    min_separation_m: float | None = None
-    separation_gain_per_s: float = 0.5
-    # neighbours further than this are not looked at; None: separation_range_for() these limits
-    separation_range_m: float | None = None
-    separation_buffer_m: float = 1.0  # the layer keeps min_separation_m + this
-    # the deceleration the vehicle really has (m/s^2), for its braking distance towards another
-    # vehicle and the fence; None: max_accel_mps2. PX4 SIH brakes at about 1.5 m/s^2 whatever its
-    # setpoints ask
-    braking_decel_mps2: float | None = None
-    # s from a command to the vehicle braking on it (dead time + velocity time constant): the
-    # stopping distance is v T + v^2 / 2a. PX4 SIH: 1.4 s; at 0 it overshot a fence by 0.01 m
-    response_time_s: float = 0.0
-    fence: Geofence | None = None
-    fence_gain_per_s: float = 0.5
-    fence_standoff_m: float = 1.0  # the vehicle stops this far inside the fence
-    alt_min_m: float | None = None
-    alt_max_m: float | None = None
-    alt_gain_per_s: float = 0.5
 
 
 # s: on top of the braking distance, the range covers this long of both vehicles closing at full

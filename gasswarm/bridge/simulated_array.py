@@ -28,9 +28,8 @@ class SimulatedSensorArray(SensorArray):
         self._last_time_s: float | None = None
 
     def _sample(self, state: VehicleState, time_s: float):
-        self.plume.advance_to(time_s)
-        points = self.geometry.positions_ned_m(state.pos_ne_m, state.yaw_rad)
-        values = self.plume.concentration(points, state.alt_rel_m)
+        values = self.plume.sample_on_vehicle(self.geometry.positions_body_m, state.pos_ne_m, state.yaw_rad,
+                                              state.alt_rel_m, time_s)
         if self.dynamics is not None:
             dt = 0.0 if self._last_time_s is None else max(time_s - self._last_time_s, 0.0)
             values = self.dynamics.update(values, dt)

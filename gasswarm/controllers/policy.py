@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gasswarm.core.rotation import body_to_ne, ring_directions
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.core.sensor_frame import SensorFrame
 from gasswarm.core.vehicle_state import VehicleState
@@ -30,9 +31,7 @@ class NumpyPolicy:
         self.meta = meta
         self.obs_scale = np.asarray(meta["obs_scale"], dtype=float)
         self.n_actions = int(meta["n_actions"])
-        k = np.arange(self.n_actions)
-        self.action_vectors = np.stack([np.cos(2 * np.pi * k / self.n_actions),
-                                        np.sin(2 * np.pi * k / self.n_actions)], axis=-1)
+        self.action_vectors = ring_directions(self.n_actions)  # Eq. 3, in the body frame
 
     @classmethod
     def load(cls, path: str | Path) -> "NumpyPolicy":
@@ -121,6 +120,5 @@ class PolicyController(Controller):
             else self.calibration.distance(frame.values)
         a = int(self.policy.act(self._state(d, frame.geometry.radius_m)))
         body = self.policy.action_vectors[a]
-        c, s = np.cos(state.yaw_rad), np.sin(state.yaw_rad)
-        v = self.speed_mps * np.array([c * body[0] - s * body[1], s * body[0] + c * body[1]])
+        v = self.speed_mps * body_to_ne(body, state.yaw_rad)
         return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason=f"policy action {a}")

@@ -22,22 +22,6 @@ from gasswarm.controllers.policy import NumpyPolicy
 from gasswarm.sim.gas_world import GasWorld, WorldConfig
 
 
-class WorldArgs(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    n_robots: int = Field(1, ge=1, le=100)
-    n_sensors: int = Field(6, ge=2, le=64)
-    frame_radius_m: float = Field(0.5, gt=0)
-    formation: str = Field("uniform", pattern="^(uniform|random)$")
-    mu_noise: float = Field(0.0, ge=0)
-    n_obstacles: int = Field(0, ge=0, le=100)
-    obstacle_radius_m: float = Field(2.0, gt=0)
-    max_steps: int = Field(100, ge=1)
-    success_radius_m: float = Field(1.0, gt=0)
-
-    def build(self) -> WorldConfig:
-        return WorldConfig(**self.model_dump())
-
-
 class TrainArgs(BaseModel):
     """Everything a training run depends on (the YAML of `gasswarm train`)."""
 
@@ -50,10 +34,10 @@ class TrainArgs(BaseModel):
     baseline: bool = True
     entropy_coef: float = Field(0.01, ge=0)
     hidden: list[int] = Field(default_factory=lambda: [16, 16])
-    world: WorldArgs = WorldArgs()
+    world: WorldConfig = WorldConfig()
     # a mix of worlds: each batch draws one of these (with `world` as the first), to train one
     # policy for several settings (e.g. with and without obstacles)
-    extra_worlds: list[WorldArgs] = Field(default_factory=list)
+    extra_worlds: list[WorldConfig] = Field(default_factory=list)
     checkpoint_every: int = Field(50, ge=1)  # updates
     out_dir: str = "runs"
     # 1: two threads took 70 s for what one does in 9 s with another process busy on both cores
@@ -94,7 +78,7 @@ def policy_from_checkpoint(run_dir: str | Path, checkpoint: str | Path) -> Numpy
     import torch
 
     args = TrainArgs.model_validate_json((Path(run_dir) / "config.json").read_text())
-    world = args.world.build()
+    world = args.world
     net = make_network(args, world)
     net.load_state_dict(torch.load(str(checkpoint), map_location="cpu"))
     return export(net, world, {"checkpoint": str(checkpoint)})
@@ -107,7 +91,7 @@ def train(args: TrainArgs, progress: bool = True, log=print) -> dict:
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.torch_threads)
     rng = np.random.default_rng(args.seed)
-    worlds = [args.world.build()] + [w.build() for w in args.extra_worlds]
+    worlds = [args.world] + list(args.extra_worlds)
     base = worlds[0]
     for w in worlds[1:]:
         if (w.obs_dim, w.n_actions, w.frame_radius_m) != (base.obs_dim, base.n_actions, base.frame_radius_m):

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gasswarm.core.rotation import body_to_ne, ring_directions
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
@@ -28,8 +30,7 @@ class SensorGeometry:
     @classmethod
     def ring(cls, count: int, radius_m: float, phase_deg: float = 0.0) -> "SensorGeometry":
         """The paper's standard model: `count` sensors dividing a circle of `radius_m` equally."""
-        angles = np.deg2rad(phase_deg) + 2.0 * np.pi * np.arange(count) / count
-        return cls(np.stack([radius_m * np.cos(angles), radius_m * np.sin(angles)], axis=1))
+        return cls(radius_m * ring_directions(count, np.deg2rad(phase_deg)))
 
     @property
     def count(self) -> int:
@@ -50,9 +51,7 @@ class SensorGeometry:
 
     def rotate_to_ned(self, yaw_rad: float) -> np.ndarray:
         """Basis vectors (N, 2) rotated from the body frame into north-east axes."""
-        c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-        rot = np.array([[c, -s], [s, c]])
-        return self.positions_body_m @ rot.T
+        return body_to_ne(self.positions_body_m, yaw_rad)
 
 
 @dataclass(frozen=True)

@@ -74,8 +74,7 @@ def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0,
             if kind == "policy":
                 obs, _, _, over = w.step(policy.act(obs, act_rng if sample else None))
             else:
-                d = world.calibration.distance(w.plume.concentration(w.sim.sensor_positions()
-                                                                     - w.sim.offsets[:, None, None, :]))
+                d = world.calibration.distance(w.sim.concentrations())
                 if world.mu_noise > 0:
                     d = d + act_rng.normal(0, world.mu_noise, d.shape)
                 values = world.calibration.value(d)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.controllers.reinforce import TrainArgs, WorldArgs, train
+from gasswarm.controllers.reinforce import TrainArgs, train
+from gasswarm.sim.gas_world import WorldConfig
 from gasswarm.experiments.evaluate import evaluate, plot_trajectories
 
 WINDOW = 200
@@ -45,19 +46,19 @@ def _curves_plot(curves: dict[str, np.ndarray], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def _variants(name: str) -> list[tuple[str, WorldArgs, WorldArgs]]:
+def _variants(name: str) -> list[tuple[str, WorldConfig, WorldConfig]]:
     """(label, training world, evaluation world) per curve."""
     if name == "rl-formation":
-        return [(f, WorldArgs(formation=f), WorldArgs(formation=f)) for f in ("uniform", "random")]
+        return [(f, WorldConfig(formation=f), WorldConfig(formation=f)) for f in ("uniform", "random")]
     if name == "rl-noise":
-        return [(f"mu_noise {m:.1f}", WorldArgs(mu_noise=m), WorldArgs(mu_noise=m)) for m in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)]
+        return [(f"mu_noise {m:.1f}", WorldConfig(mu_noise=m), WorldConfig(mu_noise=m)) for m in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)]
     if name == "rl-obstacles":
-        return [(f"{k} obstacles", WorldArgs(n_obstacles=k), WorldArgs(n_obstacles=k)) for k in (0, 20)]
+        return [(f"{k} obstacles", WorldConfig(n_obstacles=k), WorldConfig(n_obstacles=k)) for k in (0, 20)]
     if name == "rl-swarm":
-        return [("20 robots (Fig. 10)", WorldArgs(n_obstacles=20), WorldArgs(n_robots=20, n_obstacles=20)),
+        return [("20 robots (Fig. 10)", WorldConfig(n_obstacles=20), WorldConfig(n_robots=20, n_obstacles=20)),
                 ("30 robots, 20 obstacles, random sensors, mu 0.4 (Fig. 11)",
-                 WorldArgs(n_obstacles=20, formation="random", mu_noise=0.4),
-                 WorldArgs(n_robots=30, n_obstacles=20, formation="random", mu_noise=0.4))]
+                 WorldConfig(n_obstacles=20, formation="random", mu_noise=0.4),
+                 WorldConfig(n_robots=30, n_obstacles=20, formation="random", mu_noise=0.4))]
     raise ValueError(f"unknown experiment {name!r}: rl-formation, rl-noise, rl-obstacles or rl-swarm")
 
 
@@ -71,7 +72,7 @@ def run(name: str, episodes: int = 10_000, eval_episodes: int = 1000, seed: int 
         summary = train(TrainArgs(seed=seed, total_episodes=episodes, world=train_world, out_dir=str(out / "runs")),
                         progress=progress, log=log)
         curves[label] = _windowed(Path(summary["run_dir"]) / "episodic_rewards.csv")
-        ev = evaluate(f"policy:{summary['policy']}", eval_world.build(),
+        ev = evaluate(f"policy:{summary['policy']}", eval_world,
                       episodes=eval_episodes if eval_world.n_robots == 1 else max(eval_episodes // 10, 1),
                       seed=seed, keep_trajectories=3)
         plot_trajectories(ev, out / f"trajectories_{len(rows)}.png", f"{name}: {label}")

@@ -67,9 +67,13 @@ class BatchSimulator:
         """(E, R, N, 2) basis vectors (centre to sensor) in the map frame."""
         return np.broadcast_to(self.sensors, (self.n_envs, self.n_robots, *self.sensors.shape[-2:]))
 
+    def concentrations(self) -> np.ndarray:
+        """(E, R, N) the plume at every sensor, noise-free (each map's source sits at its offset)."""
+        return self.plume.concentration(self.sensor_positions() - self.offsets[:, None, None, :])
+
     def sense(self) -> np.ndarray:
         """(E, R, N) sensor values with this step's noise."""
-        values = self.plume.concentration(self.sensor_positions() - self.offsets[:, None, None, :])
+        values = self.concentrations()
         if self.noise_sigma > 0:
             values = values + self.rng.normal(0.0, self.noise_sigma, size=values.shape)
         return values

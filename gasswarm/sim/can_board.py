@@ -63,10 +63,8 @@ class EmulatedGasBoard:
         state = self.pose()
         if state is None:
             return 0
-        c, s = np.cos(state.yaw_rad), np.sin(state.yaw_rad)
-        points = state.pos_ne_m + self.positions @ np.array([[c, -s], [s, c]]).T
-        self.plume.advance_to(self.clock.now())
-        values = self.plume.concentration(points, state.alt_rel_m)
+        values = self.plume.sample_on_vehicle(self.positions, state.pos_ne_m, state.yaw_rad, state.alt_rel_m,
+                                              self.clock.now())
         if self.noise_sigma > 0:
             values = values + self.rng.normal(0.0, self.noise_sigma, size=values.shape)
         t = self.clock.now() - self._t0

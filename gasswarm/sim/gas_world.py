@@ -18,10 +18,13 @@ obstacle to the others. An episode ends when every robot is done or after `max_s
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
+from pydantic import ConfigDict, Field
+from pydantic.dataclasses import dataclass
 
+from gasswarm.core.rotation import ring_directions
 from gasswarm.core.path_metrics import path_efficiency
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.sim.batch_sim import BatchSimulator
@@ -35,42 +38,36 @@ def eq2_fit(beta: float = 100.0) -> Eq2Calibration:
     return Eq2Calibration.spanning(beta)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, config=ConfigDict(extra="forbid"))
 class WorldConfig:
-    map_size_m: float = 50.0
-    n_robots: int = 1
-    n_sensors: int = 6
-    frame_radius_m: float = 0.5  # sensors sit on the frame's edge; also the collision radius
-    formation: str = "uniform"  # or "random": new random sensor angles every episode
-    mu_noise: float = 0.0  # N(0, mu_noise) on every sensor's distance estimate (m)
-    n_obstacles: int = 0
-    obstacle_radius_m: float = 2.0
-    speed_mps: float = 1.0
-    max_steps: int = 100
-    success_radius_m: float = 1.0  # epsilon
+    """The world of one training or evaluation run (also the `world` of a training YAML:
+    validated, so a wrong value is an error naming the field)."""
+
+    map_size_m: float = Field(50.0, gt=0)
+    n_robots: int = Field(1, ge=1, le=100)
+    n_sensors: int = Field(6, ge=2, le=64)
+    frame_radius_m: float = Field(0.5, gt=0)  # sensors sit on the frame's edge; also the collision radius
+    formation: Literal["uniform", "random"] = "uniform"  # random: new random sensor angles every episode
+    mu_noise: float = Field(0.0, ge=0)  # N(0, mu_noise) on every sensor's distance estimate (m)
+    n_obstacles: int = Field(0, ge=0, le=100)
+    obstacle_radius_m: float = Field(2.0, gt=0)
+    speed_mps: float = Field(1.0, gt=0)
+    max_steps: int = Field(100, ge=1)
+    success_radius_m: float = Field(1.0, gt=0)  # epsilon
     r_success: float = 2.0
     r_collision: float = -2.0
-    n_actions: int = 36
-    ranging_max_m: float = 5.0
-    min_start_distance_m: float = 5.0
+    n_actions: int = Field(36, ge=2)
+    ranging_max_m: float = Field(5.0, gt=0)
+    min_start_distance_m: float = Field(5.0, ge=0)
     remove_on_success: bool = True
-    calibration: Eq2Calibration = field(default_factory=eq2_fit)
-
-    def __post_init__(self) -> None:
-        if self.formation not in ("uniform", "random"):
-            raise ValueError(f"formation must be 'uniform' or 'random', got {self.formation!r}")
-        if self.n_sensors < 2 or self.n_robots < 1 or self.max_steps < 1 or self.n_actions < 2:
-            raise ValueError("need n_sensors >= 2, n_robots >= 1, max_steps >= 1, n_actions >= 2")
-        if self.mu_noise < 0 or self.n_obstacles < 0:
-            raise ValueError("mu_noise and n_obstacles must be >= 0")
+    calibration: Eq2Calibration = Field(default_factory=eq2_fit)
 
     @property
     def obs_dim(self) -> int:
         return self.n_sensors - 1 + 2
 
     def actions(self) -> np.ndarray:
-        k = np.arange(self.n_actions)
-        return np.stack([np.cos(2 * np.pi * k / self.n_actions), np.sin(2 * np.pi * k / self.n_actions)], axis=-1)
+        return ring_directions(self.n_actions)
 
 
 class GasWorld:
@@ -186,7 +183,7 @@ class GasWorld:
     def observe(self) -> np.ndarray:
         """(E, R, N + 1): Eq. 5 for every robot."""
         sim, cfg = self.sim, self.cfg
-        values = self.plume.concentration(sim.sensor_positions() - sim.offsets[:, None, None, :])
+        values = sim.concentrations()
         d = cfg.calibration.distance(values)
         if cfg.mu_noise > 0:
             d = d + self.rng.normal(0.0, cfg.mu_noise, size=d.shape)

@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from gasswarm.core.rotation import yaw_matrix
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4, Flavour
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import mavlink
@@ -529,5 +530,7 @@ def _int(x: float, default: int = -1) -> int:
 
 
 def _yaw_matrix(yaw_rad: float) -> np.ndarray:
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    """The body-to-NED rotation in 3-D: yaw in the horizontal, down unchanged."""
+    m = np.eye(3)
+    m[:2, :2] = yaw_matrix(yaw_rad)
+    return m

@@ -13,6 +13,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.rotation import body_to_ne
 
 # Briggs (1973) rural dispersion coefficients, x in metres: (ay, az, bz, pz) with
 # sigma_y = ay x (1 + 1e-4 x)^-1/2 and sigma_z = az x (1 + bz x)^pz.
@@ -44,6 +45,14 @@ class PlumeModel(ABC):
 
     def advance_to(self, time_s: float) -> None:
         """Bring the field to `time_s` (s since it started), if it is behind; never backwards."""
+
+    def sample_on_vehicle(self, positions_body_m: np.ndarray, pos_ne_m: np.ndarray, yaw_rad: float,
+                          height_m: float, time_s: float) -> np.ndarray:
+        """The field at time_s at sensors mounted at positions_body_m (N, 2) on a vehicle at
+        pos_ne_m and yaw, height_m above ground: the simulated array's and the emulated CAN
+        board's reading before noise."""
+        self.advance_to(time_s)
+        return self.concentration(np.asarray(pos_ne_m, dtype=float) + body_to_ne(positions_body_m, yaw_rad), height_m)
 
 
 class SqrtDistancePlume(PlumeModel):

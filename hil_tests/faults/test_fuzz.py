@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gasswarm.can.protocol import GasArrayProtocol
-from gasswarm.bridge.can_validation import SensorValidator
+from gasswarm.can.validation import SensorValidator
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle

@@ -16,7 +16,8 @@ from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.bridge.flight_log import FlightLog
 from gasswarm.bridge.mavlink_vehicle import LinkCounters
 from gasswarm.bridge.runner import SwarmRunner, VehicleRun
-from gasswarm.bridge.safety_envelope import EnvelopeLimits, SafetyEnvelope
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
+from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.bridge.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState

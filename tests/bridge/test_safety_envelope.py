@@ -3,8 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from gasswarm.bridge.safety_envelope import (CircleFence, EnvelopeLimits, PolygonFence, SafetyEnvelope,
-                                             separation_range_for)
+from gasswarm.bridge.safety_envelope import SafetyEnvelope, separation_range_for
+from gasswarm.core.envelope_limits import EnvelopeLimits
+from gasswarm.core.geofence import CircleFence, PolygonFence
 
 DT = 0.1
 
@@ -63,17 +64,6 @@ def test_outside_the_fence_is_sent_back_in():
     r = env.apply(np.array([2.0, 0.0, 0.0]), np.array([12.0, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT)
     assert r.vel_ned_mps[0] <= -0.99 and "fence" in r.acted
     assert [k for k, _ in env.violations(np.array([12.0, 0.0, -5.0]), 5.0, np.empty((0, 3)))] == ["geofence"]
-
-
-def test_polygon_fence_inside_and_boundary_normals():
-    fence = PolygonFence(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)))
-    assert fence.inside((5.0, 5.0)) and not fence.inside((11.0, 5.0))
-    b, n = min(fence.boundary(np.array([9.0, 5.0])), key=lambda x: x[0])
-    assert b == pytest.approx(1.0) and n == pytest.approx([1.0, 0.0])
-    b, n = min(fence.boundary(np.array([12.0, 5.0])), key=lambda x: abs(x[0]))
-    assert b == pytest.approx(-2.0) and n == pytest.approx([1.0, 0.0])
-    with pytest.raises(ValueError, match="at least 3 vertices"):
-        PolygonFence(((0.0, 0.0), (1.0, 1.0)))
 
 
 def test_two_vehicles_flying_head_on_keep_their_separation():
@@ -215,15 +205,6 @@ def test_vehicles_exactly_above_one_another_part_by_sysid():
     va = low.apply(np.zeros(3), a, 5.0, b[None, :], DT, None, np.array([2])).vel_ned_mps
     vb = high.apply(np.zeros(3), b, 8.0, a[None, :], DT, None, np.array([1])).vel_ned_mps
     assert va[0] < -0.1 and vb[0] > 0.1  # opposite ways (before: both [1, 0, 0], together)
-
-
-@pytest.mark.parametrize("vertices", [((0.0, 0.0), (10.0, 0.0), (0.0, 10.0)), ((0.0, 0.0), (0.0, 10.0), (10.0, 0.0))])
-def test_the_push_on_a_polygon_edge_points_out_whichever_way_it_winds(vertices):
-    fence = PolygonFence(vertices)
-    on_edge = np.array([5.0, 0.0])  # on the edge from (0, 0) to (10, 0): outside is east < 0
-    pieces = fence.boundary(on_edge)
-    d, normal = min(pieces, key=lambda x: abs(x[0]))
-    assert abs(d) < 1e-9 and normal[1] == pytest.approx(-1.0)  # outward: towards east < 0
 
 
 def test_reset_seeds_the_acceleration_limit_with_the_measured_velocity():

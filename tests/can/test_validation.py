@@ -3,7 +3,7 @@
 import pytest
 
 from gasswarm.can.protocol import BoardStatus, Measurement, Rejected
-from gasswarm.bridge.can_validation import SensorValidator
+from gasswarm.can.validation import SensorValidator
 
 
 def meas(index, raw, seq, **flags):

@@ -1,0 +1,20 @@
+"""What every config model shares: the error a user's mistake becomes, strict models."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NEPoint = tuple[float, float]
+
+
+class ConfigError(Exception):
+    """A user's configuration mistake: printed as is, never with a traceback."""
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)

@@ -1,0 +1,109 @@
+"""YAML file -> validated model: the only way in, and every mistake as a ConfigError naming the
+file, the field, the value and what is allowed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from gasswarm.can.protocol import DEFAULT_DBC
+from gasswarm.controllers.vector_sum import GeometryError, check_geometry
+from gasswarm.config.base import ConfigError
+from gasswarm.config.scenario import ScenarioConfig
+
+
+# the discriminator tags pydantic puts in the location of a tagged union
+UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "sitl", "external", "vector_sum",
+              "source_estimator", "policy", "simulated", "can", "circle", "polygon"}
+
+
+def _format_loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def format_validation_error(path: Path, err: ValidationError) -> str:
+    lines = [f"{path}: invalid configuration ({err.error_count()} problem{'s' if err.error_count() > 1 else ''})"]
+    for e in err.errors(include_url=False):
+        loc = tuple(p for p in e["loc"] if p not in UNION_TAGS)
+        value = e.get("input")
+        shown = "" if e["type"] in ("missing",) or isinstance(value, dict) else f" (got {value!r})"
+        lines.append(f"  {_format_loc(loc)}: {e['msg']}{shown}")
+    return "\n".join(lines)
+
+
+def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfig:
+    """Validate a decoded YAML mapping; raise ConfigError naming `source`."""
+    path = Path(source)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of sections, got {type(data).__name__}")
+    try:
+        cfg = ScenarioConfig.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(path, e)) from None
+    if cfg.sensors.kind == "can":
+        cfg = cfg.model_copy(update={"sensors": cfg.sensors.model_copy(update={"dbc": str(_find_dbc(cfg.sensors.dbc, path))})})
+        indices = [s.index for s in cfg.sensors.sensors]
+        if len(set(indices)) != len(indices):
+            raise ConfigError(f"{path}: sensors.sensors: sensor indices must be unique, got {indices}")
+    if cfg.controller.kind == "policy":
+        from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
+
+        try:
+            policy = NumpyPolicy.load(cfg.controller.path or DEFAULT_POLICY)
+        except ValueError as e:
+            raise ConfigError(f"{path}: controller.path: {e}") from None
+        n = policy.meta.get("n_sensors")
+        if n != len(cfg.sensors.build_geometry().positions_body_m):
+            raise ConfigError(f"{path}: controller: the policy was trained with {n} sensors, the array has "
+                              f"{len(cfg.sensors.build_geometry().positions_body_m)}")
+    try:
+        geometry = cfg.sensors.build_geometry()
+        if cfg.controller.kind == "vector_sum":
+            check_geometry(geometry, cfg.controller.allow_unbalanced_geometry)
+    except (GeometryError, ValueError) as e:
+        raise ConfigError(f"{path}: sensors.geometry: {e}") from None
+    return cfg
+
+
+def _find_dbc(name: str, config_path: Path) -> Path:
+    p = Path(name)
+    for candidate in ([p] if p.is_absolute() else [config_path.parent / p, DEFAULT_DBC.parent / p]):
+        if candidate.is_file():
+            return candidate.resolve()
+    raise ConfigError(f"{config_path}: sensors.dbc: file {name!r} not found next to the config or in configs/")
+
+
+def read_yaml(path: str | Path) -> dict:
+    """A YAML file as a mapping; ConfigError naming the file, and the line, on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read configuration: {e.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
+    return data
+
+
+def load_model(path: str | Path, model: type[BaseModel]) -> BaseModel:
+    """Any config model from a YAML file, with the same error messages as scenarios."""
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(Path(path), e)) from None
+
+
+def load_scenario(path: str | Path) -> ScenarioConfig:
+    return parse_scenario(read_yaml(path), Path(path))

@@ -1,0 +1,70 @@
+"""The gas plume of a scenario: sqrt-distance, Gaussian or puff (sim/)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
+from gasswarm.sim.puff_plume import PuffPlume
+from gasswarm.config.base import NEPoint, PositiveFloat, Strict
+
+
+class SqrtPlumeConfig(Strict):
+    """The paper's Eq. 2 field: s = alpha * sqrt(beta - d) + gamma."""
+
+    kind: Literal["sqrt_distance"]
+    source_ne_m: NEPoint = (0.0, 0.0)
+    alpha: PositiveFloat = 173.741
+    beta: PositiveFloat = 55.0
+    gamma: float = -288.49
+
+    def build(self) -> PlumeModel:
+        return SqrtDistancePlume(self.source_ne_m, self.alpha, self.beta, self.gamma)
+
+
+class GaussianPlumeConfig(Strict):
+    """Steady Gaussian plume (mg/m^3) of a continuous release in a constant wind."""
+
+    kind: Literal["gaussian"]
+    source_ne_m: NEPoint = (0.0, 0.0)
+    source_height_m: float = Field(5.0, ge=0)
+    emission_rate_gps: PositiveFloat = 1.0
+    wind_speed_mps: PositiveFloat = 2.0
+    wind_from_deg: float = Field(270.0, ge=0, le=360)
+    stability: Literal["A", "B", "C", "D", "E", "F"] = "D"
+    sigma0_m: PositiveFloat = 0.5
+
+    def build(self) -> PlumeModel:
+        return GaussianPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps,
+                             self.wind_speed_mps, self.wind_from_deg, self.stability, self.sigma0_m)
+
+
+class PuffPlumeConfig(Strict):
+    """Time-varying plume of Gaussian puffs (after Farrell et al. 2002), in mg/m^3."""
+
+    kind: Literal["puff"]
+    source_ne_m: NEPoint = (0.0, 0.0)
+    source_height_m: float = Field(5.0, ge=0)
+    emission_rate_gps: PositiveFloat = 1.0
+    release_rate_hz: PositiveFloat = 10.0
+    wind_speed_mps: float = Field(1.0, ge=0)
+    wind_from_deg: float = Field(270.0, ge=0, le=360)
+    meander_sigma_mps: float = Field(0.3, ge=0)
+    meander_tau_s: PositiveFloat = 5.0
+    puff_walk_mps: float = Field(0.1, ge=0)
+    sigma0_m: PositiveFloat = 0.1
+    diffusivity_m2ps: float = Field(0.05, ge=0)
+    max_age_s: PositiveFloat = 120.0
+    warm_up_s: float = Field(60.0, ge=0)  # run before the flight so the plume is established
+    seed: int = 0
+
+    def build(self) -> PlumeModel:
+        plume = PuffPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps, self.release_rate_hz,
+                         self.wind_speed_mps, self.wind_from_deg, self.meander_sigma_mps, self.meander_tau_s,
+                         self.puff_walk_mps, self.sigma0_m, self.diffusivity_m2ps, self.max_age_s,
+                         rng=np.random.default_rng(self.seed))
+        plume.warm_up(self.warm_up_s)
+        return plume

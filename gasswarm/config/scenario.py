@@ -1,0 +1,79 @@
+"""A whole scenario: the top of the config tree, and its cross-field checks."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field, model_validator
+
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.config.autopilot import ExternalAutopilotConfig, MockAutopilotConfig, SitlAutopilotConfig
+from gasswarm.config.base import Strict
+from gasswarm.config.controllers import PolicyConfig, SourceEstimatorConfig, VectorSumConfig
+from gasswarm.config.flight import FlightConfig
+from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlumeConfig
+from gasswarm.config.safety import SafetyConfig
+from gasswarm.config.sensors import CanSensorsConfig, SimulatedSensorsConfig
+from gasswarm.config.vehicle import VehicleConfig
+
+
+class OriginConfig(Strict):
+    """Geodetic origin of the swarm's shared NED frame."""
+
+    lat_deg: float = Field(ge=-90, le=90)
+    lon_deg: float = Field(ge=-180, le=180)
+    alt_amsl_m: float = 0.0
+
+    def build(self) -> LocalFrame:
+        return LocalFrame(self.lat_deg, self.lon_deg, self.alt_amsl_m)
+
+
+class OutputConfig(Strict):
+    dir: str = "runs"
+    log_format: Literal["jsonl", "csv"] = "jsonl"
+
+
+class ScenarioConfig(Strict):
+    name: str = "scenario"
+    seed: int = 0
+    origin: OriginConfig
+    plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig, PuffPlumeConfig], Field(discriminator="kind")]
+    sensors: Annotated[Union[SimulatedSensorsConfig, CanSensorsConfig], Field(discriminator="kind")] = \
+        SimulatedSensorsConfig()
+    controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig, PolicyConfig], Field(discriminator="kind")] = \
+        VectorSumConfig()
+    autopilot: Annotated[Union[MockAutopilotConfig, SitlAutopilotConfig, ExternalAutopilotConfig],
+                         Field(discriminator="kind")]
+    vehicles: list[VehicleConfig] = Field(min_length=1)
+    flight: FlightConfig = FlightConfig()
+    safety: SafetyConfig = SafetyConfig()
+    output: OutputConfig = OutputConfig()
+
+    @model_validator(mode="after")
+    def _vehicles_fit_autopilot(self) -> "ScenarioConfig":
+        names = [v.name for v in self.vehicles]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"vehicle names must be unique, repeated: {dupes}")
+        for i, v in enumerate(self.vehicles):
+            if self.autopilot.kind == "external" and not v.connection:
+                raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is required with an external "
+                                 "autopilot, e.g. tcp:127.0.0.1:5760 or udpin:127.0.0.1:14540")
+            if self.autopilot.kind in ("mock", "sitl"):
+                what = "the mock autopilot" if self.autopilot.kind == "mock" else "SITL"
+                if v.connection:
+                    raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is set by {what}; remove it")
+                if v.start_ne_m is None:
+                    raise ValueError(f"vehicles[{i}] ({v.name}): 'start_ne_m' (spawn point) is required "
+                                     f"with {what}")
+                if self.safety.geofence is not None and not self.safety.geofence.build().inside(v.start_ne_m):
+                    raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is outside "
+                                     "safety.geofence")
+        if self.autopilot.kind == "sitl":
+            sysids = [v.sysid for v in self.vehicles]
+            if len(set(sysids)) != len(sysids):
+                raise ValueError(f"vehicles: sysids must be unique with SITL, got {sysids}")
+        if self.safety.alt_max_m is not None and self.flight.altitude_m > self.safety.alt_max_m:
+            raise ValueError(f"flight.altitude_m ({self.flight.altitude_m:g}) is above safety.alt_max_m "
+                             f"({self.safety.alt_max_m:g})")
+        return self

@@ -1,0 +1,122 @@
+"""The sensor array: its geometry, and where readings come from (the simulated plume or a CAN bus)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field
+
+from gasswarm.can.sensor_spec import CanSensorSpec
+from gasswarm.can.protocol import GasArrayProtocol
+from gasswarm.can.validation import DEFAULT_STALE_S
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
+from gasswarm.config.base import NEPoint, PositiveFloat, Strict
+from gasswarm.config.controllers import CalibrationConfig
+
+
+class RingGeometryConfig(Strict):
+    """The paper's standard model: `count` sensors equally spaced on a circle."""
+
+    kind: Literal["ring"]
+    count: int = Field(6, ge=1, le=1000)
+    radius_m: PositiveFloat = 0.25
+    phase_deg: float = 0.0
+
+    def build(self) -> SensorGeometry:
+        return SensorGeometry.ring(self.count, self.radius_m, self.phase_deg)
+
+
+class CustomGeometryConfig(Strict):
+    """Sensor positions in the body frame, [x forward, y right] in metres."""
+
+    kind: Literal["custom"]
+    positions_body_m: list[NEPoint] = Field(min_length=1)
+
+    def build(self) -> SensorGeometry:
+        return SensorGeometry(self.positions_body_m)
+
+
+class MoxDynamicsConfig(Strict):
+    """Metal-oxide sensor response: first-order lag, separate rise and decay (TGS2620 defaults)."""
+
+    kind: Literal["mox"]
+    tau_rise_s: PositiveFloat = TGS2620_RISE_S
+    tau_decay_s: PositiveFloat = TGS2620_DECAY_S
+
+    def build(self) -> MoxSensorModel:
+        return MoxSensorModel(self.tau_rise_s, self.tau_decay_s)
+
+
+class SimulatedSensorsConfig(Strict):
+    kind: Literal["simulated"] = "simulated"
+    geometry: Annotated[Union[RingGeometryConfig, CustomGeometryConfig], Field(discriminator="kind")] = \
+        RingGeometryConfig(kind="ring")
+    noise_sigma: float = Field(0.0, ge=0)
+    dynamics: MoxDynamicsConfig | None = None  # None: the sensors read the field instantly
+
+    def build_geometry(self) -> SensorGeometry:
+        return self.geometry.build()
+
+
+class CanBusConfig(Strict):
+    """A python-can bus, configured the python-can way: interface, channel, bitrate, and any
+    further keyword arguments of that interface in `options`."""
+
+    interface: str = Field(min_length=1)  # socketcan, pcan, slcan, kvaser, virtual, udp_multicast, ...
+    channel: str | int | None = None
+    bitrate: int | None = Field(None, gt=0)
+    options: dict = Field(default_factory=dict)
+
+    def kwargs(self, channel: str | int | None = None) -> dict:
+        out = {"interface": self.interface, **self.options}
+        chan = self.channel if channel is None else channel
+        if chan is not None:
+            out["channel"] = chan
+        if self.bitrate is not None:
+            out["bitrate"] = self.bitrate
+        return out
+
+
+class CanSensorConfig(Strict):
+    """One sensor of a CAN array: its index on the bus, position and calibration."""
+
+    index: int = Field(ge=0, le=255)
+    position_body_m: NEPoint
+    gain: float = 0.1  # concentration = gain * raw + offset
+    offset: float = 0.0
+    raw_min: float = Field(1.0, ge=0, le=65535)
+    raw_max: float = Field(65534.0, ge=0, le=65535)
+    eq2: "CalibrationConfig | None" = None
+
+    def build(self) -> CanSensorSpec:
+        return CanSensorSpec(self.index, self.position_body_m, self.gain, self.offset, self.raw_min, self.raw_max,
+                             self.eq2.build() if self.eq2 else None)
+
+
+class CanSensorsConfig(Strict):
+    """A gas-sensor array on a CAN bus (protocol in configs/gas_sensor_array.dbc)."""
+
+    kind: Literal["can"]
+    bus: CanBusConfig
+    dbc: str = "gas_sensor_array.dbc"  # relative to the config file's folder, then to configs/
+    node_id: int = Field(1, ge=0, le=127)  # vehicles may override it (can_node_id)
+    measurement_base_id: int = Field(0x300, ge=0, le=0x7FF)
+    status_base_id: int = Field(0x700, ge=0, le=0x7FF)
+    stale_s: PositiveFloat = DEFAULT_STALE_S
+    stuck_s: PositiveFloat | None = None
+    board_timeout_s: PositiveFloat | None = 3.0
+    sensors: list[CanSensorConfig] = Field(min_length=1)
+    # for `gasswarm can-sim`, the emulated board:
+    rate_hz: PositiveFloat = 50.0
+    noise_sigma: float = Field(0.0, ge=0)
+
+    def build_geometry(self) -> SensorGeometry:
+        return SensorGeometry([s.position_body_m for s in self.sensors])
+
+    def protocol(self, node_id: int | None = None) -> GasArrayProtocol:
+        return GasArrayProtocol(self.dbc, self.node_id if node_id is None else node_id,
+                                self.measurement_base_id, self.status_base_id)
+
+
+CanSensorConfig.model_rebuild()
