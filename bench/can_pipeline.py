@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import random
-import threading
 import time
 
 import can
@@ -31,7 +30,7 @@ from gasswarm.core.clock import ScaledClock
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.can_board import EmulatedGasBoard
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN, MockAutopilot
-from gasswarm.sim.mock_vehicle import MockVehicleParams
+from gasswarm.sim.mock_options import MockOptions
 from gasswarm.sim.plumes import GaussianPlume
 
 RING = [(0.25 * np.cos(a), 0.25 * np.sin(a)) for a in np.arange(6) * np.pi / 3]
@@ -54,7 +53,7 @@ def decode_throughput(frames: int = 60_000) -> float:
 def latency(seconds: float) -> np.ndarray:
     clock = ScaledClock(1.0)
     port = random.randrange(30000, 40000)
-    mock = MockAutopilot(1, "ardupilot", 1.0, "tcp", port, params=MockVehicleParams(ekf_ready_s=0.5)).start()
+    mock = MockAutopilot(1, MockOptions(transport="tcp", base_port=port, ekf_ready_s=0.5)).start()
     link = MavlinkVehicle("bench", mock.ports[0].connection, 1, DEFAULT_ORIGIN, clock, log=lambda m: None)
     channel = f"bench-{random.random()}"
     board_bus = can.Bus(interface="virtual", channel=channel)

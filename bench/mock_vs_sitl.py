@@ -102,7 +102,7 @@ def _replay(model: ResponseModel, t, cmd, vel, dt=0.02) -> np.ndarray:
     dyn = MultirotorDynamics.responding_like(model)
     dyn.pos_ned_m = np.array([0.0, 0.0, -5.0])
     dyn.vel_ned_mps = np.array([vel[0, 0], vel[0, 1], 0.0])
-    out, k, now = [], 0, t[0]
+    out, now = [], t[0]
     for i in range(1, len(t)):
         while now < t[i] - 1e-9:
             dyn.step(np.array([cmd[i - 1, 0], cmd[i - 1, 1], 0.0]), dt)

@@ -6,6 +6,8 @@ import socket
 import pytest
 
 from gasswarm.sim.mock_autopilot import PORT_STRIDE, PX4_LOCAL_PORT_OFFSET, MockAutopilot
+from gasswarm.sim.link_faults import LinkFaults
+from gasswarm.sim.mock_options import MockOptions
 from gasswarm.sim.mock_vehicle import MockVehicleParams
 
 
@@ -40,8 +42,9 @@ def mock_factory():
     def make(flavour: str, vehicles: int = 1, speedup: float = 10.0, ekf_ready_s: float = 1.0, **kw):
         transport = kw.pop("transport", None) or ("tcp" if flavour == "ardupilot" else "udp")
         params = kw.pop("params", None) or MockVehicleParams(ekf_ready_s=ekf_ready_s)
-        mock = MockAutopilot(vehicles, flavour, speedup, transport, free_base_port(vehicles, transport),
-                             params=params, **kw)
+        options = MockOptions(flavour=flavour, speedup=speedup, transport=transport,
+                              base_port=free_base_port(vehicles, transport), faults=kw.pop("faults", LinkFaults()))
+        mock = MockAutopilot(vehicles, options, params=params, **kw)
         started.append(mock.start())
         return mock
 

@@ -25,7 +25,7 @@ from gasswarm.core.clock import ScaledClock
 from gasswarm.config import load_scenario
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.sim.can_board import EmulatedGasBoard
-from gasswarm.sim.plumes import GaussianPlume
+from gasswarm.sim.plumes import GaussianPlume, PlumeModel
 from hil_tests.conftest import free_base_port
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -227,18 +227,15 @@ def test_can_bench_shows_the_array_and_records_the_bus(tmp_path, suffix):
     assert result["counters"]["frames"] >= len(frames) - 10
 
 
-class LinearField:
-    """A field rising at `slope` per metre towards `bearing_deg` (a PlumeModel stand-in), below
-    the config's source threshold."""
+class LinearField(PlumeModel):
+    """A field rising at `slope` per metre towards `bearing_deg`, below the config's source
+    threshold."""
 
     source_ne_m = np.zeros(2)
 
     def __init__(self, bearing_deg: float, slope: float = 200.0, level: float = 100.0) -> None:
         self.d = np.array([np.cos(np.radians(bearing_deg)), np.sin(np.radians(bearing_deg))])
         self.slope, self.level = slope, level
-
-    def advance_to(self, time_s):
-        pass
 
     def concentration(self, points, height_m=0.0):
         return self.level + self.slope * (np.asarray(points) @ self.d)

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 LINT = Path(sys.executable).with_name("lint-imports")
 
@@ -22,11 +24,17 @@ def test_the_package_keeps_its_layers():
     assert out.returncode == 0, out.stdout + out.stderr
 
 
-def test_an_upward_import_breaks_the_contract(tmp_path):
+@pytest.mark.parametrize("module, imported", [
+    ("core/clock.py", "gasswarm.bridge.runner"),
+    ("config/scenario.py", "gasswarm.bridge.runner"),  # the validated models sit below the bridge
+    ("sim/plumes.py", "gasswarm.controllers.vector_sum"),
+])
+def test_an_upward_import_breaks_the_contract(tmp_path, module, imported):
     shutil.copytree(ROOT / "gasswarm", tmp_path / "gasswarm", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / ".importlinter", tmp_path / ".importlinter")
-    clock = tmp_path / "gasswarm" / "core" / "clock.py"
-    clock.write_text(clock.read_text() + "\nfrom gasswarm.bridge import runner  # noqa: E402, F401\n")
+    path = tmp_path / "gasswarm" / module
+    path.write_text(path.read_text() + f"\nimport {imported}  # noqa: E402, F401\n")
     out = lint(tmp_path)
     assert out.returncode != 0 and "BROKEN" in out.stdout
-    assert "gasswarm.core.clock -> gasswarm.bridge.runner" in out.stdout
+    importer = "gasswarm." + module.removesuffix(".py").replace("/", ".")
+    assert f"{importer} -> {imported}" in out.stdout

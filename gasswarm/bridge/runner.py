@@ -178,10 +178,7 @@ class SwarmRunner:
         """What the runner starts for the vehicles to fly on: the mock, SITL instances, or nothing
         (external autopilots). Anything it returns has start() -> connections, and stop()."""
         if self.cfg.autopilot.kind == "sitl":
-            vehicles = self.cfg.vehicles
-            homes = [self.frame.to_geodetic(*v.start_ne_m) for v in vehicles]
-            return self.cfg.autopilot.build([v.name for v in vehicles], [v.sysid for v in vehicles], homes,
-                                            self.run_dir / "sitl")
+            return self.cfg.sitl_swarm(self.run_dir / "sitl")
         self.mock_process = self._mock()
         return self.mock_process
 
@@ -190,10 +187,8 @@ class SwarmRunner:
         if ap.kind != "mock":
             return None
         keys = {v.sysid: v.signing.key() for v in self.cfg.vehicles if v.signing is not None}
-        return MockAutopilotProcess(len(self.cfg.vehicles), ap.flavour, ap.speedup,
-                                    [v.start_ne_m for v in self.cfg.vehicles], [v.sysid for v in self.cfg.vehicles],
-                                    self.frame, ap.ekf_ready_s, ap.transport, ap.base_port, ap.faults, keys,
-                                    ap.gcs_failsafe, ap.gcs_timeout_s, ap.response)
+        return MockAutopilotProcess(ap.options(), [v.start_ne_m for v in self.cfg.vehicles],
+                                    [v.sysid for v in self.cfg.vehicles], self.frame, keys)
 
     def _build_runs(self, connections: list[tuple[str, int]]) -> None:
         cfg = self.cfg

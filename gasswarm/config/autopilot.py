@@ -7,28 +7,18 @@ from typing import Literal
 
 from pydantic import Field
 
-from gasswarm.sim.link_faults import LinkFaults
+from gasswarm.sim.mock_options import MockOptions
 from gasswarm.config.base import ConfigError, PositiveFloat, Strict
 
 
-class MockAutopilotConfig(Strict):
-    """The runner starts the mock autopilot itself, one socket per vehicle."""
+class MockAutopilotConfig(MockOptions):
+    """The runner starts the mock autopilot itself, one socket per vehicle; the options and
+    their defaults are MockOptions' (sim/mock_options.py)."""
 
     kind: Literal["mock"]
-    flavour: Literal["ardupilot", "px4"] = "ardupilot"
-    speedup: float = Field(1.0, gt=0, le=100)
-    transport: Literal["tcp", "udp"] | None = None
-    base_port: int | None = Field(None, ge=1024, le=65000)
-    ekf_ready_s: float = Field(5.0, ge=0)
-    # GCS failsafe (FS_GCS_ENABLE / NAV_DLL_ACT): rtl or land when the bridge's heartbeat is
-    # silent for gcs_timeout_s in flight. default: as shipped, off on ArduPilot, rtl after 10 s
-    # on PX4 (multicopter airframes set NAV_DLL_ACT 2); gcs_timeout_s unset: 5 s / 10 s
-    gcs_failsafe: Literal["default", "off", "rtl", "land"] = "default"
-    gcs_timeout_s: PositiveFloat | None = None
-    # how the vehicles answer a velocity setpoint: ideally (quick, no dead time), or "sitl": as
-    # the flavour's SITL does (fitted dead time, lag, acceleration, jerk: sim/vehicle_dynamics.py)
-    response: Literal["ideal", "sitl"] = "ideal"
-    faults: LinkFaults = LinkFaults()  # fault injection (sim/link_faults.py)
+
+    def options(self) -> MockOptions:
+        return MockOptions(**self.model_dump(exclude={"kind"}))
 
 
 class ExternalAutopilotConfig(Strict):

@@ -49,6 +49,13 @@ class ScenarioConfig(Strict):
     safety: SafetyConfig = SafetyConfig()
     output: OutputConfig = OutputConfig()
 
+    def sitl_swarm(self, log_dir):
+        """The SITL instances of `autopilot: {kind: sitl}`, one per vehicle at the geodetic point of
+        its start_ne_m, console logs in log_dir (started by the caller)."""
+        frame = self.origin.build()
+        return self.autopilot.build([v.name for v in self.vehicles], [v.sysid for v in self.vehicles],
+                                    [frame.to_geodetic(*v.start_ne_m) for v in self.vehicles], log_dir)
+
     @model_validator(mode="after")
     def _vehicles_fit_autopilot(self) -> "ScenarioConfig":
         names = [v.name for v in self.vehicles]

@@ -18,9 +18,10 @@ import numpy as np
 from gasswarm.mavlink.flavours import FLAVOURS
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.link_faults import FaultyLink, LinkFaults
+from gasswarm.sim.link_faults import FaultyLink
 from gasswarm.mavlink.dialect import enable_signing, mavlink
 from gasswarm.sim.mock_transport import InputGuard, TcpServerEndpoint, UdpEndpoint
+from gasswarm.sim.mock_options import MockOptions
 from gasswarm.sim.mock_vehicle import MockVehicle, MockVehicleParams
 
 DEFAULT_TRANSPORT = {"ardupilot": "tcp", "px4": "udp"}
@@ -39,27 +40,25 @@ class VehiclePorts:
 
 
 class MockAutopilot:
-    def __init__(self, vehicles: int = 3, flavour: str = "ardupilot", speedup: float = 1.0,
-                 transport: str | None = None, base_port: int | None = None,
+    def __init__(self, vehicles: int = 3, options: MockOptions = MockOptions(),
                  origin: LocalFrame = DEFAULT_ORIGIN, spawn_ne_m: list[tuple[float, float]] | None = None,
-                 params: MockVehicleParams | None = None, sysids: list[int] | None = None,
-                 host: str = "127.0.0.1", faults: LinkFaults | None = None,
-                 signing_keys: dict[int, bytes] | None = None) -> None:
-        if flavour not in FLAVOURS:
-            raise ValueError(f"flavour must be one of {sorted(FLAVOURS)}, got {flavour!r}")
+                 sysids: list[int] | None = None, host: str = "127.0.0.1",
+                 signing_keys: dict[int, bytes] | None = None, params: MockVehicleParams | None = None) -> None:
+        """`params`: every vehicle parameter, for tests of the vehicle's timings; it replaces the
+        vehicle fields of `options` (ekf_ready_s, gcs_failsafe, gcs_timeout_s, response)."""
         if vehicles < 1:
             raise ValueError(f"vehicles must be >= 1, got {vehicles}")
+        flavour = options.flavour
+        params = params or options.vehicle_params()
         self.flavour = FLAVOURS[flavour]
-        self.transport = transport or DEFAULT_TRANSPORT[flavour]
-        if self.transport not in PORT_STRIDE:
-            raise ValueError(f"transport must be 'tcp' or 'udp', got {self.transport!r}")
-        base = DEFAULT_BASE_PORT[self.transport] if base_port is None else base_port
+        self.transport = options.transport or DEFAULT_TRANSPORT[flavour]
+        base = DEFAULT_BASE_PORT[self.transport] if options.base_port is None else options.base_port
         spawn = list(spawn_ne_m or [(0.0, 5.0 * i) for i in range(vehicles)])
         sysids = list(sysids or range(1, vehicles + 1))
         if len(spawn) != vehicles or len(sysids) != vehicles:
             raise ValueError(f"{len(spawn)} spawn positions and {len(sysids)} sysids given for {vehicles} vehicles")
-        self.clock = ScaledClock(speedup)
-        self.faults = faults or LinkFaults()
+        self.clock = ScaledClock(options.speedup)
+        self.faults = options.faults
         denied = self.faults.denied_ids()
         self.endpoints = []
         self.vehicles: list[MockVehicle] = []

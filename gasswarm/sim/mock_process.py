@@ -16,7 +16,7 @@ import sys
 import time
 
 from gasswarm.core.local_frame import LocalFrame
-from gasswarm.sim.link_faults import LinkFaults
+from gasswarm.sim.mock_options import MockOptions
 
 
 class MockProcessError(RuntimeError):
@@ -24,29 +24,16 @@ class MockProcessError(RuntimeError):
 
 
 class MockAutopilotProcess:
-    def __init__(self, vehicles: int, flavour: str, speedup: float, spawn_ne_m: list[tuple[float, float]],
-                 sysids: list[int], origin: LocalFrame, ekf_ready_s: float = 5.0,
-                 transport: str | None = None, base_port: int | None = None,
-                 faults: LinkFaults | None = None, signing_keys: dict[int, bytes] | None = None,
-                 gcs_failsafe: str = "default", gcs_timeout_s: float | None = None,
-                 response: str = "ideal") -> None:
-        self.args = [sys.executable, "-m", "gasswarm", "mock-autopilot", "--vehicles", str(vehicles),
-                     "--flavour", flavour, "--speedup", repr(speedup), "--ekf-ready-s", repr(ekf_ready_s),
-                     "--gcs-failsafe", gcs_failsafe, "--response", response,
+    def __init__(self, options: MockOptions, spawn_ne_m: list[tuple[float, float]], sysids: list[int],
+                 origin: LocalFrame, signing_keys: dict[int, bytes] | None = None) -> None:
+        self.args = [sys.executable, "-m", "gasswarm", "mock-autopilot", "--vehicles", str(len(spawn_ne_m)),
+                     "--options-json", options.model_dump_json(exclude_defaults=True),
                      f"--origin={origin.lat_deg!r},{origin.lon_deg!r},{origin.alt_amsl_m!r}",
                      "--sysids", ",".join(str(s) for s in sysids)]
         for n, e in spawn_ne_m:
             self.args.append(f"--spawn={n!r},{e!r}")  # '=' so a negative value is not an option
-        if gcs_timeout_s is not None:
-            self.args += ["--gcs-timeout-s", repr(gcs_timeout_s)]
-        if transport:
-            self.args += ["--transport", transport]
-        if base_port:
-            self.args += ["--base-port", str(base_port)]
         if signing_keys:  # on the command line of a local child: loopback test setups only
             self.args += ["--signing-keys", ",".join(f"{s}:{k.hex()}" for s, k in signing_keys.items())]
-        if faults is not None and faults != LinkFaults():
-            self.args += ["--faults-json", faults.model_dump_json()]
         self.proc: subprocess.Popen | None = None
         self.stats: dict | None = None
 

@@ -14,7 +14,7 @@ from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import parse_scenario
-from hil_tests.sitl.conftest import (SPEEDUP, PassiveMonitor, _frame, external, observer, sitl_config,
+from hil_tests.sitl.conftest import (PassiveMonitor, _frame, external, observer, sitl_config,
                                      wait_for)
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,

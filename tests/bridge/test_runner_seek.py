@@ -6,11 +6,9 @@ import asyncio
 import json
 import math
 import threading
-import time
 
 import numpy as np
 import pytest
-import yaml
 
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.bridge.flight_log import FlightLog

@@ -1,0 +1,49 @@
+"""The `gasswarm` command line: one module per group of subcommands (`fly`: fly, demo, examples,
+sitl up; `mock`: mock-autopilot; `experiments`: experiment, train, evaluate; `can`: can-bench,
+can-sim). A user's mistake is one line on stderr and exit code 2, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from can import CanError
+
+from gasswarm.bridge.vehicle_link import LinkError
+from gasswarm.cli import can, experiments, fly, mock
+from gasswarm.config import ConfigError
+from gasswarm.sim.mock_process import MockProcessError
+from gasswarm.sim.sitl_process import SitlError
+
+# modules of the `rl` extra: training and the RL experiments need them, flying does not
+RL_MODULES = ("torch", "gymnasium", "pettingzoo", "tensorboard")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="gasswarm", description="Gas-sensing drone swarms on MAVLink autopilots.")
+    sub = p.add_subparsers(dest="command", required=True)
+    for group in (fly, experiments, can, mock):
+        group.add_parsers(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ConfigError as e:
+        print(f"gasswarm: {e}", file=sys.stderr)
+        return 2
+    except (LinkError, MockProcessError, SitlError, CanError) as e:
+        print(f"gasswarm: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("gasswarm: interrupted", file=sys.stderr)
+        return 130
+    except ModuleNotFoundError as e:
+        if (e.name or "").split(".")[0] not in RL_MODULES:
+            raise
+        print(f"gasswarm {args.command}: needs the 'rl' extra ({e.name} is not installed): "
+              "pip install 'gasswarm[rl]' (for torch, first the build for your machine, e.g. the CPU one: "
+              "pip install torch --index-url https://download.pytorch.org/whl/cpu)", file=sys.stderr)
+        return 2

@@ -1,0 +1,140 @@
+"""`gasswarm experiment`, `train` and `evaluate`: the paper's experiments and the RL system."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def add_parsers(sub) -> None:
+    exp = sub.add_parser("experiment", help="reproduce an experiment of the paper")
+    exp_sub = exp.add_subparsers(dest="experiment", required=True)
+    sens = exp_sub.add_parser("sensors", help="Sect. 4.1: remaining distance by number of sensors (Fig. 5)")
+    sens.add_argument("--counts", default="3,10,30,100,300,500", help="sensor counts, comma-separated")
+    sens.add_argument("--episodes", type=int, default=200)
+    sens.add_argument("--steps", type=int, default=100, help="steps per episode (the paper does not say)")
+    sens.add_argument("--radius-m", type=float, default=0.025, help="frame radius (the paper does not say)")
+    sens.add_argument("--noise-sigma", type=float, default=2.0)
+    sens.add_argument("--speed-mps", type=float, default=1.0, help="metres per step")
+    sens.add_argument("--beta", type=float, default=55.0,
+                      help="Eq. 2 beta (m); alpha and gamma refit for 1000 at the source, 100 at 50 m")
+    sens.add_argument("--controllers", default="vector_sum,source_estimator")
+    sens.add_argument("--seed", type=int, default=0)
+    sens.add_argument("--sweep", action="store_true", help="also show how vector-sum moves with radius, steps, beta")
+    sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
+    sens.add_argument("--json", action="store_true")
+    sens.set_defaults(run=_experiment_sensors)
+    for name, text in (("rl-formation", "Fig. 6: uniform vs random sensor formation"),
+                       ("rl-noise", "Fig. 7: mu_noise 0 .. 1.0"), ("rl-obstacles", "Fig. 8-9: 20 obstacles vs none"),
+                       ("rl-swarm", "Fig. 10-11: 20 and 30 robots sharing one policy")):
+        e = exp_sub.add_parser(name, help=text)
+        e.add_argument("--episodes", type=int, default=10_000, help="training budget per variant")
+        e.add_argument("--eval-episodes", type=int, default=1000)
+        e.add_argument("--seed", type=int, default=1)
+        e.add_argument("--out", default=None)
+        e.add_argument("--json", action="store_true")
+        e.set_defaults(run=_experiment_rl)
+
+    tr = sub.add_parser("train", help="train the REINFORCE policy (paper Sect. 3.2) from a YAML config")
+    tr.add_argument("config", type=Path)
+    tr.add_argument("--episodes", type=int, default=None, help="override total_episodes")
+    tr.add_argument("--seed", type=int, default=None)
+    tr.add_argument("--out", default=None, help="override out_dir")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.add_argument("--json", action="store_true")
+    tr.set_defaults(run=_train)
+    ev = sub.add_parser("evaluate", help="success rate, collisions, steps and path efficiency on held-out maps")
+    ev.add_argument("--controller", default="policy", help="policy | policy:PATH | vector-sum | source-estimator")
+    ev.add_argument("--episodes", type=int, default=1000)
+    ev.add_argument("--robots", type=int, default=1)
+    ev.add_argument("--obstacles", type=int, default=0)
+    ev.add_argument("--mu-noise", type=float, default=0.0)
+    ev.add_argument("--formation", choices=("uniform", "random"), default="uniform")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--greedy", action="store_true", help="the policy's most likely action instead of sampling")
+    ev.add_argument("--plot", help="write trajectory plots (PNG) of the first episodes here")
+    ev.add_argument("--json", action="store_true")
+    ev.set_defaults(run=_evaluate)
+
+
+def _experiment_sensors(args) -> int:
+    import time
+
+    from gasswarm.experiments import sensor_count as sc
+
+    try:
+        settings = sc.Settings(counts=tuple(int(x) for x in args.counts.split(",")), episodes=args.episodes,
+                               steps=args.steps, radius_m=args.radius_m, noise_sigma=args.noise_sigma,
+                               speed_mps=args.speed_mps, beta=args.beta, seed=args.seed,
+                               controllers=tuple(args.controllers.split(",")))
+    except ValueError as e:
+        print(f"gasswarm experiment sensors: {e}", file=sys.stderr)
+        return 2
+    say = (lambda *a: None) if args.json else (lambda text: print(text, file=sys.stderr, flush=True))
+    rows = sc.run(settings, progress=lambda r: say(f"  {r.controller:>16} N={r.sensors:<4} mean {r.mean_m:7.2f} m"))
+    sweep_rows = None
+    if args.sweep:
+        say("sweep (vector-sum):")
+        sweep_rows = sc.sweep(settings, progress=lambda r: say(f"  {r['parameter']} = {r['value']:g}: {r}"))
+    out = Path(args.out) if args.out else Path("runs") / f"experiment-sensors-{time.strftime('%Y%m%d-%H%M%S')}"
+    files = sc.write_outputs(rows, settings, out, sweep_rows)
+    if args.json:
+        print(json.dumps({"settings": sc.asdict(settings), "rows": [r.public() for r in rows],
+                          "sweep": sweep_rows, "files": files}, indent=2))
+    else:
+        print(sc.markdown_table(rows))
+        if sweep_rows:
+            print()
+            print(sc.sweep_table(sweep_rows))
+        print(f"\nwrote {files['csv']}, {files['markdown']}, {files['plot']}")
+    return 0
+
+
+def _experiment_rl(args) -> int:
+    from gasswarm.experiments import rl
+
+    result = rl.run(args.experiment, args.episodes, args.eval_episodes, args.seed, Path(args.out) if args.out else None,
+                    progress=False, log=lambda m: print(m, file=sys.stderr, flush=True))
+    print(json.dumps(result, indent=2) if args.json else (Path(result["out"]) / "results.md").read_text()
+          + f"\nplots in {result['out']}")
+    return 0
+
+
+def _train(args) -> int:
+    from gasswarm.config import load_model
+    from gasswarm.controllers.reinforce import TrainArgs, train
+
+    targs = load_model(args.config, TrainArgs)
+    updates = {k: v for k, v in (("total_episodes", args.episodes), ("seed", args.seed), ("out_dir", args.out))
+               if v is not None}
+    targs = targs.model_copy(update=updates)
+    summary = train(targs, progress=not args.no_progress and sys.stderr.isatty())
+    print(json.dumps(summary, indent=2) if args.json else
+          f"trained {summary['episodes']} episodes in {summary['seconds']} s "
+          f"({summary['episodes_per_s']} episodes/s); policy: {summary['policy']}")
+    return 0
+
+
+def _evaluate(args) -> int:
+    from gasswarm.experiments.evaluate import evaluate, plot_trajectories
+    from gasswarm.sim.gas_world import WorldConfig
+
+    try:
+        world = WorldConfig(n_robots=args.robots, n_obstacles=args.obstacles, mu_noise=args.mu_noise,
+                            formation=args.formation)
+        ev = evaluate(args.controller, world, args.episodes, args.seed, keep_trajectories=6 if args.plot else 0,
+                      sample=not args.greedy)
+    except ValueError as e:
+        print(f"gasswarm evaluate: {e}", file=sys.stderr)
+        return 2
+    result = ev.public()
+    if args.plot:
+        result["plot"] = str(plot_trajectories(ev, Path(args.plot), f"{args.controller}: {args.robots} robot(s), "
+                                                                      f"{args.obstacles} obstacles"))
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for k, v in result.items():
+            print(f"{k:>34}: {v}")
+    return 0
