@@ -20,11 +20,11 @@ import time
 import can
 import numpy as np
 
-from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.bridge.sensors.can_array import CanSensorArray
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import GasArrayProtocol, Measurement
 from gasswarm.can.validation import SensorValidator
-from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.controllers.vector_sum import VectorSumController

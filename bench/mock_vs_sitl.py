@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from gasswarm.bridge.flight_log import read_log
+from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.config import parse_scenario
 from gasswarm.sim.vehicle_dynamics import MultirotorDynamics, ResponseModel

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 import yaml
 
-from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.bridge.sensors.can_array import CanSensorArray
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import GasArrayProtocol
-from gasswarm.bridge.flight_log import read_log
+from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState

@@ -6,7 +6,8 @@ Silent for longer than flight.control_stall_s, the seek is given up and every ve
 
 import time
 
-from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from hil_tests.test_swarm_e2e import demo_config
 

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from gasswarm.mavlink.dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import VEHICLE_TIME_SLACK, LinkSettings, MavlinkVehicle
-from gasswarm.bridge.vehicle_link import CommandRefused, LinkTimeout
+from gasswarm.bridge.link.command_protocol import VEHICLE_TIME_SLACK
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import LinkSettings
+from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from gasswarm.mavlink.dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.link_faults import LinkFaults
@@ -42,7 +43,7 @@ def test_temporarily_rejected_commands_are_sent_again(mock_factory):
 
 
 def test_a_denied_command_is_not_retried(mock_factory):
-    from gasswarm.bridge.vehicle_link import CommandRefused
+    from gasswarm.bridge.link.vehicle_link import CommandRefused
 
     mock = mock_factory("ardupilot", faults=LinkFaults(deny_commands=["NAV_TAKEOFF"]))
     link = link_to(mock)

@@ -10,7 +10,7 @@ import tty
 import numpy as np
 
 from gasswarm.mavlink.dialect import mavlink as M
-from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 

@@ -9,7 +9,7 @@ import time
 
 import yaml
 
-from gasswarm.bridge.flight_log import read_log
+from gasswarm.bridge.outputs.flight_log import read_log
 from hil_tests.test_swarm_e2e import demo_config
 
 

@@ -3,8 +3,9 @@
 import pytest
 
 from gasswarm.mavlink.dialect import mavlink, signing_key
-from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
-from gasswarm.bridge.vehicle_link import LinkTimeout
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import LinkSettings
+from gasswarm.bridge.link.vehicle_link import LinkTimeout
 from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 from hil_tests.test_link_against_mock import link_to

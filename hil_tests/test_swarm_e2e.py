@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 import yaml
 
-from gasswarm.bridge.flight_log import read_log
-from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
+from gasswarm.bridge.outputs.flight_log import read_log
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from hil_tests.conftest import free_base_port
 
@@ -162,7 +163,7 @@ def test_on_source_rtl_sends_the_finder_home_and_the_others_keep_clear_of_it(tmp
 def test_the_source_is_announced_as_a_statustext_on_the_link():
     """What a GCS behind the autopilot (or a router) is shown."""
     from gasswarm.mavlink.dialect import mavutil
-    from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+    from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
     from gasswarm.core.clock import ScaledClock
     from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
 

@@ -19,119 +19,39 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import json
-import math
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from gasswarm.bridge.can_array import CanSensorArray
-from gasswarm.mavlink.flavours import PX4
-from gasswarm.bridge.flight_log import FlightLog
-from gasswarm.bridge.loop_thread import LoopThread
-from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.sensors.can_array import CanSensorArray
+from gasswarm.bridge.outputs.flight_log import FlightLog
+from gasswarm.bridge.link.loop_thread import LoopThread
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import LinkSettings
+from gasswarm.bridge.link.vehicle_link import LinkError
+from gasswarm.bridge.link_supervision import LinkSupervisor
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
-from gasswarm.bridge.sensor_array import SensorArray
-from gasswarm.bridge.simulated_array import SimulatedSensorArray
-from gasswarm.bridge.trajectory_plot import plot_trajectories
-from gasswarm.bridge.vehicle_link import LinkError, VehicleLink
-from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.core.clock import ScaledClock
+from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
+from gasswarm.bridge.swarm_picture import SwarmPicture
+from gasswarm.bridge.outputs.trajectory_plot import plot_trajectories
+from gasswarm.bridge.vehicle_run import HANDED_OVER, VehicleRun
 from gasswarm.config import ScenarioConfig
-from gasswarm.controllers.base import Controller
+from gasswarm.core.clock import ScaledClock
+from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.sim.mock_process import MockAutopilotProcess
 
 
-# outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
-HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
-# a seek that ended at the source: found it, or held off at the stand-off of a vehicle there
-AT_SOURCE = ("source_found", "held_off")
-HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is 5 s too)
-POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
-STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
-# s: a PX4 HOLD this soon after an outage the bridge recorded (link lost, setpoint stream
-# silent) is its offboard-loss failsafe, and OFFBOARD is entered again; any other HOLD (a pilot,
-# a GCS, PX4's own geofence) is a hand-over
-OUTAGE_RESUME_WINDOW_S = 10.0
-# a vehicle whose seek ends without progress was held off by another (done, or itself waiting)
-# within the separation it keeps plus this, or farther while the separation layer acted on it in
-# the last HELD_OFF_RECENT_S (a weaving approach under link latency)
-HELD_OFF_MARGIN_M = 1.0
-HELD_OFF_RECENT_S = 10.0
 ARRIVE_HOME_M = 0.5  # on_source rtl: this close to the launch spot, it lands
 
 
 class ControlStalled(RuntimeError):
     """The control loop stopped running: a controller hangs (every vehicle's decisions wait)."""
-
-
-@dataclass
-class VehicleRun:
-    """One vehicle's flight: its parts and what the live view and summary report."""
-
-    name: str
-    link: VehicleLink
-    array: SensorArray
-    controller: Controller
-    phase: str = "waiting"
-    outcome: str = ""
-    error: str = ""
-    last_state: VehicleState | None = None
-    last_level: float | None = None
-    last_reason: str = ""
-    path_length_m: float = 0.0
-    seek_time_s: float = 0.0
-    envelope: SafetyEnvelope | None = None
-    holding: bool = False
-    abandoned: bool = False  # the seek was given up (control loop stalled): it must not command
-    link_lost_since_s: float | None = None
-    link_losses: int = 0
-    link_lost_s: float = 0.0
-    streams_requested_s: float = -math.inf
-    outage_end_s: float | None = None  # when the last outage the bridge recorded ended
-    stream_gaps_seen: int = 0
-    no_heading: bool = False  # holding for want of a fresh ATTITUDE
-    separation_acted_s: float = -math.inf  # when the separation layer last changed its command
-    nearest_m: float | None = None  # horizontal distance to the nearest other vehicle, last tick
-    launch_ne_m: np.ndarray | None = None  # where it took off: home for on_source rtl
-    returned: str | None = None  # on_source rtl: how the flight home ended
-    closest_m: float = math.inf  # the least nearest_m while the bridge flew it (seek, way home)
-    best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
-    best_ne_m: np.ndarray | None = None
-    violations: dict = field(default_factory=dict)  # breach -> ticks in breach
-    breaching: set = field(default_factory=set)
-    interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
-    track: list = field(default_factory=list)
-
-    def summary(self, source_ne_m: np.ndarray) -> dict:
-        s = self.last_state
-        dist = None if s is None else float(np.linalg.norm(s.pos_ne_m - source_ne_m))
-        return {"vehicle": self.name, "outcome": self.outcome or ("error" if self.error else "unfinished"),
-                "final_distance_m": None if dist is None else round(dist, 3),
-                "path_length_m": round(self.path_length_m, 3), "time_s": round(self.seek_time_s, 2),
-                "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
-                "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
-                "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
-                "source_estimate": None if self.best_ne_m is None else {
-                    "position_ne_m": [round(float(x), 3) for x in self.best_ne_m],
-                    "reading": round(self.best_level, 4)},
-                "sensor_counters": getattr(self.array, "counters", None),
-                "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
-                "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
-                "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
-                "returned": self.returned,
-                "link_counters": self.link.counters.public(),
-                "error": self.error or None}
-
-
-def _level(r: VehicleRun) -> float:
-    """The vehicle's last mean reading; -inf before its first (a reading of 0 is a reading)."""
-    return -math.inf if r.last_level is None else r.last_level
 
 
 class SwarmRunner:
@@ -154,7 +74,8 @@ class SwarmRunner:
         self.t0 = 0.0
         self.mock_stats: dict | None = None
         self.mock_process: MockAutopilotProcess | None = None  # while a run has one
-        self._positions_cache: tuple | None = None
+        self.picture = SwarmPicture(self.runs)  # where every vehicle is, for every control loop
+        self.supervisor = LinkSupervisor(cfg.flight, self.log)
         self.io: LoopThread | None = None  # every link's I/O, while a run has links
         self.control: LoopThread | None = None  # every vehicle's seek phase
         self._control_alive_s = 0.0  # clock time the control loop last ran
@@ -261,7 +182,7 @@ class SwarmRunner:
         from rich.console import Console
         from rich.live import Live
 
-        from gasswarm.bridge.live_view import render
+        from gasswarm.bridge.outputs.live_view import render
 
         console = Console(stderr=True)
         with Live(render(self.runs, 0.0), console=console, refresh_per_second=4) as live:
@@ -402,7 +323,7 @@ class SwarmRunner:
             if self._flight_over(r, now - start, "on the way home"):
                 return
             state = r.link.state()
-            if not await self._supervise(r, state, now):
+            if not await self.supervisor.supervise(r, state, now):
                 if r.outcome:
                     return
                 last_sent_s = None
@@ -484,7 +405,7 @@ class SwarmRunner:
             if self._flight_over(r, now - start, "of the seek"):
                 return
             state = r.link.state()
-            if not await self._supervise(r, state, now) or not self._heading_known(r, state, now):
+            if not await self.supervisor.supervise(r, state, now) or not self.supervisor.heading_known(r, state, now):
                 if r.outcome:
                     return
                 last_sent_s = None
@@ -519,10 +440,10 @@ class SwarmRunner:
             if r.last_level > r.best_level:
                 r.best_level, r.best_ne_m = r.last_level, here.pos_ne_m
             r.seek_time_s = now - start
-            self.flight_log.write(self._record(r, now, state, frame, vel, cmd, limits))
+            self.flight_log.write(r.log_row(now - self.t0, state, frame, vel, cmd, limits))
             if cmd.done:
                 r.outcome = cmd.outcome
-                blocker = self._held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
+                blocker = self.picture.held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
                 if blocker:  # it got no closer because a vehicle that is done holds the spot
                     r.outcome = "held_off"
                     self.log(f"{r.name}: held off by {blocker}, which holds the spot ahead: stopping "
@@ -543,45 +464,6 @@ class SwarmRunner:
                 next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
 
-    def _held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
-        """The vehicle that stands within the separation layer's reach of this one and further up
-        the field (its reading now is higher), if any: one done with its seek (landed, hovering)
-        or one waiting at a stand-off itself (a queue along the plume)."""
-        limits = r.envelope.limits
-        if not limits.min_separation_m:
-            return None
-        keep = limits.min_separation_m + limits.separation_buffer_m
-        recent = now - r.separation_acted_s <= HELD_OFF_RECENT_S
-        reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
-        for other in self.runs:
-            s = other.link.state() if other is not r else None
-            # it ended at the source (found it, or held off there itself), or it stands further
-            # up the field (a higher reading now): ahead in the queue, not a vehicle that happens
-            # to be near while both are lost. (Readings alone: on PX4 SIH the second of a queue,
-            # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
-            # third's 57 at 10.2 m, and the third ended no_progress.)
-            ahead = other.outcome in AT_SOURCE or _level(other) >= _level(r)
-            if s is not None and other.phase not in ("waiting", "connecting", "take-off") and ahead \
-                    and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
-                return other.name
-        return None
-
-    def _heading_known(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
-        """The sensor directions need the heading: without a fresh ATTITUDE (none yet, or none
-        for telemetry_timeout_s) the vehicle holds. Yaw 0 taken on trust flew a vehicle facing
-        south away from the source."""
-        age = state.yaw_age_s(now)
-        ok = age <= self.cfg.flight.telemetry_timeout_s
-        if not ok:
-            r.link.command_velocity(np.zeros(3))
-            if not r.no_heading:
-                self.log(f"{r.name}: NO HEADING ({'no ATTITUDE yet' if math.isinf(age) else f'ATTITUDE {age:.1f} s old'})"
-                         ": holding")
-        elif r.no_heading:
-            self.log(f"{r.name}: heading back: resuming")
-        r.no_heading = not ok
-        return ok
-
     def _frame_event(self, r: VehicleRun) -> asyncio.Event | None:
         """An event the array's reader sets on each complete frame; None for arrays sampled on
         demand (simulated), which run on the timer."""
@@ -591,43 +473,8 @@ class SwarmRunner:
         r.array.add_frame_listener(lambda: loop.call_soon_threadsafe(event.set))
         return event
 
-    def _neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every other vehicle's shared position now (local NED), in whatever phase it is,
-        whether to give way to it (it is not seeking: landing, taking off, handed over), and its
-        sysid."""
-        names, positions, settled, ids = self._swarm_positions(now)
-        others = [k for k, name in enumerate(names) if name != r.name]
-        return positions[others], settled[others], ids[others]
-
-    def _swarm_positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
-        """Each vehicle's last report dead-reckoned by its age and link latency, in the air or on
-        the ground (landed, disarmed, fallen: an obstacle to land beside, not on). One whose
-        link is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
-        timeout, so it is placed where that leaves it. Shared by all control loops for
-        POSITIONS_REUSE_S: recomputing it per loop per tick is O(N^2) and, at 50 vehicles, most
-        of the bridge's CPU."""
-        cached = self._positions_cache
-        if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
-            return cached[1:]
-        names, out, settled, ids = [], [], [], []
-        for other in self.runs:
-            link = other.link
-            s = link.state()
-            if s is not None:
-                on_ground = not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
-                drift_s = 0.0 if on_ground else (link.flavour.setpoint_timeout_s if link.flavour else 3.0)
-                names.append(other.name)
-                out.append(s.pos_ned_m if on_ground else
-                           s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
-                settled.append(other.phase not in ("seeking", "returning"))  # flown by us: a peer
-                ids.append(link.sysid)
-        positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
-        ids = np.array(ids, dtype=int)
-        self._positions_cache = (now, names, positions, settled, ids)
-        return names, positions, settled, ids
-
     def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
-        neighbours, give_way, ids = self._neighbours(r, now)
+        neighbours, give_way, ids = self.picture.neighbours(r, now)
         result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids)
         for layer in result.acted:
             r.interventions[layer] = r.interventions.get(layer, 0) + 1
@@ -646,91 +493,7 @@ class SwarmRunner:
         r.breaching = now_breaching
         return result.vel_ned_mps, result.acted
 
-    async def _supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
-        """Link supervision for one tick. False: don't run the controller this tick (link lost,
-        or the vehicle is no longer ours: then r.outcome says why)."""
-        f = self.cfg.flight
-        link = r.link
-        heartbeat_ok = link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
-        heartbeat_recent = link.seconds_since_heartbeat <= 2.0  # not one beat missed
-        if heartbeat_ok and not link.armed:  # the heartbeat tells even when positions stopped
-            r.outcome = "disarmed"
-            self.log(f"{r.name}: disarmed while seeking (autopilot rebooted, or landed by a failsafe)")
-            return False
-        if heartbeat_ok and link.mode in (link.flavour.land_mode, "RTL"):
-            r.outcome = "autopilot_failsafe"
-            self.log(f"{r.name}: the autopilot switched to {link.mode}: giving it control")
-            return False
-        if link.seconds_since_position > f.telemetry_timeout_s or not heartbeat_ok:
-            if r.link_lost_since_s is None:
-                r.link_lost_since_s = now
-                r.link_losses += 1
-                what = ("NO POSITION (heartbeat still coming)" if heartbeat_ok else
-                        f"LINK LOST (no heartbeat for {link.seconds_since_heartbeat:.1f} s)")
-                self.log(f"{r.name}: {what}, no position for {link.seconds_since_position:.1f} s: holding; "
-                         "the others fly on")
-            link.command_velocity(np.zeros(3))  # what the vehicle gets if a setpoint gets through
-            if heartbeat_recent and now - r.streams_requested_s > STREAMS_AGAIN_S \
-                    and now - r.link_lost_since_s > STREAMS_AGAIN_S:
-                # alive but silent: an autopilot that rebooted forgot its streams. Ask again
-                # without waiting for the ACKs: the loop must keep supervising meanwhile
-                if r.streams_requested_s < r.link_lost_since_s:
-                    self.log(f"{r.name}: heartbeat but no position: asking for the telemetry streams again")
-                r.streams_requested_s = now
-                link.request_streams(wait=False)
-            if now - r.link_lost_since_s > f.link_lost_abort_s:
-                r.outcome = "link_lost"
-                self.log(f"{r.name}: link lost for more than link_lost_abort_s = {f.link_lost_abort_s:g} s: "
-                         "left to its own failsafe")
-            return False
-        if r.link_lost_since_s is not None:  # back: read its state again before going on
-            lost_for = now - r.link_lost_since_s
-            r.link_lost_s += lost_for
-            r.link_lost_since_s = None
-            r.outage_end_s = now
-            r.envelope.reset(state.vel_ned_mps)  # the acceleration limit from what it does now
-            self.log(f"{r.name}: link back after {lost_for:.1f} s: {'armed' if state.armed else 'DISARMED'}, "
-                     f"mode {state.mode}")
-        if link.counters.stream_gaps != r.stream_gaps_seen:  # our setpoints stopped for a while
-            r.stream_gaps_seen = link.counters.stream_gaps
-            r.outage_end_s = now
-        flavour = link.flavour
-        if state.mode != flavour.velocity_mode:
-            after_outage = r.outage_end_s is not None and now - r.outage_end_s <= OUTAGE_RESUME_WINDOW_S
-            if flavour is PX4 and state.mode == flavour.hold_mode and f.resume_after_failsafe and after_outage:
-                self.log(f"{r.name}: autopilot fell back to {state.mode} after the setpoint outage: re-entering "
-                         f"{flavour.velocity_mode}")
-                r.outage_end_s = None
-                await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
-                r.envelope.reset(np.zeros(3))
-                return False
-            r.outcome = "mode_changed"  # LAND and RTL were handed over above, as autopilot_failsafe
-            self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")
-            return False
-        return True
-
-    def _record(self, r: VehicleRun, now, state, frame, vel, cmd, limits) -> dict:
-        return {"t_s": round(now - self.t0, 3), "vehicle": r.name, "boot_s": state.boot_time_s,
-                "pos_n_m": round(float(state.pos_ned_m[0]), 3), "pos_e_m": round(float(state.pos_ned_m[1]), 3),
-                "pos_d_m": round(float(state.pos_ned_m[2]), 3), "alt_rel_m": round(state.alt_rel_m, 3),
-                "vel_n_mps": float(state.vel_ned_mps[0]), "vel_e_mps": float(state.vel_ned_mps[1]),
-                "vel_d_mps": float(state.vel_ned_mps[2]), "yaw_rad": round(state.yaw_rad, 4), "mode": state.mode,
-                "armed": state.armed, "values": [round(float(v), 5) for v in frame.values],
-                "valid": [bool(v) for v in frame.valid], "cmd_vn_mps": round(float(vel[0]), 4),
-                "cmd_ve_mps": round(float(vel[1]), 4), "cmd_vd_mps": round(float(vel[2]), 4),
-                "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits),
-                "nearest_m": None if r.nearest_m is None else round(r.nearest_m, 3)}
-
     # ------------------------------------------------------------------ results
-    def _final_separation(self) -> dict | None:
-        """The closest two vehicles at the end, horizontally, from their last telemetry."""
-        last = [(r.name, r.last_state) for r in self.runs if r.last_state is not None]
-        if len(last) < 2:
-            return None
-        best = min(((float(np.linalg.norm(a.pos_ne_m - b.pos_ne_m)), na, nb)
-                    for k, (na, a) in enumerate(last) for nb, b in last[k + 1:]), key=lambda x: x[0])
-        return {"distance_m": round(best[0], 3), "vehicles": [best[1], best[2]]}
-
     def _finish(self, log_path: Path) -> dict:
         tracks = {r.name: np.array(r.track).reshape(-1, 2) for r in self.runs}
         plot_path = None
@@ -741,7 +504,7 @@ class SwarmRunner:
                    "log_lines": self.flight_log.lines, "plot": str(plot_path) if plot_path else None,
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
                    "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
-                   "final_separation_m": self._final_separation(),
+                   "final_separation_m": self.picture.final_separation(),
                    "autopilot": self.mock_stats}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary

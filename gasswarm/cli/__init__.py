@@ -9,7 +9,7 @@ import sys
 
 from can import CanError
 
-from gasswarm.bridge.vehicle_link import LinkError
+from gasswarm.bridge.link.vehicle_link import LinkError
 from gasswarm.cli import can, experiments, fly, mock
 from gasswarm.config import ConfigError
 from gasswarm.sim.mock_process import MockProcessError

@@ -7,8 +7,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from gasswarm.sim.mock_options import MockOptions
 from gasswarm.config.base import ConfigError, PositiveFloat, Strict
+from gasswarm.sim.mock_options import MockOptions
 
 
 class MockAutopilotConfig(MockOptions):

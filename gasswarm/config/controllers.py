@@ -6,11 +6,11 @@ from typing import Literal
 
 from pydantic import Field
 
-from gasswarm.core.calibration import Eq2Calibration
-from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, DEFAULT_SPEED_MPS, SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_GAIN_MPS,
                                              DEFAULT_TURN_SPEED_FRAC, RESPONSE_DEAD_S, RESPONSE_TAU_S,
                                              VectorSumController)

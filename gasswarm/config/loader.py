@@ -9,9 +9,9 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from gasswarm.can.protocol import DEFAULT_DBC
-from gasswarm.controllers.vector_sum import GeometryError, check_geometry
 from gasswarm.config.base import ConfigError
 from gasswarm.config.scenario import ScenarioConfig
+from gasswarm.controllers.vector_sum import GeometryError, check_geometry
 
 
 # the discriminator tags pydantic puts in the location of a tagged union

@@ -7,9 +7,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
 from gasswarm.sim.puff_plume import PuffPlume
-from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 
 
 class SqrtPlumeConfig(Strict):

@@ -6,9 +6,9 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, model_validator
 
+from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 from gasswarm.core.envelope_limits import DEFAULT_MAX_ACCEL_MPS2, EnvelopeLimits
 from gasswarm.core.geofence import CircleFence, Geofence, PolygonFence
-from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 
 
 class CircleFenceConfig(Strict):

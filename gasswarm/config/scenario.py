@@ -6,7 +6,6 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, model_validator
 
-from gasswarm.core.local_frame import LocalFrame
 from gasswarm.config.autopilot import ExternalAutopilotConfig, MockAutopilotConfig, SitlAutopilotConfig
 from gasswarm.config.base import Strict
 from gasswarm.config.controllers import PolicyConfig, SourceEstimatorConfig, VectorSumConfig
@@ -15,6 +14,7 @@ from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlu
 from gasswarm.config.safety import SafetyConfig
 from gasswarm.config.sensors import CanSensorsConfig, SimulatedSensorsConfig
 from gasswarm.config.vehicle import VehicleConfig
+from gasswarm.core.local_frame import LocalFrame
 
 
 class OriginConfig(Strict):

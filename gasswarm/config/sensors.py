@@ -6,13 +6,13 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field
 
-from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import GasArrayProtocol
+from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.validation import DEFAULT_STALE_S
-from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 from gasswarm.config.controllers import CalibrationConfig
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 
 
 class RingGeometryConfig(Strict):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from gasswarm.mavlink.dialect import signing_key
 from gasswarm.config.base import NEPoint, Strict
+from gasswarm.mavlink.dialect import signing_key
 
 
 class SigningConfig(Strict):

@@ -4,7 +4,7 @@ Each autopilot's LOCAL_POSITION_NED is relative to its own EKF origin, so the sw
 come from GLOBAL_POSITION_INT converted here (WGS84). `to_ned` runs for every position report
 of every vehicle (500 a second at 50 vehicles), so the origin's ECEF position and rotation are
 computed once and each report costs one ECEF conversion and a 3x3 product; it agrees with
-pymap3d.geodetic2ned to well under a millimetre (tests/bridge/test_local_frame.py), and pymap3d
+pymap3d.geodetic2ned to well under a millimetre (tests/core/test_local_frame.py), and pymap3d
 does the rarer inverse.
 """
 

@@ -14,7 +14,7 @@ from gasswarm.can.protocol import GasArrayProtocol
 from gasswarm.can.validation import SensorValidator
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.mavlink.dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, load_scenario
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN

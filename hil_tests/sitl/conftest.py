@@ -17,7 +17,8 @@ import pytest
 import yaml
 
 from gasswarm.core.local_frame import LocalFrame
-from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.core.clock import ScaledClock
 from gasswarm.sim.sitl_process import ENV_BINARY, SitlSwarm, plan_instances
 

@@ -8,9 +8,9 @@ import time
 import numpy as np
 import pytest
 
-from gasswarm.bridge.flight_log import read_log
+from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.mavlink.dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import parse_scenario

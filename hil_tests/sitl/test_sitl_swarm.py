@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gasswarm.bridge.flight_log import read_log
-from gasswarm.bridge.runner import AT_SOURCE, SwarmRunner
+from gasswarm.bridge.outputs.flight_log import read_log
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import heading_span_rad, sitl_config
 

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
-from gasswarm.bridge.flight_log import FlightLog
-from gasswarm.bridge.mavlink_vehicle import LinkCounters
-from gasswarm.bridge.runner import SwarmRunner, VehicleRun
+from gasswarm.bridge.outputs.flight_log import FlightLog
+from gasswarm.bridge.link.settings import LinkCounters
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.core.envelope_limits import EnvelopeLimits
-from gasswarm.bridge.sensor_array import SensorArray
+from gasswarm.bridge.sensors.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.config import parse_scenario
@@ -153,7 +154,7 @@ def test_the_acceleration_limit_uses_the_time_that_passed(tmp_path):
 
 
 def supervise(runner, run, now):
-    return asyncio.run(runner._supervise(run, run.link.state(), now))
+    return asyncio.run(runner.supervisor.supervise(run, run.link.state(), now))
 
 
 def test_a_px4_hold_the_bridge_did_not_cause_is_a_hand_over(tmp_path):
@@ -194,6 +195,6 @@ def test_without_a_fresh_heading_the_vehicle_holds(tmp_path, yaw, yaw_time_s, ok
     link.yaw_time_s = yaw_time_s
     runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
     now = runner.clock.now()
-    assert runner._heading_known(run, link.state(), now) is ok
+    assert runner.supervisor.heading_known(run, link.state(), now) is ok
     if not ok:
         assert np.all(link.sent[-1][1] == 0.0) and run.no_heading

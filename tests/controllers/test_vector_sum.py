@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.bridge.simulated_array import SimulatedSensorArray
+from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
 from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry, vector_sum
 from gasswarm.sim.plumes import GaussianPlume, SqrtDistancePlume

@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from gasswarm.bridge.loop_thread import LoopError, LoopThread
+from gasswarm.bridge.link.loop_thread import LoopError, LoopThread
 
 
 @pytest.fixture

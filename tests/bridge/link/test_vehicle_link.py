@@ -1,9 +1,9 @@
 import ast
 import inspect
 
-from gasswarm.bridge import runner
-from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
-from gasswarm.bridge.vehicle_link import VehicleLink
+from gasswarm.bridge import link_supervision, runner, swarm_picture, vehicle_run
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.vehicle_link import VehicleLink
 
 
 def test_the_link_interface_is_the_one_the_runner_uses():
@@ -13,7 +13,8 @@ def test_the_link_interface_is_the_one_the_runner_uses():
         return (isinstance(node, ast.Attribute) and node.attr == "link") or \
             (isinstance(node, ast.Name) and node.id == "link")
 
-    used = {node.attr for node in ast.walk(ast.parse(inspect.getsource(runner)))
+    used = {node.attr for module in (runner, link_supervision, swarm_picture, vehicle_run)
+            for node in ast.walk(ast.parse(inspect.getsource(module)))
             if isinstance(node, ast.Attribute) and is_link(node.value)}
     assert {"state", "mode", "seconds_since_heartbeat", "start_setpoints"} <= used  # the check sees them
     declared = set(VehicleLink.__abstractmethods__) | set(VehicleLink.__annotations__)

@@ -14,7 +14,7 @@ from pathlib import Path
 import can
 import numpy as np
 
-from gasswarm.bridge.can_array import CanSensorArray
+from gasswarm.bridge.sensors.can_array import CanSensorArray
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, ScenarioConfig
@@ -118,7 +118,7 @@ def _bench_table(array: CanSensorArray, frame, cmd):
 
 def simulate(cfg: ScenarioConfig, dropouts, duration_s: float | None) -> int:
     """One emulated board per vehicle, each sampling the plume at its vehicle's telemetry."""
-    from gasswarm.bridge.mavlink_vehicle import LinkSettings, MavlinkVehicle
+    from gasswarm.bridge.link.mavlink_vehicle import LinkSettings, MavlinkVehicle
     from gasswarm.sim.can_board import EmulatedGasBoard
 
     sens = _can_sensors(cfg, "can-sim")

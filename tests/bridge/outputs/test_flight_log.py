@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from gasswarm.bridge.flight_log import FlightLog, read_log
+from gasswarm.bridge.outputs.flight_log import FlightLog, read_log
 
 RECORD = {"t_s": 1.5, "vehicle": "a", "boot_s": 3.0, "pos_n_m": 1.0, "pos_e_m": 2.0, "pos_d_m": -5.0,
           "alt_rel_m": 5.0, "vel_n_mps": 0.1, "vel_e_mps": 0.2, "vel_d_mps": 0.0, "yaw_rad": 0.5, "mode": "GUIDED",

@@ -7,7 +7,7 @@ import pytest
 
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import mavlink
-from gasswarm.bridge.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.clock import ScaledClock
 
 M = mavlink

@@ -1,6 +1,6 @@
 import numpy as np
 
-from gasswarm.bridge.velocity_bias import VelocityBias
+from gasswarm.bridge.link.velocity_bias import VelocityBias
 
 
 def feed(est, seconds, vel_true, vel_reported, start_s=0.0, pos=None, rate_hz=10.0):

@@ -1,0 +1,133 @@
+"""FlightProcedures: the flight procedures on top of the command protocol: streams, arming, take-off, the
+velocity-following mode (GUIDED / OFFBOARD), landing, return to launch, STATUSTEXT out.
+
+A part of MavlinkVehicle (bridge/link/mavlink_vehicle.py), whose __init__ holds the state
+every part shares."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gasswarm.bridge.link.settings import M
+from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4
+
+ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
+
+
+class FlightProcedures:
+    def set_mode(self, mode: str) -> None:
+        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode))
+        self._wait_for(lambda: self._mode == mode, 5.0, f"mode {mode} in HEARTBEAT")
+
+    def request_streams(self, wait: bool = True) -> None:
+        """SET_MESSAGE_INTERVAL for every stream the bridge needs; wait=False sends them once
+        without waiting for the ACKs (asking again while supervising a silent vehicle)."""
+        fast_us = 1e6 / self.settings.telemetry_rate_hz
+        for msg_id, interval_us in ((M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, fast_us),
+                                    (M.MAVLINK_MSG_ID_ATTITUDE, 1e6 / ATTITUDE_RATE_HZ),
+                                    # not LOCAL_POSITION_NED: each vehicle's own EKF origin; the
+                                    # shared frame comes from GLOBAL_POSITION_INT
+                                    (M.MAVLINK_MSG_ID_SYS_STATUS, 1e6),
+                                    (M.MAVLINK_MSG_ID_SYSTEM_TIME, 1e6)):
+            if wait:
+                self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+            else:
+                try:
+                    self._send_command(M.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, interval_us))
+                except OSError as e:
+                    self.log(f"{self.name}: link write error: {e}")
+
+    def wait_position(self) -> None:
+        if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
+            raise LinkTimeout(f"{self.name}: no GLOBAL_POSITION_INT within {self.settings.position_timeout_s:g} s "
+                              "(the autopilot has no position estimate yet)")
+
+    def arm(self) -> None:
+        """Arm, retrying a bounded number of times while the autopilot refuses (EKF not ready)."""
+        s = self.settings
+        for attempt in range(1, s.arm_attempts + 1):
+            try:
+                # arm() has its own, slower retry for an autopilot that is not ready yet
+                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, retry_rejected=False)
+            except CommandRefused as e:
+                if attempt == s.arm_attempts:
+                    raise
+                self.log(f"{self.name}: arming refused ({e.result}{': ' + e.reason if e.reason else ''}); "
+                         f"retry {attempt}/{s.arm_attempts - 1} in {s.arm_retry_s:g} s")
+                self._wait_vehicle_time(lambda: False, s.arm_retry_s)  # its EKF needs its seconds
+                continue
+            self._wait_for(lambda: self._armed, 5.0, "armed state in HEARTBEAT")
+            return
+
+    def takeoff(self, altitude_m: float) -> None:
+        if self.flavour.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
+            nan = math.nan
+            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m)
+        else:
+            self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
+        try:
+            self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m, self.settings.takeoff_timeout_s,
+                           f"take-off altitude {altitude_m:g} m")
+        except LinkTimeout as e:  # where it got to says why: not climbing, or climbing slowly
+            raise LinkTimeout(f"{e} (at {self._alt_rel_m:.1f} m above home, mode {self._mode}, "
+                              f"{'armed' if self._armed else 'disarmed'})") from None
+
+    def start_setpoints(self) -> None:
+        """Start the setpoint stream at zero velocity and enter the velocity-following mode
+        (PX4: after the warm-up it needs). Also the way back in after PX4's offboard-loss HOLD."""
+        self.command_velocity(np.zeros(3))
+        self._streaming = True
+        self._io.call_soon(self._restart_stream)
+        if self.flavour is PX4:
+            deadline = self.clock.now() + self.settings.offboard_warmup_s
+            while self.clock.now() < deadline:  # keep the zero command fresh while PX4 warms up
+                self.command_velocity(np.zeros(3))
+                self.clock.sleep(0.1)
+            self.set_mode("OFFBOARD")
+
+    def prepare_flight(self, altitude_m: float) -> None:
+        self.request_streams()
+        self.wait_position()
+        if self.flavour is ARDUPILOT:
+            self.set_mode("GUIDED")
+        self.arm()
+        self.takeoff(altitude_m)
+        self.start_setpoints()
+
+    def announce(self, text: str, severity: int = M.MAV_SEVERITY_NOTICE) -> None:
+        """A STATUSTEXT from the bridge on this vehicle's link: the autopilot routes it on to its
+        other links (a GCS shows it), a router or MAVProxy passes it on too. 50 characters."""
+        try:
+            self._send("statustext_send", severity, text.encode()[:50])
+        except OSError as e:
+            self.log(f"{self.name}: link write error: {e}")
+
+    def return_to_launch(self) -> None:
+        # the zero-velocity stream runs until the autopilot has taken the command: stopping it
+        # first would let PX4's offboard-loss failsafe race the RTL on a slow link
+        try:
+            if self.flavour is PX4:
+                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+            else:
+                self.set_mode("RTL")
+        finally:
+            self._streaming = False
+
+    def land(self, wait: bool = True) -> None:
+        try:  # as in return_to_launch: keep streaming zero until LAND is accepted
+            if self.flavour is PX4:
+                nan = math.nan
+                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
+            else:
+                self.set_mode(self.flavour.land_mode)
+        finally:
+            self._streaming = False
+        if wait:
+            self.wait_disarmed()
+
+    def wait_disarmed(self, timeout_s: float | None = None) -> None:
+        """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL."""
+        self._wait_for(lambda: not self._armed, timeout_s or self.settings.land_timeout_s, "landed and disarmed")

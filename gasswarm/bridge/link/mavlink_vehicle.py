@@ -1,0 +1,91 @@
+"""MavlinkVehicle: a pymavlink link to one ArduPilot or PX4 vehicle.
+
+The link's I/O runs on a LoopThread (one event loop, shared by every link of a swarm): the
+socket is read as data arrives and the latest state kept (a one-read-per-tick loop acts on
+stale positions, see PROTOCOLS.md), and a timer sends the GCS heartbeat at 1 Hz, TIMESYNC at
+1 Hz and streams velocity setpoints at `setpoint_rate_hz`. The stream sends zero velocity when
+the controller's last command is older than `command_max_age_s`, so a stalled control loop
+stops the vehicle instead of flying it blind. Every wait is bounded and measured on the shared
+(speed-up) clock. A link made without an I/O loop runs its own.
+
+Only messages from the configured sysid/compid count; the rest are counted and named once in
+the log. With a signing key (MAVLink 2 signing, pymavlink's implementation) every outgoing
+message is signed and unsigned or wrongly signed telemetry is rejected and counted.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import deque
+from typing import Callable
+
+import numpy as np
+
+from gasswarm.bridge.link.command_protocol import CommandProtocol
+from gasswarm.bridge.link.flight_procedures import FlightProcedures
+from gasswarm.bridge.link.loop_thread import LoopThread
+from gasswarm.bridge.link.setpoint_stream import SetpointStream
+from gasswarm.bridge.link.settings import M, LinkCounters, LinkSettings
+from gasswarm.bridge.link.telemetry import HOME_MEDIAN_OF, TelemetryDecoder
+from gasswarm.bridge.link.transport import LinkTransport
+from gasswarm.bridge.link.vehicle_link import VehicleLink
+from gasswarm.bridge.link.velocity_bias import VelocityBias
+from gasswarm.core.clock import ScaledClock
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.flavours import Flavour
+
+
+class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandProtocol, FlightProcedures, VehicleLink):
+    """One vehicle's link, its parts one concept each (transport, telemetry, setpoint stream,
+    command protocol, flight procedures); the state they share is set up here."""
+
+    def __init__(self, name: str, connection: str, sysid: int, frame: LocalFrame, clock: ScaledClock,
+                 settings: LinkSettings | None = None, compid: int = M.MAV_COMP_ID_AUTOPILOT1,
+                 log: Callable[[str], None] = print, io_loop: LoopThread | None = None) -> None:
+        self.name, self.connection, self.sysid, self.compid = name, connection, sysid, compid
+        self.frame, self.clock = frame, clock
+        self.settings = settings or LinkSettings()
+        self.log = log
+        self.counters = LinkCounters()
+        self.flavour: Flavour | None = None
+        self._conn = None
+        self._lock = threading.Lock()  # guards the telemetry fields below
+        self._send_lock = threading.Lock()  # pymavlink's encoder is not thread-safe
+        self._ack_cond = threading.Condition()
+        self._acks: dict[int, tuple[int, int]] = {}  # command -> (generation, result)
+        self._closed = threading.Event()
+        self._io = io_loop
+        self._own_io = False  # made in connect() when none was given; closed with the link
+        self._reader_fd: int | None = None  # the socket the I/O loop watches
+        self._tick_handle = None  # the I/O loop's timer for the periodic sends
+        self._next_hb_s = self._next_ts_s = -math.inf
+        self._heartbeat_seen = threading.Event()
+        self._position_seen = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._armed = False
+        self._mode = "?"
+        self._last_heartbeat_s = -math.inf
+        self._pos_ned = np.zeros(3)
+        self._vel_ned = np.zeros(3)
+        self._alt_rel_m = 0.0
+        self._home_amsl_m = 0.0
+        self._home_samples: deque = deque(maxlen=HOME_MEDIAN_OF)
+        self._yaw_rad = math.nan  # unknown until the first ATTITUDE
+        self._yaw_rate_radps = 0.0
+        self._yaw_time_s = -math.inf
+        self._last_setpoint_s: float | None = None  # clock time of the stream's last setpoint
+        self._boot_s = 0.0
+        self._bias = VelocityBias(tau_s=self.settings.velocity_bias_tau_s or 1.0)
+        self._pos_time_s = -math.inf
+        self._pos_boot_ms = 0
+        self._streaming = False
+        self._cmd_vel = np.zeros(3)
+        self._cmd_time_s = -math.inf
+        self._stale = False
+        self._cmd_wall_s: float | None = None  # a decision's input time, cleared when sent
+        self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
+        self._foreign_seen: set[tuple[int, int]] = set()
+        self._rtts_s: deque = deque(maxlen=9)
+        self._latency_s = 0.0
+        self.last_setpoint_wall_s = 0.0

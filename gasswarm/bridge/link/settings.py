@@ -1,0 +1,70 @@
+"""The link's settings (timings in vehicle seconds) and its counters."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+
+from gasswarm.mavlink.dialect import mavlink
+
+M = mavlink
+GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
+
+
+@dataclass
+class LinkSettings:
+    """Timings in vehicle seconds, rates in Hz of vehicle time."""
+
+    heartbeat_timeout_s: float = 15.0
+    ack_timeout_s: float = 1.5
+    # a command without an ACK, or answered TEMPORARILY_REJECTED, is sent again, this many times
+    # in all: on a lossy radio (20 % each way) one attempt in three gets no ACK
+    ack_attempts: int = 8
+    position_timeout_s: float = 90.0  # ArduPilot sends no position until its EKF has one (~40 s)
+    arm_attempts: int = 30
+    arm_retry_s: float = 2.0
+    takeoff_timeout_s: float = 60.0
+    land_timeout_s: float = 60.0
+    setpoint_rate_hz: float = 10.0
+    telemetry_rate_hz: float = 10.0
+    command_max_age_s: float = 0.5
+    offboard_warmup_s: float = 1.5  # PX4 wants > 2 Hz setpoints for 1 s before OFFBOARD
+    gcs_sysid: int = 255
+    signing_key: bytes | None = None  # 32 bytes: sign everything, accept only signed telemetry
+    timesync_period_s: float = 1.0  # TIMESYNC round trips measure the link's latency
+    # the autopilot's velocity estimate off its own position track (PX4 SIH: 0.29 m/s rms,
+    # wandering over seconds) is measured and taken out of every setpoint, low-passed over this
+    # long (1 s was the best of 1-5 s offline); None: not corrected (the default: on a real GPS
+    # a position glitch would become a setpoint error)
+    velocity_bias_tau_s: float | None = None
+    # TCP: connection attempts per round and the wall seconds between them (pymavlink's); after a
+    # failed round the link waits RECONNECT_PAUSE_S and tries again until it is closed
+    connect_tries: int = 10
+    connect_retry_wall_s: float = 0.5
+
+
+@dataclass
+class LinkCounters:
+    messages: int = 0
+    foreign: int = 0  # from another sysid/compid than the configured vehicle
+    setpoints_sent: int = 0
+    stale_commands: int = 0  # setpoints sent as zero because the controller was silent
+    unsigned_rejected: int = 0
+    bad_signature: int = 0
+    reboots: int = 0  # the autopilot's boot time went backwards
+    command_retries: int = 0
+    bad_position: int = 0  # GLOBAL_POSITION_INT without a fix or off the globe, dropped
+    bad_attitude: int = 0  # ATTITUDE with a yaw that is not a finite number, dropped
+    stream_gaps: int = 0  # setpoint stream silent longer than the autopilot's setpoint timeout
+    velocity_bias_max_mps: float = 0.0  # the largest velocity-estimate bias taken out of the setpoints
+    statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
+    # wall seconds from a decision's sensor read (command_velocity's input_wall_s) to its setpoint
+    # leaving the socket; commands without inputs (the zero of a hold or a stop) are not counted
+    command_to_setpoint_s: deque = field(default_factory=lambda: deque(maxlen=100_000))
+
+    def public(self) -> dict:
+        return {k: getattr(self, k) for k in ("messages", "foreign", "setpoints_sent", "stale_commands",
+                                               "unsigned_rejected", "bad_signature", "reboots", "command_retries",
+                                               "bad_position", "bad_attitude", "stream_gaps",
+                                               "velocity_bias_max_mps")}

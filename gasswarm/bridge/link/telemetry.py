@@ -1,0 +1,140 @@
+"""TelemetryDecoder: what the autopilot reports, decoded and kept: heartbeat (flavour, mode, armed), position in
+the swarm's shared frame, attitude, boot time (reboots), ACKs, TIMESYNC latency, STATUSTEXT.
+Only the configured sysid/compid counts; the rest is counted and named once in the log.
+
+A part of MavlinkVehicle (bridge/link/mavlink_vehicle.py), whose __init__ holds the state
+every part shares."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gasswarm.bridge.link.settings import M
+from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.mavlink.flavours import ARDUPILOT, flavour_for_autopilot
+
+HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
+
+
+class TelemetryDecoder:
+    @property
+    def seconds_since_heartbeat(self) -> float:
+        return self.clock.now() - self._last_heartbeat_s
+
+    @property
+    def seconds_since_position(self) -> float:
+        return self.clock.now() - self._pos_time_s
+
+    @property
+    def latency_s(self) -> float:
+        """One-way link latency (vehicle seconds): half the median TIMESYNC round trip, 0 until
+        measured. Telemetry is this old when it arrives; a setpoint takes this long to act."""
+        return self._latency_s
+
+    def _on_message(self, msg) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            if self.settings.signing_key is not None:
+                self.counters.bad_signature = self._conn.mav.signing.badsig_count
+            return
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if src != (self.sysid, self.compid):
+            self.counters.foreign += 1
+            if src not in self._foreign_seen and src[0] != self.settings.gcs_sysid:
+                self._foreign_seen.add(src)
+                self.log(f"{self.name}: ignoring {kind} and everything else from sysid {src[0]} compid {src[1]} "
+                         f"(this link expects sysid {self.sysid} compid {self.compid})")
+            return
+        self.counters.messages += 1
+        now = self.clock.now()
+        if kind == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                return
+            flavour = flavour_for_autopilot(msg.autopilot)
+            with self._lock:
+                self.flavour = self.flavour or flavour
+                self._armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+                self._mode = (self.flavour or ARDUPILOT).mode_name(msg.custom_mode)
+                self._last_heartbeat_s = now
+            self._heartbeat_seen.set()
+        elif kind == "GLOBAL_POSITION_INT":
+            if (msg.lat == 0 and msg.lon == 0) or abs(msg.lat) > 900_000_000 or abs(msg.lon) > 1_800_000_000:
+                self.counters.bad_position += 1  # no fix (0, 0) or not a place on Earth
+                return
+            if 0 < self._pos_boot_ms - msg.time_boot_ms < 1000:
+                return  # overtaken by a newer one (a reordering link): keep the newer
+            self._pos_boot_ms = msg.time_boot_ms
+            alt_amsl = msg.alt / 1000.0
+            pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, alt_amsl)
+            # height above home from alt less a median of (alt - relative_alt): PX4 SIH's
+            # relative_alt jumps by up to 1.5 m in one report in seven while alt stays smooth
+            self._home_samples.append(alt_amsl - msg.relative_alt / 1000.0)
+            home = float(np.median(self._home_samples))
+            vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
+            if self.settings.velocity_bias_tau_s is not None:
+                self._bias.update(msg.time_boot_ms / 1000.0, pos, vel)
+                self.counters.velocity_bias_max_mps = round(max(self.counters.velocity_bias_max_mps,
+                                                                float(np.hypot(*self._bias.bias_ne_mps))), 3)
+            with self._lock:
+                self._pos_ned = pos
+                self._vel_ned = vel
+                self._alt_rel_m = alt_amsl - home
+                self._home_amsl_m = home
+                self._boot_time(msg.time_boot_ms / 1000.0)
+                self._pos_time_s = now
+            self._position_seen.set()
+        elif kind == "ATTITUDE":
+            if not (math.isfinite(msg.yaw) and math.isfinite(msg.yawspeed)):
+                self.counters.bad_attitude += 1  # a NaN heading would turn every sensor direction
+                return
+            with self._lock:
+                self._yaw_rad = float(msg.yaw)
+                self._yaw_rate_radps = float(msg.yawspeed)
+                self._yaw_time_s = now
+        elif kind == "SYSTEM_TIME":
+            with self._lock:
+                self._boot_time(msg.time_boot_ms / 1000.0)
+        elif kind == "COMMAND_ACK":
+            with self._ack_cond:
+                gen = self._acks.get(msg.command, (0, 0))[0] + 1
+                self._acks[msg.command] = (gen, msg.result)
+                self._ack_cond.notify_all()
+        elif kind == "TIMESYNC":
+            if msg.tc1 != 0 and 0 < msg.ts1:  # the answer to ours: ts1 is our send time (ns)
+                rtt = now - msg.ts1 / 1e9
+                if 0 <= rtt < 10.0:
+                    self._rtts_s.append(rtt)
+                    self._latency_s = float(np.median(self._rtts_s)) / 2.0  # read every tick: keep it
+        elif kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            self.counters.statustexts.append((now, msg.severity, text))
+            self.log(f"{self.name}: autopilot says: {text}")
+
+    def _boot_time(self, boot_s: float) -> None:
+        """Keep the autopilot's boot time (caller holds the lock); it only runs backwards on a reboot."""
+        if boot_s + 1.0 < self._boot_s:
+            self.counters.reboots += 1
+            self.log(f"{self.name}: the autopilot rebooted (boot time {self._boot_s:.1f} s -> {boot_s:.1f} s)")
+        self._boot_s = boot_s
+
+    def state(self) -> VehicleState | None:
+        if not self._position_seen.is_set():
+            return None
+        with self._lock:
+            # over the ground, as the positions go: what the envelope and the swarm work in
+            ground = self._vel_ned + np.array([*self._bias.bias_ne_mps, 0.0])
+            return VehicleState(time_s=self._pos_time_s, pos_ned_m=self._pos_ned.copy(),
+                                vel_ned_mps=ground, alt_rel_m=self._alt_rel_m,
+                                yaw_rad=self._yaw_rad, armed=self._armed, mode=self._mode,
+                                boot_time_s=self._boot_s, yaw_time_s=self._yaw_time_s,
+                                yaw_rate_radps=self._yaw_rate_radps)
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    @property
+    def armed(self) -> bool:
+        return self._armed

@@ -1,0 +1,91 @@
+"""SwarmPicture: where every vehicle of the swarm is, as the bridge knows it from their shared
+telemetry (one table for all control loops), who stands ahead of whom in a queue at the source,
+and the closest two at the end."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gasswarm.bridge.link_supervision import HEARTBEAT_LOST_S
+from gasswarm.bridge.vehicle_run import AT_SOURCE, VehicleRun, level
+from gasswarm.core.vehicle_state import VehicleState
+
+POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
+# a vehicle whose seek ends without progress was held off by another (done, or itself waiting)
+# within the separation it keeps plus this, or farther while the separation layer acted on it in
+# the last HELD_OFF_RECENT_S (a weaving approach under link latency)
+HELD_OFF_MARGIN_M = 1.0
+HELD_OFF_RECENT_S = 10.0
+
+
+class SwarmPicture:
+    def __init__(self, runs: list[VehicleRun]) -> None:
+        self.runs = runs  # the runner's list: vehicles added later are seen
+        self._cache: tuple | None = None
+
+    def neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every other vehicle's shared position now (local NED), in whatever phase it is,
+        whether to give way to it (it is not seeking: landing, taking off, handed over), and its
+        sysid."""
+        names, positions, settled, ids = self.positions(now)
+        others = [k for k, name in enumerate(names) if name != r.name]
+        return positions[others], settled[others], ids[others]
+
+    def positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Each vehicle's last report dead-reckoned by its age and link latency, in the air or on
+        the ground (landed, disarmed, fallen: an obstacle to land beside, not on). One whose
+        link is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
+        timeout, so it is placed where that leaves it. Shared by all control loops for
+        POSITIONS_REUSE_S: recomputing it per loop per tick is O(N^2) and, at 50 vehicles, most
+        of the bridge's CPU."""
+        cached = self._cache
+        if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
+            return cached[1:]
+        names, out, settled, ids = [], [], [], []
+        for other in self.runs:
+            link = other.link
+            s = link.state()
+            if s is not None:
+                on_ground = not link.armed and link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
+                drift_s = 0.0 if on_ground else (link.flavour.setpoint_timeout_s if link.flavour else 3.0)
+                names.append(other.name)
+                out.append(s.pos_ned_m if on_ground else
+                           s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
+                settled.append(other.phase not in ("seeking", "returning"))  # flown by us: a peer
+                ids.append(link.sysid)
+        positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
+        ids = np.array(ids, dtype=int)
+        self._cache = (now, names, positions, settled, ids)
+        return names, positions, settled, ids
+
+    def held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
+        """The vehicle that stands within the separation layer's reach of this one and further up
+        the field (its reading now is higher), if any: one done with its seek (landed, hovering)
+        or one waiting at a stand-off itself (a queue along the plume)."""
+        limits = r.envelope.limits
+        if not limits.min_separation_m:
+            return None
+        keep = limits.min_separation_m + limits.separation_buffer_m
+        recent = now - r.separation_acted_s <= HELD_OFF_RECENT_S
+        reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
+        for other in self.runs:
+            s = other.link.state() if other is not r else None
+            # it ended at the source (found it, or held off there itself), or it stands further
+            # up the field (a higher reading now): ahead in the queue, not a vehicle that happens
+            # to be near while both are lost. (Readings alone: on PX4 SIH the second of a queue,
+            # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
+            # third's 57 at 10.2 m, and the third ended no_progress.)
+            ahead = other.outcome in AT_SOURCE or level(other) >= level(r)
+            if s is not None and other.phase not in ("waiting", "connecting", "take-off") and ahead \
+                    and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
+                return other.name
+        return None
+
+    def final_separation(self) -> dict | None:
+        """The closest two vehicles at the end, horizontally, from their last telemetry."""
+        last = [(r.name, r.last_state) for r in self.runs if r.last_state is not None]
+        if len(last) < 2:
+            return None
+        best = min(((float(np.linalg.norm(a.pos_ne_m - b.pos_ne_m)), na, nb)
+                    for k, (na, a) in enumerate(last) for nb, b in last[k + 1:]), key=lambda x: x[0])
+        return {"distance_m": round(best[0], 3), "vehicles": [best[1], best[2]]}

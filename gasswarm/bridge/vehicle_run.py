@@ -1,0 +1,97 @@
+"""VehicleRun: one vehicle's flight as the runner keeps it (its parts, phase, outcome, track and
+counters), what the summary and the flight log report of it, and the outcome names."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gasswarm.bridge.link.vehicle_link import VehicleLink
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
+from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.controllers.base import Controller
+from gasswarm.core.vehicle_state import VehicleState
+
+# outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
+HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
+# a seek that ended at the source: found it, or held off at the stand-off of a vehicle there
+AT_SOURCE = ("source_found", "held_off")
+
+
+@dataclass
+class VehicleRun:
+    """One vehicle's flight: its parts and what the live view and summary report."""
+
+    name: str
+    link: VehicleLink
+    array: SensorArray
+    controller: Controller
+    phase: str = "waiting"
+    outcome: str = ""
+    error: str = ""
+    last_state: VehicleState | None = None
+    last_level: float | None = None
+    last_reason: str = ""
+    path_length_m: float = 0.0
+    seek_time_s: float = 0.0
+    envelope: SafetyEnvelope | None = None
+    holding: bool = False
+    abandoned: bool = False  # the seek was given up (control loop stalled): it must not command
+    link_lost_since_s: float | None = None
+    link_losses: int = 0
+    link_lost_s: float = 0.0
+    streams_requested_s: float = -math.inf
+    outage_end_s: float | None = None  # when the last outage the bridge recorded ended
+    stream_gaps_seen: int = 0
+    no_heading: bool = False  # holding for want of a fresh ATTITUDE
+    separation_acted_s: float = -math.inf  # when the separation layer last changed its command
+    nearest_m: float | None = None  # horizontal distance to the nearest other vehicle, last tick
+    launch_ne_m: np.ndarray | None = None  # where it took off: home for on_source rtl
+    returned: str | None = None  # on_source rtl: how the flight home ended
+    closest_m: float = math.inf  # the least nearest_m while the bridge flew it (seek, way home)
+    best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
+    best_ne_m: np.ndarray | None = None
+    violations: dict = field(default_factory=dict)  # breach -> ticks in breach
+    breaching: set = field(default_factory=set)
+    interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
+    track: list = field(default_factory=list)
+
+    def summary(self, source_ne_m: np.ndarray) -> dict:
+        s = self.last_state
+        dist = None if s is None else float(np.linalg.norm(s.pos_ne_m - source_ne_m))
+        return {"vehicle": self.name, "outcome": self.outcome or ("error" if self.error else "unfinished"),
+                "final_distance_m": None if dist is None else round(dist, 3),
+                "path_length_m": round(self.path_length_m, 3), "time_s": round(self.seek_time_s, 2),
+                "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
+                "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
+                "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
+                "source_estimate": None if self.best_ne_m is None else {
+                    "position_ne_m": [round(float(x), 3) for x in self.best_ne_m],
+                    "reading": round(self.best_level, 4)},
+                "sensor_counters": getattr(self.array, "counters", None),
+                "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
+                "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
+                "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
+                "returned": self.returned,
+                "link_counters": self.link.counters.public(),
+                "error": self.error or None}
+
+    def log_row(self, t_s: float, state: VehicleState, frame, vel, cmd, limits) -> dict:
+        """One tick of its seek as a flight-log row (t_s: seconds since the run began)."""
+        return {"t_s": round(t_s, 3), "vehicle": self.name, "boot_s": state.boot_time_s,
+                "pos_n_m": round(float(state.pos_ned_m[0]), 3), "pos_e_m": round(float(state.pos_ned_m[1]), 3),
+                "pos_d_m": round(float(state.pos_ned_m[2]), 3), "alt_rel_m": round(state.alt_rel_m, 3),
+                "vel_n_mps": float(state.vel_ned_mps[0]), "vel_e_mps": float(state.vel_ned_mps[1]),
+                "vel_d_mps": float(state.vel_ned_mps[2]), "yaw_rad": round(state.yaw_rad, 4), "mode": state.mode,
+                "armed": state.armed, "values": [round(float(v), 5) for v in frame.values],
+                "valid": [bool(v) for v in frame.valid], "cmd_vn_mps": round(float(vel[0]), 4),
+                "cmd_ve_mps": round(float(vel[1]), 4), "cmd_vd_mps": round(float(vel[2]), 4),
+                "hold": cmd.hold, "reason": cmd.reason, "limits": list(limits),
+                "nearest_m": None if self.nearest_m is None else round(self.nearest_m, 3)}
+
+
+def level(r: VehicleRun) -> float:
+    """The vehicle's last mean reading; -inf before its first (a reading of 0 is a reading)."""
+    return -math.inf if r.last_level is None else r.last_level
