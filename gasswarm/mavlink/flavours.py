@@ -27,6 +27,22 @@ class Flavour:
     # how long it keeps flying the last velocity setpoint when they stop (default parameters:
     # ArduPilot GUID_TIMEOUT, PX4 COM_OF_LOSS_T), so how far a vehicle we lost may have gone
     setpoint_timeout_s: float
+    # the mode after boot and after a reboot
+    boot_mode: str
+    # the STATUSTEXT that refuses arming without a position estimate
+    prearm_no_position_text: str
+    # NAV_TAKEOFF: the mode it must be given in (ArduCopter: GUIDED), the mode it flies in, and
+    # the mode it ends in (PX4: TAKEOFF, then HOLD); None: the mode stays as it is
+    takeoff_needs_mode: str | None
+    takeoff_mode: str | None
+    takeoff_done_mode: str | None
+    # with yaw and yaw rate both ignored in a setpoint: True turns the nose along the track
+    # (ArduCopter's WP_YAW_BEHAVIOR default), False holds the heading (PX4)
+    faces_along_track: bool
+    # the GCS (datalink-loss) failsafe as shipped: ArduPilot FS_GCS_ENABLE 0 and FS_GCS_TIMEOUT
+    # 5 s; PX4 multicopter airframes NAV_DLL_ACT 2 (RTL) and COM_DL_LOSS_T 10 s
+    gcs_failsafe_default: str
+    gcs_timeout_default_s: float
 
     def mode_name(self, custom_mode: int) -> str:
         for name, value in self.modes.items():
@@ -71,6 +87,14 @@ ARDUPILOT = Flavour(
     takeoff_alt_amsl=False,
     refusal_result=mavlink.MAV_RESULT_FAILED,
     setpoint_timeout_s=3.0,
+    boot_mode="STABILIZE",
+    prearm_no_position_text="PreArm: Need Position Estimate",
+    takeoff_needs_mode="GUIDED",
+    takeoff_mode=None,
+    takeoff_done_mode=None,
+    faces_along_track=True,
+    gcs_failsafe_default="off",
+    gcs_timeout_default_s=5.0,
 )
 
 PX4 = Flavour(
@@ -84,6 +108,14 @@ PX4 = Flavour(
     takeoff_alt_amsl=True,
     refusal_result=mavlink.MAV_RESULT_TEMPORARILY_REJECTED,
     setpoint_timeout_s=1.0,
+    boot_mode="HOLD",
+    prearm_no_position_text="Preflight Fail: No valid position estimate",
+    takeoff_needs_mode=None,
+    takeoff_mode="TAKEOFF",
+    takeoff_done_mode="HOLD",
+    faces_along_track=False,
+    gcs_failsafe_default="rtl",
+    gcs_timeout_default_s=10.0,
 )
 
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}

@@ -16,20 +16,23 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.core.rotation import yaw_matrix
-from gasswarm.mavlink.flavours import ARDUPILOT, PX4, Flavour
+from gasswarm.mavlink.flavours import ARDUPILOT, Flavour
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import mavlink
 from gasswarm.sim.vehicle_dynamics import RESPONSES, MultirotorDynamics
 
 M = mavlink
-# Messages the mock can stream, by id, and the PX4 defaults (PX4 streams unasked; ArduPilot
+# Messages the mock can stream, by id, and what each flavour streams unasked (PX4 does; ArduPilot
 # streams nothing but HEARTBEAT until asked, see PROTOCOLS.md).
 STREAMABLE = (M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_SYSTEM_TIME, M.MAVLINK_MSG_ID_ATTITUDE,
               M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
               M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
-PX4_DEFAULT_INTERVALS_S = {M.MAVLINK_MSG_ID_SYS_STATUS: 1.0, M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
-                           M.MAVLINK_MSG_ID_ATTITUDE: 0.05, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.1,
-                           M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.1, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0}
+DEFAULT_INTERVALS_S = {
+    "ardupilot": {},
+    "px4": {M.MAVLINK_MSG_ID_SYS_STATUS: 1.0, M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0, M.MAVLINK_MSG_ID_ATTITUDE: 0.05,
+            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.1, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.1,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0},
+}
 POSITION_MESSAGES = (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)
 
 # type_mask bits of SET_POSITION_TARGET_LOCAL_NED
@@ -108,7 +111,7 @@ class MockVehicle:
         self.boot_s = start_time_s
         self.epoch_unix_s = time.time() if epoch_unix_s is None else epoch_unix_s
         self.armed = False
-        self.mode = "STABILIZE" if flavour is ARDUPILOT else "HOLD"
+        self.mode = flavour.boot_mode
         self.yaw_rad = 0.0
         self.yaw_target_rad: float | None = None
         # rad/s the setpoints ask for; None with no yaw target: ArduPilot's WP_YAW_BEHAVIOR,
@@ -120,7 +123,7 @@ class MockVehicle:
         self.stream_start_s: float | None = None  # PX4: start of the current unbroken setpoint stream
         self.last_setpoint_s: float | None = None
         self.guided_timed_out = False
-        self.intervals_s: dict[int, float] = dict(PX4_DEFAULT_INTERVALS_S) if flavour is PX4 else {}
+        self.intervals_s: dict[int, float] = dict(DEFAULT_INTERVALS_S[flavour.name])
         self.next_due_s: dict[int, float] = {}
         self.next_heartbeat_s = start_time_s
         self.last_step_s = start_time_s
@@ -201,8 +204,7 @@ class MockVehicle:
         if self.armed:
             return M.MAV_RESULT_ACCEPTED
         if not self.ekf_ready(now_s) and not force:
-            text = "PreArm: Need Position Estimate" if self.flavour is ARDUPILOT else "Preflight Fail: No valid position estimate"
-            self.statustext(M.MAV_SEVERITY_CRITICAL, text)
+            self.statustext(M.MAV_SEVERITY_CRITICAL, self.flavour.prearm_no_position_text)
             return self.flavour.refusal_result
         if self.mode == "OFFBOARD" and not self._offboard_stream_ok(now_s):
             self.statustext(M.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
@@ -227,20 +229,21 @@ class MockVehicle:
         if not self.armed:
             self.statustext(M.MAV_SEVERITY_WARNING, "Takeoff: not armed")
             return self.flavour.refusal_result
-        if self.flavour is ARDUPILOT:
-            if self.mode != "GUIDED":
-                self.statustext(M.MAV_SEVERITY_WARNING, "Takeoff: switch to GUIDED first")
-                return M.MAV_RESULT_FAILED
-            alt = param7
-        else:  # PX4: param7 is AMSL; NaN means MIS_TAKEOFF_ALT above home
+        needs = self.flavour.takeoff_needs_mode
+        if needs is not None and self.mode != needs:
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Takeoff: switch to {needs} first")
+            return M.MAV_RESULT_FAILED
+        if self.flavour.takeoff_alt_amsl:  # PX4: param7 is AMSL; NaN means MIS_TAKEOFF_ALT above home
             alt = self.params.px4_default_takeoff_alt_m if math.isnan(param7) else param7 - self.home.alt_amsl_m
+        else:  # ArduPilot: above home
+            alt = param7
         if not alt > 0:
             self.statustext(M.MAV_SEVERITY_WARNING, f"Takeoff: bad altitude {alt:.1f} m")
             return M.MAV_RESULT_DENIED
         self.takeoff_alt_m = float(alt)
         self.setpoint = None
-        if self.flavour is PX4:
-            self.mode = "TAKEOFF"
+        if self.flavour.takeoff_mode is not None:
+            self.mode = self.flavour.takeoff_mode
         return M.MAV_RESULT_ACCEPTED
 
     def _set_interval(self, msg_id: int, interval_us: float, now_s: float) -> int:
@@ -249,7 +252,7 @@ class MockVehicle:
         if interval_us < 0:
             self.intervals_s.pop(msg_id, None)
         elif interval_us == 0:
-            default = PX4_DEFAULT_INTERVALS_S.get(msg_id) if self.flavour is PX4 else None
+            default = DEFAULT_INTERVALS_S[self.flavour.name].get(msg_id)
             if default is None:
                 self.intervals_s.pop(msg_id, None)
             else:
@@ -308,7 +311,7 @@ class MockVehicle:
             self.yaw_target_rad, self.yaw_rate_cmd_radps = None, float(msg.yaw_rate)
         else:  # heading left to the autopilot: ArduCopter faces along the track, PX4 holds it
             self.yaw_target_rad = None
-            self.yaw_rate_cmd_radps = None if self.flavour is ARDUPILOT else 0.0
+            self.yaw_rate_cmd_radps = None if self.flavour.faces_along_track else 0.0
         self.setpoint = sp
         self.guided_timed_out = False
         self.stats.setpoints += 1
@@ -322,10 +325,10 @@ class MockVehicle:
         self.armed = False
         self.dynamics.pos_ned_m[2] = 0.0
         self.dynamics.vel_ned_mps[:] = 0.0
-        self.mode = "STABILIZE" if self.flavour is ARDUPILOT else "HOLD"
+        self.mode = self.flavour.boot_mode
         self.setpoint = self.takeoff_alt_m = self.yaw_target_rad = None
         self.stream_start_s = self.last_setpoint_s = self.last_gcs_heartbeat_s = None
-        self.intervals_s = dict(PX4_DEFAULT_INTERVALS_S) if self.flavour is PX4 else {}
+        self.intervals_s = dict(DEFAULT_INTERVALS_S[self.flavour.name])
         self.next_due_s = {}
         self.silent_until_s = now_s + silent_s
         self.boot_s = self.silent_until_s
@@ -348,9 +351,9 @@ class MockVehicle:
     @property
     def gcs_failsafe(self) -> tuple[str, float]:
         """(action, timeout_s) of the GCS failsafe, the flavour's defaults filled in."""
-        p, ardupilot = self.params, self.flavour is ARDUPILOT
-        action = ("off" if ardupilot else "rtl") if p.gcs_failsafe == "default" else p.gcs_failsafe
-        return action, p.gcs_timeout_s if p.gcs_timeout_s is not None else (5.0 if ardupilot else 10.0)
+        p, f = self.params, self.flavour
+        action = f.gcs_failsafe_default if p.gcs_failsafe == "default" else p.gcs_failsafe
+        return action, p.gcs_timeout_s if p.gcs_timeout_s is not None else f.gcs_timeout_default_s
 
     def _gcs_failsafe(self, now_s: float) -> None:
         """The GCS (the bridge) went silent in flight: RTL or land, if the failsafe is on. Not
@@ -423,8 +426,8 @@ class MockVehicle:
             err = self.takeoff_alt_m - (-dyn.pos_ned_m[2])
             if err <= 0.1:
                 self.takeoff_alt_m = None
-                if self.flavour is PX4:
-                    self.mode = "HOLD"
+                if self.flavour.takeoff_done_mode is not None:
+                    self.mode = self.flavour.takeoff_done_mode
                 return zero
             return np.array([0.0, 0.0, -max(0.3, min(2.0, err))])
         if self.mode == self.flavour.velocity_mode and self.setpoint is not None:
