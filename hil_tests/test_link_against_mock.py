@@ -182,7 +182,7 @@ def test_an_autopilot_whose_time_stands_still_still_times_out():
 def test_a_biased_velocity_estimate_is_taken_out_of_the_setpoints(mock_factory, corrected):
     """PX4 SIH's velocity estimate is off its own position track by 0.2-0.4 m/s: told to hold
     still, it crept 0.22 m/s. Corrected, the vehicle holds; the state reports ground velocity."""
-    from gasswarm.sim.mock_vehicle import MockVehicleParams
+    from gasswarm.sim.mock_types import MockVehicleParams
 
     mock = mock_factory("px4", params=MockVehicleParams(ekf_ready_s=1.0, velocity_estimate_error_ne_mps=(0.0, 0.3)))
     port = mock.ports[0]
@@ -208,6 +208,24 @@ def test_a_biased_velocity_estimate_is_taken_out_of_the_setpoints(mock_factory, 
             assert abs(link.state().vel_ned_mps[1]) < 0.05  # over the ground, not the estimate
         else:
             assert crept_m > 2.5, crept_m  # 0.3 m/s for 10 s: the bias flies the vehicle
+    finally:
+        link.close()
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+def test_the_take_off_climbs_from_where_it_stands_when_home_moves_at_arming(mock_factory, flavour):
+    """PX4 SIH once stopped its take-off 3.4 m up and held: its EKF altitude had wandered 1.6 m on
+    the ground, home was set again at arming, and the AMSL take-off altitude had been taken from
+    the old home. From the altitude it reports when it takes off, it climbs the 5 m asked."""
+    from gasswarm.sim.mock_types import MockVehicleParams
+
+    mock = mock_factory(flavour, params=MockVehicleParams(ekf_ready_s=1.0, ekf_alt_offset_m=1.6))
+    link = link_to(mock)
+    try:
+        link.prepare_flight(5.0)  # before: LinkTimeout "at 3.4 m above home, mode HOLD" on PX4
+        true_height_m = -float(mock.vehicles[0].dynamics.pos_ned_m[2])
+        assert true_height_m == pytest.approx(5.0, abs=0.3)
+        assert link.state().alt_rel_m == pytest.approx(true_height_m, abs=0.3)  # from the new home
     finally:
         link.close()
 

@@ -15,14 +15,15 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from gasswarm.mavlink.flavours import FLAVOURS
-from gasswarm.core.local_frame import LocalFrame
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.link_faults import FaultyLink
+from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import enable_signing, mavlink
-from gasswarm.sim.mock_transport import InputGuard, TcpServerEndpoint, UdpEndpoint
+from gasswarm.mavlink.flavours import FLAVOURS
+from gasswarm.sim.link_faults import FaultyLink
 from gasswarm.sim.mock_options import MockOptions
-from gasswarm.sim.mock_vehicle import MockVehicle, MockVehicleParams
+from gasswarm.sim.mock_transport import InputGuard, TcpServerEndpoint, UdpEndpoint
+from gasswarm.sim.mock_types import MockVehicleParams
+from gasswarm.sim.mock_vehicle import MockVehicle
 
 DEFAULT_TRANSPORT = {"ardupilot": "tcp", "px4": "udp"}
 DEFAULT_BASE_PORT = {"tcp": 5760, "udp": 14540}

@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from gasswarm.sim.link_faults import LinkFaults
-from gasswarm.sim.mock_vehicle import MockVehicleParams
+from gasswarm.sim.mock_types import MockVehicleParams
 
 _VEHICLE = MockVehicleParams()
 

@@ -8,6 +8,7 @@ import pytest
 
 from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M
 from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import heading_span_rad, sitl_config
@@ -32,7 +33,17 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
         if v in lost:
             continue
         assert v["outcome"] in AT_SOURCE, v
-        assert v["final_distance_m"] < (2.0 if v["outcome"] == "source_found" else 2.0 + 2 * keep), v
+        # a queue: the finder within 2 m, each held off one a stand-off further out: the separation
+        # kept plus HELD_OFF_MARGIN_M (on PX4 SIH, keep 4 m, the third of a queue stopped 10.5 m
+        # out, 5.1 m behind the second, which was 5.9 m behind the finder)
+        assert v["final_distance_m"] < (2.0 if v["outcome"] == "source_found" else
+                                        2.0 + 2 * (keep + HELD_OFF_MARGIN_M)), v
+        if v["outcome"] == "held_off":  # near one at the source or in the queue, by telemetry, within
+            # the reach the runner judges it by (the separation acting: twice keep, plus the margin)
+            here = np.array(v["final_position_ne_m"])
+            gaps = [float(np.linalg.norm(here - np.array(o["final_position_ne_m"]))) for o in summary["vehicles"]
+                    if o is not v and o["outcome"] in AT_SOURCE and o["final_position_ne_m"] is not None]
+            assert min(gaps) <= 2 * keep + HELD_OFF_MARGIN_M, (v, gaps)
         if v["outcome"] == "source_found":  # one held off waits at the stand-off: its path says little
             straight = float(np.linalg.norm(np.array(vcfg.start_ne_m) - np.array(v["final_position_ne_m"])))
             # measured 0.82-1.0 (README); the weave of Eq. 1 alone on a real autopilot is 0.53-0.80

@@ -5,10 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from gasswarm.mavlink.flavours import ARDUPILOT, FLAVOURS, PX4
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import VELOCITY_TYPE_MASK, mavlink
-from gasswarm.sim.mock_vehicle import MockVehicle, MockVehicleParams
+from gasswarm.mavlink.flavours import ARDUPILOT, FLAVOURS, PX4
+from gasswarm.sim.mock_types import MockVehicleParams
+from gasswarm.sim.mock_vehicle import MockVehicle
 from gasswarm.sim.vehicle_dynamics import RESPONSES, MultirotorDynamics
 
 M = mavlink

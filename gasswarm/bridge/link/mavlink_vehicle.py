@@ -70,6 +70,7 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._vel_ned = np.zeros(3)
         self._alt_rel_m = 0.0
         self._home_amsl_m = 0.0
+        self._alt_amsl_m = 0.0  # the last reported altitude AMSL
         self._home_samples: deque = deque(maxlen=HOME_MEDIAN_OF)
         self._yaw_rad = math.nan  # unknown until the first ATTITUDE
         self._yaw_rate_radps = 0.0

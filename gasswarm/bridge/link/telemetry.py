@@ -53,9 +53,14 @@ class TelemetryDecoder:
             if msg.type == M.MAV_TYPE_GCS:
                 return
             flavour = flavour_for_autopilot(msg.autopilot)
+            armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+            if armed and not self._armed:
+                # both autopilots set home again at arming (PX4: where its EKF altitude has got to):
+                # the height above home counts from the new one as soon as it is reported
+                self._home_samples.clear()
             with self._lock:
                 self.flavour = self.flavour or flavour
-                self._armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+                self._armed = armed
                 self._mode = (self.flavour or ARDUPILOT).mode_name(msg.custom_mode)
                 self._last_heartbeat_s = now
             self._heartbeat_seen.set()
@@ -81,6 +86,7 @@ class TelemetryDecoder:
                 self._pos_ned = pos
                 self._vel_ned = vel
                 self._alt_rel_m = alt_amsl - home
+                self._alt_amsl_m = alt_amsl
                 self._home_amsl_m = home
                 self._boot_time(msg.time_boot_ms / 1000.0)
                 self._pos_time_s = now
