@@ -64,11 +64,10 @@ class FlightProcedures:
 
     def takeoff(self, altitude_m: float) -> None:
         if self.flavour.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
-            # from where it stands now (just armed, on the ground), not from the home estimate:
-            # PX4 sets home again at arming, and on PX4 SIH the EKF's altitude had wandered 1.6 m
-            # from the old home, so a take-off to old home + 5 m stopped 3.4 m up and held
+            # from the home set at arming, where it stands (telemetry.py): PX4 SIH's EKF altitude
+            # had wandered 1.6 m from the home before, and a take-off to that + 5 m stopped short
             nan = math.nan
-            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._alt_amsl_m + altitude_m)
+            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m)
         else:
             self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
         try:

@@ -27,7 +27,7 @@ from gasswarm.bridge.link.flight_procedures import FlightProcedures
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.setpoint_stream import SetpointStream
 from gasswarm.bridge.link.settings import M, LinkCounters, LinkSettings
-from gasswarm.bridge.link.telemetry import HOME_MEDIAN_OF, TelemetryDecoder
+from gasswarm.bridge.link.telemetry import GROUND_ALT_MEDIAN_OF, HOME_MEDIAN_OF, TelemetryDecoder
 from gasswarm.bridge.link.transport import LinkTransport
 from gasswarm.bridge.link.vehicle_link import VehicleLink
 from gasswarm.bridge.link.velocity_bias import VelocityBias
@@ -70,8 +70,9 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._vel_ned = np.zeros(3)
         self._alt_rel_m = 0.0
         self._home_amsl_m = 0.0
-        self._alt_amsl_m = 0.0  # the last reported altitude AMSL
         self._home_samples: deque = deque(maxlen=HOME_MEDIAN_OF)
+        self._ground_alts: deque = deque(maxlen=GROUND_ALT_MEDIAN_OF)  # AMSL, while disarmed
+        self._home_fixed_amsl_m: float | None = None  # home while armed: the ground at arming
         self._yaw_rad = math.nan  # unknown until the first ATTITUDE
         self._yaw_rate_radps = 0.0
         self._yaw_time_s = -math.inf

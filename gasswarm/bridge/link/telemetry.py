@@ -16,6 +16,7 @@ from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, flavour_for_autopilot
 
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
+GROUND_ALT_MEDIAN_OF = 5  # altitude reports on the ground that home at arming is the median of
 
 
 class TelemetryDecoder:
@@ -54,10 +55,8 @@ class TelemetryDecoder:
                 return
             flavour = flavour_for_autopilot(msg.autopilot)
             armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
-            if armed and not self._armed:
-                # both autopilots set home again at arming (PX4: where its EKF altitude has got to):
-                # the height above home counts from the new one as soon as it is reported
-                self._home_samples.clear()
+            if armed != self._armed:
+                self._home_at_arming(armed)
             with self._lock:
                 self.flavour = self.flavour or flavour
                 self._armed = armed
@@ -73,10 +72,15 @@ class TelemetryDecoder:
             self._pos_boot_ms = msg.time_boot_ms
             alt_amsl = msg.alt / 1000.0
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, alt_amsl)
-            # height above home from alt less a median of (alt - relative_alt): PX4 SIH's
-            # relative_alt jumps by up to 1.5 m in one report in seven while alt stays smooth
-            self._home_samples.append(alt_amsl - msg.relative_alt / 1000.0)
-            home = float(np.median(self._home_samples))
+            if self._home_fixed_amsl_m is None:
+                # on the ground: home from alt less a median of (alt - relative_alt), since PX4
+                # SIH's relative_alt jumps by up to 1.5 m in one report in seven (in flight more
+                # often, and a median of it ran 0.2-0.5 m high) while alt stays smooth
+                self._home_samples.append(alt_amsl - msg.relative_alt / 1000.0)
+                self._ground_alts.append(alt_amsl)
+                home = float(np.median(self._home_samples))
+            else:
+                home = self._home_fixed_amsl_m
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
             if self.settings.velocity_bias_tau_s is not None:
                 self._bias.update(msg.time_boot_ms / 1000.0, pos, vel)
@@ -86,7 +90,6 @@ class TelemetryDecoder:
                 self._pos_ned = pos
                 self._vel_ned = vel
                 self._alt_rel_m = alt_amsl - home
-                self._alt_amsl_m = alt_amsl
                 self._home_amsl_m = home
                 self._boot_time(msg.time_boot_ms / 1000.0)
                 self._pos_time_s = now
@@ -117,6 +120,17 @@ class TelemetryDecoder:
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             self.counters.statustexts.append((now, msg.severity, text))
             self.log(f"{self.name}: autopilot says: {text}")
+
+    def _home_at_arming(self, armed: bool) -> None:
+        """Both autopilots set home again where they arm (PX4: where its EKF's altitude has got
+        to, 0.47-1.6 m from the old home on PX4 SIH): from arming to disarming the height above
+        home counts from the altitude reported on the ground then, not from relative_alt."""
+        if armed and self._ground_alts:
+            self._home_fixed_amsl_m = self._home_amsl_m = float(np.median(self._ground_alts))
+        elif not armed:  # landed (or rebooted): on the ground again, home from its reports
+            self._home_fixed_amsl_m = None
+            self._home_samples.clear()
+            self._ground_alts.clear()
 
     def _boot_time(self, boot_s: float) -> None:
         """Keep the autopilot's boot time (caller holds the lock); it only runs backwards on a reboot."""

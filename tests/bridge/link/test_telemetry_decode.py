@@ -28,6 +28,10 @@ class Feed:
         self.send(self._tx.global_position_int_encode(boot_ms, lat, lon, int(alt_m * 1000), int(rel_m * 1000),
                                                       0, 0, 0, 0))
 
+    def heartbeat(self, armed):
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+        self.send(self._tx.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base, 0, M.MAV_STATE_ACTIVE))
+
     def attitude(self, yaw, yawspeed=0.0):
         self.send(self._tx.attitude_encode(1000, 0.0, 0.0, yaw, 0.0, 0.0, yawspeed))
 
@@ -63,3 +67,25 @@ def test_height_above_home_ignores_jumps_of_relative_alt():
         f.position(alt_m=589.0, rel_m=rel, boot_ms=1000 + 100 * k)
         heights.append(f.link.state().alt_rel_m)
     assert max(abs(h - 5.0) for h in heights[10:]) < 0.01
+
+
+def test_in_flight_the_height_counts_from_the_ground_where_it_armed():
+    """PX4 sets home again at arming, and in flight PX4 SIH's relative_alt jumps often enough
+    that a median of it ran 0.2-0.5 m high (a take-off waited at 4.4 of 5 m until it timed out).
+    From arming to disarming the height is alt less the altitude reported on the ground."""
+    f = Feed()
+    f.heartbeat(armed=False)
+    for k in range(20):  # on the ground: alt 584.5, an old home 1.6 m below (its EKF wandered)
+        f.position(alt_m=584.5, rel_m=1.6, boot_ms=1000 + 100 * k)
+    assert f.link.state().alt_rel_m == pytest.approx(1.6, abs=0.01)  # what the autopilot says, disarmed
+    f.heartbeat(armed=True)
+    assert f.link._home_amsl_m == pytest.approx(584.5, abs=0.01)  # a take-off counts from here at once
+    rng = np.random.default_rng(1)
+    for k in range(60):  # hovering 5 m up; relative_alt (against PX4's new home) jumps half the time
+        f.position(alt_m=589.5, rel_m=5.0 + (rng.choice([-1.5, 1.0]) if rng.random() < 0.5 else 0.0),
+                   boot_ms=3000 + 100 * k)
+        assert f.link.state().alt_rel_m == pytest.approx(5.0, abs=0.01)
+    f.heartbeat(armed=False)  # landed: home from the reports again
+    for k in range(20):
+        f.position(alt_m=584.6, rel_m=0.0, boot_ms=9000 + 100 * k)
+    assert f.link.state().alt_rel_m == pytest.approx(0.0, abs=0.01)
