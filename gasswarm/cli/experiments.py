@@ -11,16 +11,20 @@ def add_parsers(sub) -> None:
     exp = sub.add_parser("experiment", help="reproduce an experiment of the paper")
     exp_sub = exp.add_subparsers(dest="experiment", required=True)
     sens = exp_sub.add_parser("sensors", help="Sect. 4.1: remaining distance by number of sensors (Fig. 5)")
-    sens.add_argument("--counts", default="3,10,30,100,300,500", help="sensor counts, comma-separated")
-    sens.add_argument("--episodes", type=int, default=200)
-    sens.add_argument("--steps", type=int, default=100, help="steps per episode (the paper does not say)")
-    sens.add_argument("--radius-m", type=float, default=0.025, help="frame radius (the paper does not say)")
-    sens.add_argument("--noise-sigma", type=float, default=2.0)
-    sens.add_argument("--speed-mps", type=float, default=1.0, help="metres per step")
-    sens.add_argument("--beta", type=float, default=55.0,
-                      help="Eq. 2 beta (m); alpha and gamma refit for 1000 at the source, 100 at 50 m")
-    sens.add_argument("--controllers", default="vector_sum,source_estimator")
-    sens.add_argument("--seed", type=int, default=0)
+    # the defaults are the experiment's own (sensor_count.Settings), shown in the help
+    from gasswarm.experiments.sensor_count import Settings
+
+    d = Settings()
+    for flag, kind, text in (("--counts", str, "sensor counts, comma-separated"), ("--episodes", int, ""),
+                             ("--steps", int, "steps per episode (the paper does not say)"),
+                             ("--radius-m", float, "frame radius (the paper does not say)"),
+                             ("--noise-sigma", float, ""), ("--speed-mps", float, "metres per step"),
+                             ("--beta", float, "Eq. 2 beta (m); alpha and gamma refit for 1000 at the source, "
+                                               "100 at 50 m"),
+                             ("--controllers", str, ""), ("--seed", int, "")):
+        default = getattr(d, flag[2:].replace("-", "_"))
+        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+        sens.add_argument(flag, type=kind, default=None, help=f"{text + '; ' if text else ''}default {shown}")
     sens.add_argument("--sweep", action="store_true", help="also show how vector-sum moves with radius, steps, beta")
     sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
     sens.add_argument("--json", action="store_true")
@@ -64,10 +68,13 @@ def _experiment_sensors(args) -> int:
     from gasswarm.experiments import sensor_count as sc
 
     try:
-        settings = sc.Settings(counts=tuple(int(x) for x in args.counts.split(",")), episodes=args.episodes,
-                               steps=args.steps, radius_m=args.radius_m, noise_sigma=args.noise_sigma,
-                               speed_mps=args.speed_mps, beta=args.beta, seed=args.seed,
-                               controllers=tuple(args.controllers.split(",")))
+        given = {name: getattr(args, name) for name in ("episodes", "steps", "radius_m", "noise_sigma", "speed_mps",
+                                                         "beta", "seed") if getattr(args, name) is not None}
+        if args.counts is not None:
+            given["counts"] = tuple(int(x) for x in args.counts.split(","))
+        if args.controllers is not None:
+            given["controllers"] = tuple(args.controllers.split(","))
+        settings = sc.Settings(**given)
     except ValueError as e:
         print(f"gasswarm experiment sensors: {e}", file=sys.stderr)
         return 2
