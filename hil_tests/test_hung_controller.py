@@ -15,12 +15,18 @@ SPEEDUP = 5.0  # demo_config's
 
 
 class HangsOnce:
-    def __init__(self, inner, at_call: int, hang_s: float) -> None:
-        self.inner, self.at_call, self.hang_s, self.calls = inner, at_call, hang_s, 0
+    """Hangs once, at its at_call-th decision or the first after it at which `ready()` holds
+    (every vehicle seeking: on a loaded machine a take-off can end after the 20th decision of
+    the first vehicle, and a vehicle that starts its seek after the hang never sees it)."""
+
+    def __init__(self, inner, at_call: int, hang_s: float, ready) -> None:
+        self.inner, self.at_call, self.hang_s, self.ready, self.calls = inner, at_call, hang_s, ready, 0
+        self.hung = False
 
     def decide(self, frame, state):
         self.calls += 1
-        if self.calls == self.at_call:
+        if not self.hung and self.calls >= self.at_call and self.ready():
+            self.hung = True
             time.sleep(self.hang_s / SPEEDUP)  # blocks the loop's thread, as a real hang would
         return self.inner.decide(frame, state)
 
@@ -29,7 +35,8 @@ def fly_with_a_hang(tmp_path, hang_s: float):
     class HungRunner(SwarmRunner):
         def _build_runs(self, connections):
             super()._build_runs(connections)
-            self.runs[0].controller = HangsOnce(self.runs[0].controller, at_call=20, hang_s=hang_s)
+            seeking = lambda: all(r.phase == "seeking" for r in self.runs)  # noqa: E731
+            self.runs[0].controller = HangsOnce(self.runs[0].controller, at_call=20, hang_s=hang_s, ready=seeking)
 
     messages = []
     summary = HungRunner(parse_scenario(demo_config("ardupilot", tmp_path)), live=False, log=messages.append).run()
