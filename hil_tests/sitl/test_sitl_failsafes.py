@@ -116,7 +116,11 @@ def test_a_mode_change_from_a_gcs_is_a_hand_over(sitl_factory, tmp_path, flavour
         v = out["summary"]["vehicles"][0]
         assert v["outcome"] == "mode_changed" and v["error"] is None
         gcs.clock.sleep(3.0)
-        assert gcs.mode == gcs_mode and gcs.armed  # still the GCS's, still flying
+        assert gcs.mode == gcs_mode  # still the GCS's: the bridge sent no LAND or RTL after it
+        if flavour == "px4":  # HOLD hovers. ArduCopter's LOITER follows the pilot's throttle (SITL
+            # here has no RC): beside two busy processes it read disarmed by this check, which came
+            # later there
+            assert gcs.armed
     finally:
         gcs.close()
 
