@@ -22,7 +22,9 @@ M = mavlink
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_timesync_measures_the_link_latency(mock_factory, flavour):
-    mock = mock_factory(flavour, faults=LinkFaults(latency_ms=200.0))
+    # at speed-up 1: at the fixture's 10 every millisecond of wall time the two processes take to
+    # answer counts ten times (0.23-0.25 s measured in one CI run, against the 0.2 injected)
+    mock = mock_factory(flavour, speedup=1.0, faults=LinkFaults(latency_ms=200.0))
     link = link_to(mock)
     try:
         link.clock.sleep(5.0)
