@@ -50,7 +50,8 @@ def test_sigkill_leaves_a_log_complete_to_its_last_line(tmp_path):
     proc.wait(timeout=10)
     # the mock autopilot is the runner's child in its own session: it goes on, as a real
     # autopilot would after its bridge died; stop it here
-    subprocess.run(["pkill", "-f", f"mock-autopilot.*{data_port(log)}"], check=False)
+    found = subprocess.run(["pkill", "-f", f"mock-autopilot.*{data_port(log)}"], check=False).returncode == 0
+    assert found, "the mock autopilot the bridge left was not found: it would run on, loading the machine"
     text = log.read_text()
     assert text.endswith("\n")  # every line written is whole: flushed line by line
     rows = read_log(log)
@@ -59,4 +60,4 @@ def test_sigkill_leaves_a_log_complete_to_its_last_line(tmp_path):
 
 def data_port(log) -> str:
     cfg = json.loads((log.parent / "config.json").read_text())
-    return f"--base-port {cfg['autopilot']['base_port']}"
+    return f'"base_port":{cfg["autopilot"]["base_port"]}'  # in the child's --options-json
