@@ -147,13 +147,16 @@ def test_a_slowed_autopilot_gets_its_own_seconds_to_take_off(mock_factory, flavo
 
 
 def test_a_take_off_that_runs_out_says_where_it_got_to(mock_factory):
-    mock = mock_factory("px4")
+    """The mode in the message is the last HEARTBEAT's (1 Hz): the 2 s timeout, at speed-up 2,
+    leaves room for one after the take-off began even when a busy machine delays it (with 1 s
+    at speed-up 10 a CI run read the HOLD from before the take-off)."""
+    mock = mock_factory("px4", speedup=2.0)
     port = mock.ports[0]
     link = MavlinkVehicle("v0", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
-                          LinkSettings(takeoff_timeout_s=1.0), log=lambda m: None)
+                          LinkSettings(takeoff_timeout_s=2.0), log=lambda m: None)
     try:
         link.connect()
-        with pytest.raises(LinkTimeout, match=r"take-off altitude 5 m not reached within 1 s of the autopilot's time "
+        with pytest.raises(LinkTimeout, match=r"take-off altitude 5 m not reached within 2 s of the autopilot's time "
                                               r"\(at \d+\.\d m above home, mode TAKEOFF, armed\)"):
             link.prepare_flight(5.0)
     finally:
