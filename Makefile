@@ -22,6 +22,9 @@ $(FULL): pyproject.toml | $(BIN)/python
 	# the CPU build from the machine's local file; an unpinned torch would pull a CUDA build
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[dev,rl]'
+	# MAVProxy, the GCS and router the tests fly beside: without its wheel's map and 3-D
+	# dependencies (vtk, opencv: hundreds of MB); its console and router need none of them
+	$(BIN)/pip install --quiet --no-deps 'mavproxy>=1.8.70,<2'
 	touch $(CORE) $(FULL)
 
 # the full environment has everything flying needs: no second install after `make test`

@@ -2,6 +2,7 @@
 loopback MAVLink with speed-up, and every vehicle ends near the source."""
 
 import json
+import shutil
 import signal
 import time
 import subprocess
@@ -16,6 +17,7 @@ from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
+from gasswarm.experiments.run_report import write_report
 from hil_tests.conftest import free_base_port
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,6 +62,27 @@ def test_three_vehicles_reach_the_source(tmp_path, flavour):
         assert len(mine[0]["values"]) == 6
     assert Path(summary["plot"]).stat().st_size > 10_000
     assert json.loads((Path(summary["run_dir"]) / "summary.json").read_text()) == summary
+    check_tlogs_and_report(summary, cfg)
+
+
+def check_tlogs_and_report(summary: dict, cfg) -> None:
+    """One .tlog per vehicle, both directions in it, read by pymavlink's mavlogdump.py; the
+    report's plots from them, its closest approach the mock's own within a few centimetres."""
+    tool = shutil.which("mavlogdump.py", path=str(Path(sys.executable).parent))
+    assert sorted(summary["tlogs"]) == ["alpha", "bravo", "charlie"]
+    for v in cfg.vehicles:
+        out = subprocess.run([sys.executable, tool, "--types", "GLOBAL_POSITION_INT,SET_POSITION_TARGET_LOCAL_NED",
+                              summary["tlogs"][v.name]], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stderr
+        lines = out.stdout.splitlines()
+        assert sum("GLOBAL_POSITION_INT" in ln for ln in lines) > 100  # what it heard
+        assert sum("SET_POSITION_TARGET_LOCAL_NED" in ln for ln in lines) > 100  # what it sent
+    report = write_report(Path(summary["run_dir"]))
+    assert Path(report["html"]).read_text().count("data:image/png;base64,") == 5
+    assert all(Path(p).stat().st_size > 10_000 for p in report["pngs"].values())
+    assert min(report["closest_approach_m"].values()) == pytest.approx(
+        summary["autopilot"]["min_separation"]["distance_m"], abs=0.15)
+    assert all(0 < gap < 1.0 for gap in report["worst_setpoint_gap_s"].values())
 
 
 def test_fly_json_from_the_command_line(tmp_path):

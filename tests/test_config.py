@@ -190,3 +190,10 @@ def test_a_training_world_s_bad_value_is_named(tmp_path):
         load_model(path, TrainArgs)
     assert "world.n_robots" in str(e.value) and "greater than or equal to 1" in str(e.value) and "(got 0)" in str(e.value)
     assert "world.formation" in str(e.value) and "'uniform' or 'random'" in str(e.value)
+
+
+def test_a_gcs_output_that_is_not_a_udp_connection_string_is_named(tmp_path):
+    msg = errors_for(lambda d: d.update(gcs={"outputs": ["udpout:127.0.0.1:14550", "serial:/dev/ttyUSB0"]}), tmp_path)
+    assert "gcs.outputs" in msg and "'serial:/dev/ttyUSB0'" in msg
+    assert "udpout:HOST:PORT or udpin:HOST:PORT" in msg
+    assert "port 1-65535" in errors_for(lambda d: d.update(gcs={"outputs": ["udpin:0.0.0.0:70000"]}), tmp_path)

@@ -29,6 +29,7 @@ import numpy as np
 
 from gasswarm.bridge.sensors.can_array import CanSensorArray
 from gasswarm.bridge.outputs.flight_log import FlightLog
+from gasswarm.bridge.gcs_relay import GcsRelay
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings
@@ -43,6 +44,7 @@ from gasswarm.bridge.vehicle_run import HANDED_OVER, VehicleRun
 from gasswarm.config import ScenarioConfig
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.mavlink.tlog import TlogWriter
 from gasswarm.sim.mock_process import MockAutopilotProcess
 
 
@@ -70,6 +72,8 @@ class SwarmRunner:
         self._log_fn = log or (lambda m: print(m, file=sys.stderr, flush=True))
         self._log_lock = threading.Lock()
         self.runs: list[VehicleRun] = []
+        self.tlogs: dict[str, str] = {}  # vehicle name -> its .tlog
+        self.gcs: GcsRelay | None = None  # the ground stations beside the bridge (gcs.outputs)
         self.flight_log: FlightLog | None = None
         self.t0 = 0.0
         self.mock_stats: dict | None = None
@@ -120,12 +124,20 @@ class SwarmRunner:
         self.control = LoopThread(f"{cfg.name}-control", log=self.log)
         self._control_alive_s = self.clock.now()
         self.control.call_soon(self._control_beat)
+        if cfg.gcs.outputs:
+            self.gcs = GcsRelay(cfg.gcs.outputs, self.io, log=self.log)
+            self.gcs.open()
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                     velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
                                     signing_key=vcfg.signing.key() if vcfg.signing else None)
+            tlog = TlogWriter(self.run_dir / f"{vcfg.name}.tlog") if cfg.output.tlog else None
+            if tlog is not None:
+                self.tlogs[vcfg.name] = str(tlog.path)
             link = MavlinkVehicle(vcfg.name, conn, sysid, self.frame, self.clock, settings, log=self.log,
-                                  io_loop=self.io)
+                                  io_loop=self.io, tlog=tlog, forward=self.gcs.from_vehicle if self.gcs else None)
+            if self.gcs is not None:
+                self.gcs.attach(sysid, link)
             self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
                                         cfg.controller.build(geometry), envelope=SafetyEnvelope(limits, sysid)))
 
@@ -162,6 +174,8 @@ class SwarmRunner:
             self.abort.set()
             for t in threads:
                 t.join(timeout=self.clock.wall(60) + 5)
+            if self.gcs is not None:
+                self.gcs.close()
             for r in self.runs:
                 r.link.close()
                 r.array.close()
@@ -502,6 +516,7 @@ class SwarmRunner:
                                           self.cfg.flight.altitude_m, f"{self.cfg.name}: {self.cfg.controller.kind}")
         summary = {"scenario": self.cfg.name, "run_dir": str(self.run_dir), "flight_log": str(log_path),
                    "log_lines": self.flight_log.lines, "plot": str(plot_path) if plot_path else None,
+                   "tlogs": self.tlogs,
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
                    "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
                    "final_separation_m": self.picture.final_separation(),

@@ -1,6 +1,7 @@
 """SwarmPicture: where every vehicle of the swarm is, as the bridge knows it from their shared
 telemetry (one table for all control loops), who stands ahead of whom in a queue at the source,
-and the closest two at the end."""
+and the closest two at the end. With one bridge per drone the others are the vehicles heard on
+its link (their GLOBAL_POSITION_INT through the router that joins the drones' links)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,11 @@ POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 
 # the last HELD_OFF_RECENT_S (a weaving approach under link latency)
 HELD_OFF_MARGIN_M = 1.0
 HELD_OFF_RECENT_S = 10.0
+PEER_DRIFT_S = 3.0  # s: a vehicle flown by another bridge, its reports stale, flies on this long (GUID_TIMEOUT)
+
+
+def peer_name(sysid: int) -> str:
+    return f"sysid {sysid}"
 
 
 class SwarmPicture:
@@ -53,10 +59,27 @@ class SwarmPicture:
                            s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
                 settled.append(other.phase not in ("seeking", "returning"))  # flown by us: a peer
                 ids.append(link.sysid)
+        for sysid, (s, flown) in self.heard_peers(set(ids)).items():
+            names.append(peer_name(sysid))
+            # like a vehicle whose link is lost: it flies its last velocity until its setpoint
+            # timeout, then stays where that left it (never forgotten)
+            out.append(s.pos_ned_m if not s.armed else s.extrapolated(now, 0.0, max_s=PEER_DRIFT_S).pos_ned_m)
+            settled.append(not flown)  # a bridge flies it: a peer that keeps clear too
+            ids.append(sysid)
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
         ids = np.array(ids, dtype=int)
         self._cache = (now, names, positions, settled, ids)
         return names, positions, settled, ids
+
+    def heard_peers(self, flown_here: set[int]) -> dict[int, tuple[VehicleState, bool]]:
+        """Vehicles this bridge does not fly, heard on its links (one bridge per drone): the
+        freshest report of each."""
+        heard: dict[int, tuple[VehicleState, bool]] = {}
+        for other in self.runs:
+            for sysid, (s, flown) in other.link.peers().items():
+                if sysid not in flown_here and (sysid not in heard or s.time_s > heard[sysid][0].time_s):
+                    heard[sysid] = (s, flown)
+        return dict(sorted(heard.items()))
 
     def held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
         """The vehicle that stands within the separation layer's reach of this one and further up
@@ -79,6 +102,11 @@ class SwarmPicture:
             if s is not None and other.phase not in ("waiting", "connecting", "take-off") and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
+        # a vehicle another bridge flies: ahead if no bridge flies it any more (landed at the
+        # source, hovering after a hand-over); its readings are not heard
+        for sysid, (s, flown) in self.heard_peers({o.link.sysid for o in self.runs}).items():
+            if not flown and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
+                return peer_name(sysid)
         return None
 
     def final_separation(self) -> dict | None:

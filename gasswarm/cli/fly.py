@@ -9,12 +9,15 @@ import sys
 from pathlib import Path
 
 from gasswarm.cli.args import interrupt
-from gasswarm.config import ConfigError, load_scenario
+from gasswarm.config import ConfigError, ScenarioConfig, load_scenario
 
 
 def add_parsers(sub) -> None:
     fly = sub.add_parser("fly", help="fly a scenario (YAML) and write its log, plot and summary")
     fly.add_argument("config", type=Path)
+    fly.add_argument("--vehicle", metavar="NAME", default=None,
+                     help="fly this one vehicle of the swarm (one bridge per drone: the others are the "
+                          "vehicles heard on its link, through the router that joins the drones' links)")
     fly.set_defaults(run=lambda args: fly_scenario(args.config, args))
     demo = sub.add_parser("demo", help="fly the shipped demo.yaml: 3 vehicles on the mock autopilot")
     demo.set_defaults(run=_demo)
@@ -40,6 +43,8 @@ def fly_scenario(config_path: Path, args: argparse.Namespace) -> int:
     from gasswarm.bridge.runner import SwarmRunner
 
     cfg = load_scenario(config_path)
+    if getattr(args, "vehicle", None):
+        cfg = one_vehicle(cfg, args.vehicle, config_path)
     live = not args.no_live and sys.stderr.isatty()
     runner = SwarmRunner(cfg, Path(args.out) if args.out else None, live=live)
     # SIGTERM and SIGHUP (terminal gone) land the swarm like Ctrl-C does, instead of leaving the
@@ -55,6 +60,15 @@ def fly_scenario(config_path: Path, args: argparse.Namespace) -> int:
     if runner.interrupted:
         return 130
     return 0 if all(v["error"] is None for v in summary["vehicles"]) else 1
+
+
+def one_vehicle(cfg: ScenarioConfig, name: str, config_path: Path) -> ScenarioConfig:
+    """The scenario for one vehicle of its swarm, its run directory named for it (bridges of one
+    swarm started in the same second write apart)."""
+    names = [v.name for v in cfg.vehicles]
+    if name not in names:
+        raise ConfigError(f"--vehicle {name!r}: {config_path} has no such vehicle (its vehicles: {', '.join(names)})")
+    return cfg.model_copy(update={"name": f"{cfg.name}-{name}", "vehicles": [v for v in cfg.vehicles if v.name == name]})
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from gasswarm.config.autopilot import ExternalAutopilotConfig, MockAutopilotConf
 from gasswarm.config.base import Strict
 from gasswarm.config.controllers import PolicyConfig, SourceEstimatorConfig, VectorSumConfig
 from gasswarm.config.flight import FlightConfig
+from gasswarm.config.gcs import GcsConfig
 from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlumeConfig
 from gasswarm.config.safety import SafetyConfig
 from gasswarm.config.sensors import CanSensorsConfig, SimulatedSensorsConfig
@@ -31,6 +32,8 @@ class OriginConfig(Strict):
 class OutputConfig(Strict):
     dir: str = "runs"
     log_format: Literal["jsonl", "csv"] = "jsonl"
+    tlog: bool = Field(True, description="write <vehicle>.tlog per vehicle in the run directory: every MAVLink "
+                                         "message in and out, as MAVProxy logs them")
 
 
 class ScenarioConfig(Strict):
@@ -48,6 +51,7 @@ class ScenarioConfig(Strict):
     flight: FlightConfig = FlightConfig()
     safety: SafetyConfig = SafetyConfig()
     output: OutputConfig = OutputConfig()
+    gcs: GcsConfig = GcsConfig()
 
     def sitl_swarm(self, log_dir):
         """The SITL instances of `autopilot: {kind: sitl}`, one per vehicle at the geodetic point of

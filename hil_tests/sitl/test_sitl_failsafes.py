@@ -16,6 +16,7 @@ from gasswarm.core.clock import ScaledClock
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import (PassiveMonitor, _frame, external, observer, sitl_config,
                                      wait_for)
+from hil_tests.test_gcs_relay import Mavproxy, free_udp_port
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
 # on one pytest-xdist worker (`make test` runs two)
@@ -156,3 +157,29 @@ def test_sitl_restarted_under_a_live_link(sitl_factory, tmp_path, flavour):
     v = out["summary"]["vehicles"][0]
     assert v["outcome"] == "disarmed" and v["error"] is None, v
     assert v["link_counters"]["reboots"] >= 1 or any("reconnected" in m for m in runner.messages)
+
+
+def test_mavproxy_through_the_gcs_relay_takes_an_ardupilot_vehicle(sitl_factory, tmp_path):
+    """The relay on a real autopilot: MAVProxy on the bridge's GCS output sees the SITL vehicle
+    and its mode change reaches it, which ends the seek as a hand-over."""
+    swarm = sitl_factory("ardupilot")
+    sysid = swarm.instances[0].sysid
+    port = free_udp_port()
+    proxy = Mavproxy(port, tmp_path)
+    data = external(sitl_config("ardupilot", tmp_path), swarm)
+    data["gcs"] = {"outputs": [f"udpout:127.0.0.1:{port}"]}
+    runner, thread, out = fly_in_thread(parse_scenario(data))
+    try:
+        proxy.wait_for(f"Detected vehicle {sysid}:1")
+        wait_seeking(runner, 3.0)
+        proxy.send(f"vehicle {sysid}")
+        proxy.send("mode LOITER")
+        thread.join(timeout=60)
+        assert not thread.is_alive()
+        v = out["summary"]["vehicles"][0]
+        assert v["outcome"] == "mode_changed" and v["error"] is None, v
+        proxy.wait_for("LOITER")  # what MAVProxy then reads in the vehicle's HEARTBEAT
+    finally:
+        runner.abort.set()
+        thread.join(timeout=30)
+        proxy.close()

@@ -11,7 +11,10 @@ from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M
 from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
+from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from hil_tests.sitl.conftest import heading_span_rad, sitl_config
+from hil_tests.test_bridge_per_drone import check_flown_apart, fly_per_drone
+from hil_tests.test_gcs_relay import MAVPROXY
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
 # on one pytest-xdist worker (`make test` runs two)
@@ -61,3 +64,22 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
     # every instance's console output is kept with the run
     logs = sorted(p.name for p in (Path(summary["run_dir"]) / "sitl").iterdir())
     assert logs == [f"{n}-{flavour}.log" for n in ("alpha", "bravo", "charlie")]
+
+
+@pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (a dev dependency: pip install -e .[dev])")
+def test_three_one_vehicle_bridges_on_ardupilot_sitl_through_mavproxy(sitl_factory, tmp_path):
+    """One bridge per drone on real autopilots: three ArduCopter SITL instances, MAVProxy
+    joining their links, three `gasswarm fly --vehicle` processes. Separation judged from the
+    telemetry every bridge heard (its .tlog holds all three vehicles' positions)."""
+    data = sitl_config("ardupilot", tmp_path)
+    cfg = parse_scenario(data)
+    swarm = sitl_factory("ardupilot", starts=[v.start_ne_m for v in cfg.vehicles], names=[v.name for v in cfg.vehicles])
+    summaries = fly_per_drone(data, [i.connection for i in swarm.instances], tmp_path, swarm.speedup)
+    vehicles = check_flown_apart(summaries, cfg)
+    sysids = {v.name: v.sysid for v in cfg.vehicles}
+    for s in summaries:  # each bridge's own log of the whole swarm
+        heard = {n: Path(s["tlogs"][s["vehicles"][0]["vehicle"]]) for n in sysids}
+        pairs = pair_distances(tlog_tracks(heard, sysids, cfg.origin.build(), swarm.speedup))
+        assert len(pairs) == 3
+        closest = min(float(d.min()) for _, d in pairs.values())
+        assert closest >= cfg.safety.min_separation_m, (s["vehicles"][0]["vehicle"], closest, vehicles)

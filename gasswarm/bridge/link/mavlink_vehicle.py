@@ -10,7 +10,9 @@ stops the vehicle instead of flying it blind. Every wait is bounded and measured
 
 Only messages from the configured sysid/compid count; the rest are counted and named once in
 the log. With a signing key (MAVLink 2 signing, pymavlink's implementation) every outgoing
-message is signed and unsigned or wrongly signed telemetry is rejected and counted.
+message is signed and unsigned or wrongly signed telemetry is rejected and counted. With a
+TlogWriter every message heard and sent goes to a .tlog as well (mavlink/tlog.py); with
+`forward`, each message of its vehicle's system goes on, as it came, to a GCS (bridge/gcs_relay.py).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from gasswarm.bridge.link.velocity_bias import VelocityBias
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.flavours import Flavour
+from gasswarm.mavlink.tlog import TlogWriter
 
 
 class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandProtocol, FlightProcedures, VehicleLink):
@@ -42,8 +45,11 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
 
     def __init__(self, name: str, connection: str, sysid: int, frame: LocalFrame, clock: ScaledClock,
                  settings: LinkSettings | None = None, compid: int = M.MAV_COMP_ID_AUTOPILOT1,
-                 log: Callable[[str], None] = print, io_loop: LoopThread | None = None) -> None:
+                 log: Callable[[str], None] = print, io_loop: LoopThread | None = None,
+                 tlog: TlogWriter | None = None, forward: Callable[[bytes], None] | None = None) -> None:
         self.name, self.connection, self.sysid, self.compid = name, connection, sysid, compid
+        self._tlog = tlog  # every message in and out, closed with the link
+        self._forward = forward  # gets each message of its vehicle's system (raw): the GCS relay
         self.frame, self.clock = frame, clock
         self.settings = settings or LinkSettings()
         self.log = log
@@ -88,6 +94,8 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._cmd_wall_s: float | None = None  # a decision's input time, cleared when sent
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()
+        self._peers: dict[int, tuple] = {}  # other vehicles heard on this link: sysid -> (state, flown)
+        self._peer_status: dict[int, tuple] = {}  # sysid -> (armed, mode, flown) from its last HEARTBEAT
         self._rtts_s: deque = deque(maxlen=9)
         self._latency_s = 0.0
         self.last_setpoint_wall_s = 0.0

@@ -40,9 +40,15 @@ class TelemetryDecoder:
             if self.settings.signing_key is not None:
                 self.counters.bad_signature = self._conn.mav.signing.badsig_count
             return
+        if self._tlog is not None:  # all it hears, foreign systems too, as a GCS's log would
+            self._tlog.write(msg.get_msgbuf())
         src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self._forward is not None and src[0] == self.sysid:  # its vehicle's, every component: to the GCS
+            self._forward(msg.get_msgbuf())
         if src != (self.sysid, self.compid):
             self.counters.foreign += 1
+            if src[0] not in (self.sysid, self.settings.gcs_sysid):
+                self._peer_message(src[0], kind, msg)
             if src not in self._foreign_seen and src[0] != self.settings.gcs_sysid:
                 self._foreign_seen.add(src)
                 self.log(f"{self.name}: ignoring {kind} and everything else from sysid {src[0]} compid {src[1]} "
@@ -120,6 +126,30 @@ class TelemetryDecoder:
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             self.counters.statustexts.append((now, msg.severity, text))
             self.log(f"{self.name}: autopilot says: {text}")
+
+    def _peer_message(self, sysid: int, kind: str, msg) -> None:
+        """Another vehicle's telemetry heard on this link (one bridge per drone, the drones'
+        links joined by a router): its position and whether a bridge flies it, for the
+        separation layer. GCSs and anything that is not ArduPilot or PX4 are left out."""
+        if kind == "HEARTBEAT":
+            flavour = flavour_for_autopilot(msg.autopilot)
+            if msg.type != M.MAV_TYPE_GCS and flavour is not None:
+                armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+                mode = flavour.mode_name(msg.custom_mode)
+                self._peer_status[sysid] = (armed, mode, armed and mode == flavour.velocity_mode)
+        elif kind == "GLOBAL_POSITION_INT" and sysid in self._peer_status:
+            if (msg.lat == 0 and msg.lon == 0) or abs(msg.lat) > 900_000_000 or abs(msg.lon) > 1_800_000_000:
+                return
+            pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
+            vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
+            armed, mode, flown = self._peer_status[sysid]
+            state = VehicleState(self.clock.now(), pos, vel, msg.relative_alt / 1000.0, math.nan, armed, mode)
+            with self._lock:
+                self._peers[sysid] = (state, flown)
+
+    def peers(self) -> dict[int, tuple[VehicleState, bool]]:
+        with self._lock:
+            return dict(self._peers)
 
     def _home_at_arming(self, armed: bool) -> None:
         """Both autopilots set home again where they arm (PX4: where its EKF's altitude has got

@@ -31,6 +31,8 @@ class LinkTransport:
         except (OSError, ValueError) as e:
             raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None
         self._conn.mav.robust_parsing = True
+        if self._tlog is not None:  # pymavlink calls it with each message it has packed and sent
+            self._conn.mav.set_send_callback(self._logged_sent)
         if s.signing_key is not None:
             self._conn.setup_signing(s.signing_key, sign_outgoing=True, allow_unsigned_callback=self._unsigned)
         if self._io is None:
@@ -64,6 +66,11 @@ class LinkTransport:
                 pass
         if self._own_io:
             self._io.close()
+        if self._tlog is not None:
+            self._tlog.close()
+
+    def _logged_sent(self, msg) -> None:
+        self._tlog.write(msg.get_msgbuf())
 
     def _attach(self) -> None:
         """Watch the socket and start the periodic sends (I/O loop)."""
@@ -164,6 +171,18 @@ class LinkTransport:
                 continue
             if msg is not None:
                 self._on_message(msg)
+
+    def write_raw(self, buf: bytes) -> None:
+        """A message from elsewhere (a GCS's, through the relay) onto this link as it came,
+        its signature too."""
+        with self._send_lock:
+            try:
+                self._conn.write(buf)
+            except OSError as e:
+                self.log(f"{self.name}: link write error: {e}")
+                return
+        if self._tlog is not None:
+            self._tlog.write(buf)
 
     def _send(self, fn_name: str, *args) -> None:
         with self._send_lock:

@@ -66,6 +66,12 @@ class VehicleLink(ABC):
     def latency_s(self) -> float:
         """One-way link latency (s): the age of a report when it arrives."""
 
+    def peers(self) -> dict[int, tuple[VehicleState, bool]]:
+        """Other vehicles heard on this link (drones sharing one MAVLink network through a
+        router): sysid -> (its last position report, whether a bridge flies it: armed in its
+        velocity-following mode). None here; MavlinkVehicle keeps them."""
+        return {}
+
     # ---------------------------------------------------------------- procedures
     @abstractmethod
     def connect(self) -> None:

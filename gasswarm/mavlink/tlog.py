@@ -1,0 +1,94 @@
+"""Telemetry logs in the format MAVProxy and QGroundControl write (.tlog): every MAVLink message,
+in and out, as its raw bytes after a big-endian uint64 of its time in microseconds since the
+Unix epoch. pymavlink reads them (`mavutil.mavlink_connection("x.tlog")`, `mavlogdump.py`), and
+so do MAVExplorer, QGroundControl's replay and the log analysers built on pymavlink.
+
+TlogWriter writes one; read_tlogs and replay read them back."""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+from gasswarm.mavlink.dialect import mavutil
+
+FLUSH_EVERY_S = 1.0  # a crash of the bridge loses at most this much of the log
+
+
+class TlogWriter:
+    """Appends messages to one .tlog; safe to call from the I/O loop and the control threads."""
+
+    def __init__(self, path: Path, wall_clock: Callable[[], float] = time.time) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "wb")
+        self._lock = threading.Lock()
+        self._clock = wall_clock
+        self._flushed_s = wall_clock()
+        self.messages = 0
+
+    def write(self, msgbuf: bytes) -> None:
+        """One message's bytes as sent or received (a signed one keeps its signature)."""
+        now = self._clock()
+        with self._lock:
+            if self._file.closed:
+                return
+            self._file.write(struct.pack(">Q", int(now * 1e6)) + bytes(msgbuf))
+            self.messages += 1
+            if now - self._flushed_s >= FLUSH_EVERY_S:
+                self._file.flush()
+                self._flushed_s = now
+
+    def close(self) -> None:
+        with self._lock:
+            if not self._file.closed:
+                self._file.close()
+
+
+def read_tlog(path: Path) -> Iterator:
+    """The messages of one .tlog in order, each with its log time in `_timestamp` (s)."""
+    log = mavutil.mavlink_connection(str(path), robust_parsing=True)
+    try:
+        while True:
+            msg = log.recv_msg()
+            if msg is None:
+                return
+            if msg.get_type() != "BAD_DATA":
+                yield msg
+    finally:
+        log.close()
+
+
+def read_tlogs(paths: list[Path]) -> list:
+    """The messages of several .tlogs merged by log time."""
+    msgs = [m for p in paths for m in read_tlog(p)]
+    msgs.sort(key=lambda m: m._timestamp)
+    return msgs
+
+
+def replay(paths: list[Path], to: str, speed: float = 1.0, skip_sysids: tuple[int, ...] = (),
+           sleep: Callable[[float], None] = time.sleep, clock: Callable[[], float] = time.monotonic,
+           log: Callable[[str], None] = print) -> int:
+    """Send the logged messages to `to` (a pymavlink connection string, e.g.
+    udpout:127.0.0.1:14550) at `speed` times their logged pace; messages from `skip_sysids`
+    (the bridge's own, as a GCS) are left out, so a GCS sees the vehicles. Returns the count sent."""
+    if not speed > 0:
+        raise ValueError(f"speed {speed!r}: must be > 0")
+    msgs = [m for m in read_tlogs(paths) if m.get_srcSystem() not in skip_sysids]
+    if not msgs:
+        return 0
+    out = mavutil.mavlink_connection(to)
+    try:
+        t0_log, t0 = msgs[0]._timestamp, clock()
+        for m in msgs:
+            wait = (m._timestamp - t0_log) / speed - (clock() - t0)
+            if wait > 0:
+                sleep(wait)
+            out.write(m.get_msgbuf())
+    finally:
+        out.close()
+    log(f"replayed {len(msgs)} messages from {len(paths)} log(s) to {to}")
+    return len(msgs)

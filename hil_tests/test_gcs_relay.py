@@ -1,0 +1,104 @@
+"""A ground station beside the bridge: MAVProxy (a GCS written by others) sees every vehicle of
+the swarm while the bridge flies it, and a mode change it sends is that vehicle's hand-over."""
+
+import queue
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from gasswarm.bridge.runner import SwarmRunner
+from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.config import parse_scenario
+from hil_tests.test_swarm_e2e import demo_config
+
+MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
+WAIT_S = 60.0  # wall seconds for what MAVProxy must print: bounded, generous for a busy machine
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Mavproxy:
+    """MAVProxy listening for the bridge's GCS output, its console read line by line."""
+
+    def __init__(self, port: int, cwd: Path) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--source-system=250",
+             "--state-basedir", str(cwd), "--nowait", "--default-modules=link,mode,cmdlong"],
+            cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.lines: queue.Queue = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.put(line.rstrip())
+
+    def wait_for(self, text: str, timeout_s: float = WAIT_S) -> str:
+        deadline = time.monotonic() + timeout_s
+        for line in self.seen:
+            if text in line:
+                return line
+        while time.monotonic() < deadline:
+            try:
+                line = self.lines.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            self.seen.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"MAVProxy did not print {text!r} within {timeout_s:g} s; it printed:\n"
+                             + "\n".join(self.seen[-30:]))
+
+    def send(self, command: str) -> None:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (a dev dependency: pip install -e .[dev])")
+def test_mavproxy_sees_the_swarm_and_its_mode_change_hands_that_vehicle_over(tmp_path):
+    port = free_udp_port()
+    proxy = Mavproxy(port, tmp_path)
+    data = demo_config("ardupilot", tmp_path)
+    data["gcs"] = {"outputs": [f"udpout:127.0.0.1:{port}"]}
+    runner = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None)
+    out = {}
+    thread = threading.Thread(target=lambda: out.update(summary=runner.run()), daemon=True)
+    thread.start()
+    try:
+        for sysid in (1, 2, 3):  # each vehicle under its own sysid, through the one output
+            proxy.wait_for(f"Detected vehicle {sysid}:1")
+        deadline = time.monotonic() + WAIT_S
+        while not (len(runner.runs) == 3 and runner.runs[1].phase == "seeking"):
+            assert time.monotonic() < deadline and thread.is_alive(), "bravo never began its seek"
+            time.sleep(0.05)
+        proxy.send("vehicle 2")
+        proxy.send("mode LOITER")
+        thread.join(timeout=120)
+        assert not thread.is_alive()
+    finally:
+        runner.abort.set()
+        thread.join(timeout=30)
+        proxy.close()
+    by_name = {v["vehicle"]: v for v in out["summary"]["vehicles"]}
+    assert by_name["bravo"]["outcome"] == "mode_changed" and by_name["bravo"]["error"] is None
+    assert all(by_name[n]["outcome"] in AT_SOURCE for n in ("alpha", "charlie")), by_name
+    assert runner.gcs.to_vehicles >= 1 and runner.gcs.to_gcs > 100

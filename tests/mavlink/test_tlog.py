@@ -1,0 +1,139 @@
+"""The .tlog writer, reader and replay: MAVProxy's format, read back by pymavlink's own tools."""
+
+import shutil
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gasswarm.mavlink.dialect import mavutil
+from gasswarm.mavlink.tlog import FLUSH_EVERY_S, TlogWriter, read_tlog, read_tlogs, replay
+
+M = mavutil.mavlink
+
+
+def encoder(sysid: int):
+    """A MAVLink 2 encoder that only packs (its file is never written)."""
+    mav = M.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    mav.WIRE_PROTOCOL_VERSION = "2.0"
+    return mav
+
+
+def heartbeat(mav, custom_mode: int = 0) -> bytes:
+    return mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, custom_mode, 4).pack(mav)
+
+
+def position(mav, boot_ms: int) -> bytes:
+    return mav.global_position_int_encode(boot_ms, 473977420, 85455940, 493000, 5000, 10, 20, 0, 0).pack(mav)
+
+
+class FakeWall:
+    def __init__(self, t: float = 1_765_000_000.0):
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_what_is_written_reads_back_with_its_times(tmp_path):
+    wall, vehicle = FakeWall(), encoder(3)
+    w = TlogWriter(tmp_path / "v.tlog", wall_clock=wall)
+    for k in range(5):
+        wall.t += 0.1
+        w.write(heartbeat(vehicle, custom_mode=k))
+        w.write(position(vehicle, 100 * k))
+    w.close()
+    msgs = list(read_tlog(tmp_path / "v.tlog"))
+    assert [m.get_type() for m in msgs] == ["HEARTBEAT", "GLOBAL_POSITION_INT"] * 5
+    assert [m.custom_mode for m in msgs[::2]] == [0, 1, 2, 3, 4]
+    assert msgs[-1].time_boot_ms == 400 and msgs[-1].get_srcSystem() == 3
+    assert msgs[0]._timestamp == pytest.approx(1_765_000_000.1, abs=1e-5)
+    assert msgs[-1]._timestamp - msgs[0]._timestamp == pytest.approx(0.4, abs=1e-5)
+    assert w.messages == 10
+
+
+def test_pymavlinks_mavlogdump_reads_it(tmp_path):
+    w = TlogWriter(tmp_path / "v.tlog")
+    vehicle = encoder(2)
+    for k in range(3):
+        w.write(heartbeat(vehicle))
+        w.write(position(vehicle, 100 * k))
+    w.close()
+    tool = shutil.which("mavlogdump.py", path=str(Path(sys.executable).parent)) or shutil.which("mavlogdump.py")
+    assert tool, "pymavlink installs mavlogdump.py beside the interpreter"
+    out = subprocess.run([sys.executable, tool, "--types", "GLOBAL_POSITION_INT", str(tmp_path / "v.tlog")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = [ln for ln in out.stdout.splitlines() if "GLOBAL_POSITION_INT" in ln]
+    assert len(lines) == 3 and "lat : 473977420" in lines[0]
+
+
+def test_it_is_flushed_within_a_second_not_only_at_close(tmp_path):
+    """A bridge killed mid-flight keeps its log up to the last second."""
+    wall, vehicle = FakeWall(), encoder(1)
+    w = TlogWriter(tmp_path / "v.tlog", wall_clock=wall)
+    w.write(heartbeat(vehicle))
+    assert (tmp_path / "v.tlog").stat().st_size == 0  # buffered
+    wall.t += FLUSH_EVERY_S
+    w.write(heartbeat(vehicle))
+    assert len(list(read_tlog(tmp_path / "v.tlog"))) == 2
+    w.close()
+    w.write(heartbeat(vehicle))  # after close: dropped, not an error (a late telemetry callback)
+    assert w.messages == 2
+
+
+def test_logs_merge_by_time(tmp_path):
+    wall = FakeWall()
+    a, b = TlogWriter(tmp_path / "a.tlog", wall_clock=wall), TlogWriter(tmp_path / "b.tlog", wall_clock=wall)
+    for k in range(4):
+        wall.t += 0.05
+        (a if k % 2 == 0 else b).write(position(encoder(1 if k % 2 == 0 else 2), k))
+    a.close()
+    b.close()
+    msgs = read_tlogs([tmp_path / "a.tlog", tmp_path / "b.tlog"])
+    assert [m.time_boot_ms for m in msgs] == [0, 1, 2, 3]
+    assert [m.get_srcSystem() for m in msgs] == [1, 2, 1, 2]
+
+
+def listener() -> tuple[socket.socket, int]:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    s.settimeout(5.0)
+    return s, s.getsockname()[1]
+
+
+def test_replay_sends_the_vehicles_messages_at_their_pace_to_a_gcs(tmp_path):
+    wall = FakeWall()
+    w = TlogWriter(tmp_path / "v.tlog", wall_clock=wall)
+    vehicle, bridge = encoder(1), encoder(255)
+    for k in range(5):
+        wall.t += 0.2
+        w.write(position(vehicle, 200 * k))
+        w.write(heartbeat(bridge))  # the bridge's own: left out
+    w.close()
+    sock, port = listener()
+    clock, slept = FakeWall(0.0), []
+
+    def sleep(s):
+        slept.append(s)
+        clock.t += s
+
+    try:
+        sent = replay([tmp_path / "v.tlog"], f"udpout:127.0.0.1:{port}", speed=4.0, skip_sysids=(255,),
+                      sleep=sleep, clock=clock, log=lambda m: None)
+        parser = M.MAVLink(None)
+        got = [m for _ in range(sent) for m in parser.parse_buffer(sock.recv(4096)) or ()]
+    finally:
+        sock.close()
+    assert sent == 5
+    assert [m.get_type() for m in got] == ["GLOBAL_POSITION_INT"] * 5
+    assert [m.time_boot_ms for m in got] == [0, 200, 400, 600, 800]
+    assert {m.get_srcSystem() for m in got} == {1}
+    assert slept == pytest.approx([0.05] * 4)  # 0.2 s apart in the log, at 4x
+
+
+def test_replay_refuses_a_speed_that_is_not_positive(tmp_path):
+    with pytest.raises(ValueError, match=r"speed 0: must be > 0"):
+        replay([tmp_path / "none.tlog"], "udpout:127.0.0.1:9", speed=0)
