@@ -10,7 +10,7 @@ and 10 Hz setpoints, for `--seek-s` seconds. Reported per size:
 - sensor-to-setpoint latency percentiles: from the sensor read to the setpoint carrying the
   decision leaving the socket (target p99 < 20 ms at 50 vehicles).
 
-Run: `python bench/swarm_load.py [--sizes 5,50] [--seek-s 40]`.
+Run: `python bench/swarm_load.py [--sizes 5,50] [--seek-s 40] [--tlog on|off|both]`.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 
 
-def scenario(n: int, seek_s: float, out_dir: str) -> dict:
+def scenario(n: int, seek_s: float, out_dir: str, tlog: bool = True) -> dict:
     data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
     cols = int(np.ceil(np.sqrt(n)))
     # a grid 8 m apart downwind of the source; the fence is widened to hold it
@@ -43,6 +43,7 @@ def scenario(n: int, seek_s: float, out_dir: str) -> dict:
     data["flight"]["max_flight_time_s"] = seek_s
     data["safety"]["geofence"] = {"kind": "circle", "centre_ne_m": [0.0, 40.0], "radius_m": 40.0 + 8.0 * cols}
     data["output"]["dir"] = out_dir
+    data["output"]["tlog"] = tlog
     return data
 
 
@@ -75,9 +76,9 @@ class _Sampler(SwarmRunner):
         super()._watch(threads)
 
 
-def measure(n: int, seek_s: float) -> dict:
+def measure(n: int, seek_s: float, tlog: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = parse_scenario(scenario(n, seek_s, tmp), f"{n}-vehicle load")
+        cfg = parse_scenario(scenario(n, seek_s, tmp, tlog), f"{n}-vehicle load")
         runner = _Sampler(cfg, live=False, log=lambda m: None)
         summary = runner.run()
     ap = summary["autopilot"]
@@ -85,7 +86,7 @@ def measure(n: int, seek_s: float) -> dict:
     seek = np.array([v["time_s"] for v in summary["vehicles"]])
     setpoints = np.array([v["setpoints"] for v in ap["vehicles"]])
     errors = [v["error"] for v in summary["vehicles"] if v["error"]]
-    return {"vehicles": n, "errors": len(errors), "first_error": errors[0] if errors else None,
+    return {"vehicles": n, "tlog": tlog, "errors": len(errors), "first_error": errors[0] if errors else None,
             "setpoint_rate_hz": float(np.median(setpoints / np.maximum(seek, 1e-9))),
             "setpoint_rate_min_hz": float(np.min(setpoints / np.maximum(seek, 1e-9))),
             "worst_gap_ms": 1e3 * max(v["max_setpoint_gap_s"] for v in ap["vehicles"]),
@@ -101,13 +102,16 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", default="5,50")
     p.add_argument("--seek-s", type=float, default=40.0)
+    p.add_argument("--tlog", choices=("on", "off", "both"), default="on",
+                   help="write the .tlog of every link (output.tlog); both: each size without, then with")
     args = p.parse_args()
-    rows = [measure(int(n), args.seek_s) for n in args.sizes.split(",")]
-    print(f"{'vehicles':>8} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'I/O':>5} "
+    modes = {"on": (True,), "off": (False,), "both": (False, True)}[args.tlog]
+    rows = [measure(int(n), args.seek_s, t) for n in args.sizes.split(",") for t in modes]
+    print(f"{'vehicles':>8} {'tlog':>4} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'I/O':>5} "
           f"{'ctl':>5} {'CPU mock':>9} "
           f"{'lat p50':>8} {'p99':>7} {'max':>7} {'closest':>8} errors")
     for r in rows:
-        print(f"{r['vehicles']:>8} {r['setpoint_rate_hz']:>10.1f}Hz {r['setpoint_rate_min_hz']:>6.1f} "
+        print(f"{r['vehicles']:>8} {'on' if r['tlog'] else 'off':>4} {r['setpoint_rate_hz']:>10.1f}Hz {r['setpoint_rate_min_hz']:>6.1f} "
               f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_io_pct']:>4.0f}% "
               f"{r['cpu_control_pct']:>4.0f}% {r['cpu_mock_pct']:>8.0f}% "
               f"{r['latency_p50_ms']:>6.2f}ms {r['latency_p99_ms']:>5.2f}ms {r['latency_max_ms']:>5.1f}ms "

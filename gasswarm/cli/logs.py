@@ -51,5 +51,9 @@ def _replay(args: argparse.Namespace) -> int:
     from gasswarm.bridge.link.settings import LinkSettings
 
     skip = () if args.with_bridge else (LinkSettings().gcs_sysid,)  # the bridge flew as this sysid
-    replay(tlogs, args.to, args.speed, skip_sysids=skip)
+    try:
+        replay(tlogs, args.to, args.speed, skip_sysids=skip)
+    except OSError as e:  # pymavlink read a --to it could not open as a serial port or socket
+        raise ConfigError(f"replay --to {args.to!r}: cannot open it ({e}); a GCS listening on UDP is "
+                          f"udpout:HOST:PORT") from None
     return 0

@@ -19,3 +19,15 @@ def test_replay_speed_must_be_positive(tmp_path, capsys):
     (tmp_path / "a.tlog").write_bytes(b"")
     assert main(["replay", str(tmp_path), "--speed", "0"]) == 2
     assert "replay --speed 0.0: must be greater than 0" in capsys.readouterr().err
+
+
+def test_replay_to_something_that_cannot_be_opened(tmp_path, capsys):
+    from tests.mavlink.test_tlog import encoder, heartbeat
+    from gasswarm.mavlink.tlog import TlogWriter
+
+    w = TlogWriter(tmp_path / "a.tlog")
+    w.write(heartbeat(encoder(1)))
+    w.close()
+    assert main(["replay", str(tmp_path), "--to", str(tmp_path / "no-such-serial-port")]) == 2
+    err = capsys.readouterr().err
+    assert "replay --to" in err and "cannot open it" in err and "Traceback" not in err

@@ -17,6 +17,8 @@ def test_the_link_interface_is_the_one_the_runner_uses():
             for node in ast.walk(ast.parse(inspect.getsource(module)))
             if isinstance(node, ast.Attribute) and is_link(node.value)}
     assert {"state", "mode", "seconds_since_heartbeat", "start_setpoints"} <= used  # the check sees them
-    declared = set(VehicleLink.__abstractmethods__) | set(VehicleLink.__annotations__)
+    # abstract, annotated, or given a default on the interface itself (peers: none by default)
+    declared = set(VehicleLink.__abstractmethods__) | set(VehicleLink.__annotations__) | \
+        {n for n in vars(VehicleLink) if not n.startswith("_")}
     assert used <= declared, used - declared
     assert not MavlinkVehicle.__abstractmethods__
