@@ -102,3 +102,36 @@ def test_mavproxy_sees_the_swarm_and_its_mode_change_hands_that_vehicle_over(tmp
     assert by_name["bravo"]["outcome"] == "mode_changed" and by_name["bravo"]["error"] is None
     assert all(by_name[n]["outcome"] in AT_SOURCE for n in ("alpha", "charlie")), by_name
     assert runner.gcs.to_vehicles >= 1 and runner.gcs.to_gcs > 100
+
+
+@pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (a dev dependency: pip install -e .[dev])")
+def test_a_replayed_run_shows_mavproxy_every_vehicle(tmp_path):
+    """`gasswarm replay` into a GCS: three vehicles' logs (and the bridge's own messages, left
+    out) played to MAVProxy, which detects each vehicle."""
+    from gasswarm.mavlink.tlog import TlogWriter
+    from tests.mavlink.test_tlog import FakeWall, encoder, heartbeat, position
+
+    run = tmp_path / "run"
+    for sysid in (1, 2, 3):
+        wall = FakeWall()
+        w = TlogWriter(run / f"v{sysid}.tlog", wall_clock=wall)
+        vehicle, bridge = encoder(sysid), encoder(255)
+        for k in range(30):  # 3 s of a 10 Hz position and a 1 Hz heartbeat
+            wall.t += 0.1
+            if k % 10 == 0:
+                w.write(heartbeat(vehicle))
+                w.write(heartbeat(bridge))
+            w.write(position(vehicle, 100 * k))
+        w.close()
+    port = free_udp_port()
+    proxy = Mavproxy(port, tmp_path)
+    try:
+        proxy.wait_for("Telemetry log")  # printed once its UDP socket is bound: nothing sent is lost
+        out = subprocess.run([sys.executable, "-m", "gasswarm", "replay", str(run), "--to",
+                              f"udpout:127.0.0.1:{port}", "--speed", "3"], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stderr
+        for sysid in (1, 2, 3):
+            proxy.wait_for(f"Detected vehicle {sysid}:1")
+        assert not any("Detected vehicle 255" in line for line in proxy.seen)
+    finally:
+        proxy.close()
