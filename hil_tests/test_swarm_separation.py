@@ -27,4 +27,4 @@ def test_twenty_vector_sum_vehicles_keep_their_separation(tmp_path):
     assert sum(sum(v["safety_violations"].values()) for v in summary["vehicles"]) == 0
     # the layer did act: vector-sum alone flies them into each other
     assert sum(v["safety_interventions"].get("separation", 0) for v in summary["vehicles"]) > 100
-    assert all(v["landed"] for v in summary["vehicles"])
+    assert all(v["landed"] for v in summary["vehicles"]), [v for v in summary["vehicles"] if not v["landed"]]

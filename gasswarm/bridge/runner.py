@@ -50,6 +50,7 @@ from gasswarm.sim.mock_process import MockAutopilotProcess
 
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
 ARRIVE_HOME_M = 0.5  # on_source rtl: this close to the launch spot, it lands
+POSITION_AFTER_S = 2.0  # vehicle seconds for the first position after disarming (streamed at 10 Hz)
 
 
 class ControlStalled(RuntimeError):
@@ -254,6 +255,7 @@ class SwarmRunner:
                 r.phase = "returning" if action == "rtl" else "landing"
                 self._send_away(r, action)
                 r.link.wait_disarmed()
+                self._wait_position_after(r, self.clock.now())
             r.last_state = r.link.state() or r.last_state
             r.phase = "landed"
         except LinkError as e:
@@ -359,6 +361,17 @@ class SwarmRunner:
                 last_sent_s = now
                 r.track.append(state.pos_ne_m)
             await asyncio.sleep(self.clock.wall(period))
+
+    def _wait_position_after(self, r: VehicleRun, since_s: float, timeout_s: float = POSITION_AFTER_S) -> None:
+        """Until a position received after `since_s` (bounded): the disarming HEARTBEAT can come
+        before the position of the touchdown (a mock or SITL that fell behind sends both in one
+        burst), and the one before it is still in the air (a loaded CI run: landed false)."""
+        deadline = self.clock.now() + timeout_s
+        while self.clock.now() < deadline:
+            s = r.link.state()
+            if s is not None and s.time_s > since_s:
+                return
+            self.clock.sleep(0.05)
 
     def _safe_state(self, r: VehicleRun) -> None:
         try:
