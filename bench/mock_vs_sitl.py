@@ -59,7 +59,7 @@ def fly(data: dict, solo: bool = False) -> dict:
         out = {}
         for k in range(len(data["vehicles"])):
             one = fly({**data, "vehicles": data["vehicles"][k:k + 1]})
-            out.update({n: r for n, r in one.items() if n != "_log"})
+            out.update({n: r for n, r in one.items() if not n.startswith("_")})
             out.setdefault("_logs", []).append(one["_log"])
         return out
     summary = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None).run()
