@@ -92,6 +92,9 @@ def print_summary(summary: dict) -> None:
         print(f"closest two at the end: {sep['vehicles'][0]} and {sep['vehicles'][1]}, {sep['distance_m']:.2f} m apart")
     print(f"log:  {summary['flight_log']} ({summary['log_lines']} lines)")
     print(f"plot: {summary['plot']}")
+    if summary.get("tlogs"):
+        print(f"tlog: {len(summary['tlogs'])} in {summary['run_dir']} (MAVLink in and out); plots and a page of "
+              f"them: gasswarm report {summary['run_dir']}")
 
 
 def _examples(args: argparse.Namespace) -> int:

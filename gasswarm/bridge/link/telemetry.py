@@ -19,6 +19,11 @@ HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
 GROUND_ALT_MEDIAN_OF = 5  # altitude reports on the ground that home at arming is the median of
 
 
+def has_fix(msg) -> bool:
+    """A GLOBAL_POSITION_INT that is a place on Earth (0, 0 is what an autopilot without a fix sends)."""
+    return not (msg.lat == 0 and msg.lon == 0) and abs(msg.lat) <= 900_000_000 and abs(msg.lon) <= 1_800_000_000
+
+
 class TelemetryDecoder:
     @property
     def seconds_since_heartbeat(self) -> float:
@@ -70,7 +75,7 @@ class TelemetryDecoder:
                 self._last_heartbeat_s = now
             self._heartbeat_seen.set()
         elif kind == "GLOBAL_POSITION_INT":
-            if (msg.lat == 0 and msg.lon == 0) or abs(msg.lat) > 900_000_000 or abs(msg.lon) > 1_800_000_000:
+            if not has_fix(msg):
                 self.counters.bad_position += 1  # no fix (0, 0) or not a place on Earth
                 return
             if 0 < self._pos_boot_ms - msg.time_boot_ms < 1000:
@@ -137,9 +142,7 @@ class TelemetryDecoder:
                 armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
                 mode = flavour.mode_name(msg.custom_mode)
                 self._peer_status[sysid] = (armed, mode, armed and mode == flavour.velocity_mode)
-        elif kind == "GLOBAL_POSITION_INT" and sysid in self._peer_status:
-            if (msg.lat == 0 and msg.lon == 0) or abs(msg.lat) > 900_000_000 or abs(msg.lon) > 1_800_000_000:
-                return
+        elif kind == "GLOBAL_POSITION_INT" and sysid in self._peer_status and has_fix(msg):
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
             armed, mode, flown = self._peer_status[sysid]
