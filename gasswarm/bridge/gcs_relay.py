@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Callable, Protocol
 
-from gasswarm.bridge.link.loop_thread import LoopThread
+from gasswarm.bridge.link.loop_thread import LoopError, LoopThread
 from gasswarm.bridge.link.vehicle_link import LinkError
 from gasswarm.mavlink.dialect import mavutil
 
@@ -61,7 +61,7 @@ class GcsRelay:
         if self._fds:
             try:
                 self.io.call(self._unwatch)
-            except Exception as e:  # the loop is gone already: nothing left to unwatch
+            except LoopError as e:  # the loop is gone already: nothing left to unwatch
                 self.log(f"GCS relay: {e}")
         for conn in self._conns:
             conn.close()

@@ -25,6 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gasswarm.bridge.link.settings import LinkSettings  # noqa: E402
+from gasswarm.bridge.link.telemetry import has_fix  # noqa: E402
 from gasswarm.bridge.outputs.flight_log import read_log  # noqa: E402
 from gasswarm.bridge.outputs.trajectory_plot import plot_trajectories  # noqa: E402
 from gasswarm.config import ConfigError, ScenarioConfig  # noqa: E402
@@ -50,19 +51,19 @@ def load_run(run_dir: Path) -> tuple[ScenarioConfig, dict, dict[str, list[dict]]
     return cfg, summary, rows
 
 
-def setpoint_times(tlog_path: Path, gcs_sysid: int) -> np.ndarray:
-    """Log times (wall s) of the velocity setpoints the bridge sent on one vehicle's link."""
-    return np.array([m._timestamp for m in read_tlog(tlog_path)
-                     if m.get_type() == SETPOINT and m.get_srcSystem() == gcs_sysid])
+def setpoint_times(msgs: list, gcs_sysid: int) -> np.ndarray:
+    """Log times (wall s) of the velocity setpoints the bridge sent, from one link's .tlog messages."""
+    return np.array([m._timestamp for m in msgs if m.get_type() == SETPOINT and m.get_srcSystem() == gcs_sysid])
 
 
-def tlog_tracks(tlogs: dict[str, Path], sysids: dict[str, int], frame, speedup: float = 1.0) -> dict:
-    """name -> (times s, (T, 2) positions NE m) from the GLOBAL_POSITION_INT each vehicle sent:
-    the whole run, on the ground too (the flight log ends with a vehicle's seek). Times are the
-    autopilot's seconds from the first logged message (wall x speed-up)."""
-    raw = {n: [(m._timestamp, m.lat / 1e7, m.lon / 1e7, m.alt / 1000.0) for m in read_tlog(p)
-               if m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == sysids.get(n) and (m.lat or m.lon)]
-           for n, p in tlogs.items()}
+def tlog_tracks(msgs: dict[str, list], sysids: dict[str, int], frame, speedup: float = 1.0) -> dict:
+    """name -> (times s, (T, 2) positions NE m) from the GLOBAL_POSITION_INT each vehicle sent
+    (`msgs`: name -> the .tlog messages that hold them): the whole run, on the ground too (the
+    flight log ends with a vehicle's seek). Times are the autopilot's seconds from the first
+    logged message (wall x speed-up)."""
+    raw = {n: [(m._timestamp, m.lat / 1e7, m.lon / 1e7, m.alt / 1000.0) for m in ms
+               if m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == sysids.get(n) and has_fix(m)]
+           for n, ms in msgs.items()}
     t0 = min((r[0][0] for r in raw.values() if r), default=0.0)
     out = {}
     for n, r in raw.items():
@@ -185,8 +186,8 @@ def write_report(run_dir: Path, out_dir: Path | None = None, gcs_sysid: int = Li
             "readings": plot_readings(out / "readings.png", rows),
             "velocity": plot_velocity(out / "velocity.png", rows)}
     speedup = getattr(cfg.autopilot, "speedup", 1.0)
-    tlogs = {n: run_dir / f"{n}.tlog" for n in rows if (run_dir / f"{n}.tlog").is_file()}
-    times = {n: setpoint_times(p, gcs_sysid) for n, p in tlogs.items()}
+    tlogs = {n: list(read_tlog(run_dir / f"{n}.tlog")) for n in rows if (run_dir / f"{n}.tlog").is_file()}
+    times = {n: setpoint_times(ms, gcs_sysid) for n, ms in tlogs.items()}
     pngs["setpoint_gaps"], worst_gap = plot_setpoint_gaps(out / "setpoint_gaps.png", times, speedup)
     if tlogs:  # the whole run from the telemetry, landed vehicles included
         sysids = {v.name: v.sysid for v in cfg.vehicles}

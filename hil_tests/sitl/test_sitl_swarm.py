@@ -12,6 +12,7 @@ from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M
 from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import pair_distances, tlog_tracks
+from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.sitl.conftest import heading_span_rad, sitl_config
 from hil_tests.test_bridge_per_drone import check_flown_apart, fly_per_drone
 from hil_tests.test_gcs_relay import MAVPROXY
@@ -78,7 +79,8 @@ def test_three_one_vehicle_bridges_on_ardupilot_sitl_through_mavproxy(sitl_facto
     vehicles = check_flown_apart(summaries, cfg)
     sysids = {v.name: v.sysid for v in cfg.vehicles}
     for s in summaries:  # each bridge's own log of the whole swarm
-        heard = {n: Path(s["tlogs"][s["vehicles"][0]["vehicle"]]) for n in sysids}
+        logged = list(read_tlog(Path(s["tlogs"][s["vehicles"][0]["vehicle"]])))
+        heard = {n: logged for n in sysids}
         pairs = pair_distances(tlog_tracks(heard, sysids, cfg.origin.build(), swarm.speedup))
         assert len(pairs) == 3
         closest = min(float(d.min()) for _, d in pairs.values())
