@@ -7,7 +7,10 @@ BIN := $(VENV)/bin
 CORE := $(VENV)/.installed-core
 FULL := $(VENV)/.installed-full
 
-.PHONY: demo test env clean
+POMPY_VENV ?= .venv-pompy
+POMPY := $(POMPY_VENV)/.installed
+
+.PHONY: demo test env clean pompy-env
 
 env: $(FULL)
 
@@ -27,15 +30,25 @@ $(FULL): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet --no-deps 'mavproxy>=1.8.70,<2'
 	touch $(CORE) $(FULL)
 
+# pompy, the puff-plume model tests/sim/test_puff_plume_vs_pompy.py checks ours against, in its
+# own environment: its wind model fails on numpy >= 1.25 (float() of a one-element array)
+pompy-env: $(POMPY)
+
+$(POMPY):
+	$(PYTHON) -m venv $(POMPY_VENV)
+	$(POMPY_VENV)/bin/pip install --quiet 'numpy<1.25' 'scipy<1.12'
+	$(POMPY_VENV)/bin/pip install --quiet --no-deps pompy==0.1.1
+	touch $(POMPY)
+
 # the full environment has everything flying needs: no second install after `make test`
 demo: $(if $(wildcard $(FULL)),$(FULL),$(CORE))
 	$(BIN)/gasswarm demo
 
 # the layers first (.importlinter: an upward import fails the run), then the suite on two
 # workers (the machine's two cores); tests on fixed ports share one (xdist_group)
-test: $(FULL)
+test: $(FULL) $(POMPY)
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -n 2 --dist loadgroup
+	GASSWARM_POMPY_PYTHON=$(abspath $(POMPY_VENV))/bin/python $(BIN)/python -m pytest -n 2 --dist loadgroup
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) $(POMPY_VENV) runs .pytest_cache

@@ -28,16 +28,18 @@ def router(masters: list[str], outs: list[str], cwd) -> subprocess.Popen:
                             stderr=subprocess.DEVNULL)
 
 
-def fly_per_drone(data: dict, masters: list[str], tmp_path, speedup: float) -> list[dict]:
+def fly_per_drone(data: dict, masters: list[str] | None, tmp_path, speedup: float,
+                  ports: list[int] | None = None) -> list[dict]:
     """Each vehicle of `data` flown by its own `gasswarm fly --vehicle` process, its link the
-    router's output for it; the router's masters are the vehicles' own links. The summaries."""
-    ports = [free_udp_port() for _ in data["vehicles"]]
+    router's output for it; the router's masters are the vehicles' own links. The summaries.
+    With masters None the caller runs the router, sending to the bridges on `ports`."""
+    ports = ports or [free_udp_port() for _ in data["vehicles"]]
     data = dict(data, autopilot={"kind": "external", "speedup": speedup})
     data["vehicles"] = [dict(v, connection=f"udpin:127.0.0.1:{p}") for v, p in zip(data["vehicles"], ports)]
     data["output"] = dict(data["output"], dir=str(tmp_path))
     path = tmp_path / "swarm.yaml"
     path.write_text(yaml.safe_dump(data))
-    proxy = router(masters, [f"udpout:127.0.0.1:{p}" for p in ports], tmp_path)
+    proxy = router(masters, [f"udpout:127.0.0.1:{p}" for p in ports], tmp_path) if masters is not None else None
     bridges = [subprocess.Popen([sys.executable, "-m", "gasswarm", "fly", str(path), "--vehicle", v["name"], "--json",
                                  "--no-live"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                for v in data["vehicles"]]
@@ -47,8 +49,9 @@ def fly_per_drone(data: dict, masters: list[str], tmp_path, speedup: float) -> l
         for b in bridges:
             if b.poll() is None:
                 b.kill()
-        proxy.terminate()
-        proxy.wait(timeout=10)
+        if proxy is not None:
+            proxy.terminate()
+            proxy.wait(timeout=10)
     summaries = []
     for b, (out, err) in zip(bridges, results):
         assert b.returncode == 0, err[-2000:]

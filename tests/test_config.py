@@ -197,3 +197,28 @@ def test_a_gcs_output_that_is_not_a_udp_connection_string_is_named(tmp_path):
     assert "gcs.outputs" in msg and "'serial:/dev/ttyUSB0'" in msg
     assert "udpout:HOST:PORT or udpin:HOST:PORT" in msg
     assert "port 1-65535" in errors_for(lambda d: d.update(gcs={"outputs": ["udpin:0.0.0.0:70000"]}), tmp_path)
+
+
+@pytest.mark.parametrize("kind", ["surge_cast", "infotaxis", "swarm_belief"])
+def test_plume_tracking_controllers_build_with_their_stopping_rule(kind):
+    data = yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text())
+    data["controller"]["kind"] = kind
+    if kind == "surge_cast":
+        data["controller"].pop("search_area")
+    cfg = parse_scenario(data)
+    ctl = cfg.controller.build(cfg.sensors.build_geometry())
+    assert hasattr(ctl, "hear")
+    assert cfg.plume.build().meander_region_m == (-10.0, 10.0, -5.0, 35.0)
+
+
+def test_a_search_area_out_of_order_or_too_fine_is_named(tmp_path):
+    def edit(area):
+        def fn(d):
+            d.update(yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text()))
+            d["controller"]["search_area"] = area
+        return fn
+
+    msg = errors_for(edit({"north_m": [10.0, -10.0]}), tmp_path)
+    assert "controller.search_area" in msg and "min < max" in msg and "[10.0, -10.0]" in msg
+    msg = errors_for(edit({"north_m": [-500.0, 500.0], "east_m": [-500.0, 500.0], "cell_m": 0.5}), tmp_path)
+    assert "4000000 cells" in msg and "cell_m larger" in msg

@@ -17,6 +17,7 @@ when telemetry returns its state is read again (armed? which mode?) before setpo
 from __future__ import annotations
 
 import asyncio
+import math
 import concurrent.futures
 import json
 import sys
@@ -50,6 +51,7 @@ from gasswarm.sim.mock_process import MockAutopilotProcess
 
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
 ARRIVE_HOME_M = 0.5  # on_source rtl: this close to the launch spot, it lands
+SHARE_PERIOD_S = 0.5  # a swarm controller's reading goes to the other drones this often (vehicle s)
 POSITION_AFTER_S = 2.0  # vehicle seconds for the first position after disarming (streamed at 10 Hz)
 
 
@@ -149,7 +151,8 @@ class SwarmRunner:
                                   [s.build() for s in sens.sensors], self.clock, sens.stale_s, sens.stuck_s,
                                   sens.board_timeout_s, log=self.log, name=f"{vcfg.name} sensors")
         dynamics = sens.dynamics.build() if sens.dynamics else None
-        return SimulatedSensorArray(geometry, self.plume, sens.noise_sigma, np.random.default_rng(seed), dynamics)
+        return SimulatedSensorArray(geometry, self.plume, sens.noise_sigma, np.random.default_rng(seed), dynamics,
+                                    sens.anemometer_sigma_mps)
 
     # ------------------------------------------------------------------ flight
     def run(self) -> dict:
@@ -414,6 +417,33 @@ class SwarmRunner:
                     raise ControlStalled(f"the control loop has not run for {silent_s:.1f} s "
                                          f"(control_stall_s = {stall_s:g}): a controller hangs") from None
 
+    def _exchange_readings(self, r: VehicleRun, frame, now: float) -> None:
+        """Share this vehicle's level (its highest valid reading) every SHARE_PERIOD_S as a
+        NAMED_VALUE_FLOAT, and hand the controller what it has heard from the others: the
+        level and where that vehicle was (its position report: heard on the link with one
+        bridge per drone, from its own run with one bridge for all)."""
+        if not hasattr(r.controller, "hear"):
+            return
+        if now - r.shared_s >= SHARE_PERIOD_S and frame.valid.any():
+            r.shared_s = now
+            buf = r.link.share_reading(float(frame.values[frame.valid].max()))
+            if buf is not None:
+                r.readings_shared += 1
+                for other in self.runs:
+                    if other is not r:
+                        other.link.hear_shared(buf)
+        heard = r.link.peer_readings()
+        peers = r.link.peers()
+        for sysid, (value, when) in heard.items():
+            if when <= r.heard_s.get(sysid, -math.inf):
+                continue
+            r.heard_s[sysid] = when
+            pos = peers[sysid][0].pos_ne_m if sysid in peers else next(
+                (o.last_state.pos_ne_m for o in self.runs if o.link.sysid == sysid and o.last_state is not None), None)
+            if pos is not None:
+                r.controller.hear(sysid, pos[:2], value)
+                r.readings_heard[sysid] = r.readings_heard.get(sysid, 0) + 1
+
     async def _seek(self, r: VehicleRun) -> None:
         """The seek phase of one vehicle, on the control loop: sense, decide, pass the safety
         envelope, send; until the controller is done, the time is up, or the link is lost.
@@ -444,6 +474,7 @@ class SwarmRunner:
             here = state.extrapolated(now, r.link.latency_s)
             read_wall_s = time.perf_counter()
             frame = r.array.read(here, now)
+            self._exchange_readings(r, frame, now)
             cmd = r.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])

@@ -57,12 +57,20 @@ class VehicleRun:
     breaching: set = field(default_factory=set)
     interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
     track: list = field(default_factory=list)
+    shared_s: float = -math.inf  # when it last shared its reading (vehicle s)
+    heard_s: dict = field(default_factory=dict)  # peer sysid -> when its last reading handed over was heard
+    readings_shared: int = 0
+    readings_heard: dict = field(default_factory=dict)  # peer sysid -> readings handed to the controller
 
     def summary(self, source_ne_m: np.ndarray) -> dict:
         s = self.last_state
         dist = None if s is None else float(np.linalg.norm(s.pos_ne_m - source_ne_m))
+        # the simulated plume's true source: how close the seek came (SniffySquad's success is
+        # coming within 0.5 m), whether or not the vehicle then knew it was there
+        closest = min((float(np.linalg.norm(np.asarray(p)[:2] - source_ne_m[:2])) for p in self.track), default=None)
         return {"vehicle": self.name, "outcome": self.outcome or ("error" if self.error else "unfinished"),
                 "final_distance_m": None if dist is None else round(dist, 3),
+                "closest_to_source_m": None if closest is None else round(closest, 3),
                 "path_length_m": round(self.path_length_m, 3), "time_s": round(self.seek_time_s, 2),
                 "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
                 "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
@@ -75,6 +83,7 @@ class VehicleRun:
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
                 "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
                 "returned": self.returned,
+                "readings_shared": self.readings_shared, "readings_heard": dict(self.readings_heard),
                 "link_counters": self.link.counters.public(),
                 "error": self.error or None}
 

@@ -40,6 +40,18 @@ def add_parsers(sub) -> None:
         e.add_argument("--json", action="store_true")
         e.set_defaults(run=_experiment_rl)
 
+    tu = exp_sub.add_parser("turbulent", help="turbulent puff plumes, 3 robots, scored as SniffySquad "
+                                              "(success within 0.5 m, path efficiency)")
+    tu.add_argument("--runs", type=int, default=50, help="runs per setting and controller (default 50)")
+    tu.add_argument("--settings", default=None, help="comma-separated setting names (default all; see --list)")
+    tu.add_argument("--controllers", default=None, help="comma-separated (default all; see --list)")
+    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--list", action="store_true", help="print the settings and controllers and stop")
+    tu.add_argument("--no-plots", action="store_true")
+    tu.add_argument("--out", default=None, help="output directory (default runs/experiment-turbulent-<time>)")
+    tu.add_argument("--json", action="store_true")
+    tu.set_defaults(run=_experiment_turbulent)
+
     tr = sub.add_parser("train", help="train the REINFORCE policy (paper Sect. 3.2) from a YAML config")
     tr.add_argument("config", type=Path)
     tr.add_argument("--episodes", type=int, default=None, help="override total_episodes")
@@ -105,6 +117,47 @@ def _experiment_rl(args) -> int:
                     progress=False, log=lambda m: print(m, file=sys.stderr, flush=True))
     print(json.dumps(result, indent=2) if args.json else (Path(result["out"]) / "results.md").read_text()
           + f"\nplots in {result['out']}")
+    return 0
+
+
+def _experiment_turbulent(args) -> int:
+    import dataclasses
+    import time
+
+    from gasswarm.experiments import turbulent as tb
+
+    by_name = {s.name: s for s in tb.SETTINGS}
+    if args.list:
+        print("settings:\n  " + "\n  ".join(by_name) + "\ncontrollers:\n  " + "\n  ".join(tb.CONTROLLERS))
+        return 0
+    settings = list(by_name.values())
+    if args.settings:
+        wanted = [n.strip() for n in args.settings.split(",")]
+        unknown = [n for n in wanted if n not in by_name]
+        if unknown:
+            print(f"gasswarm experiment turbulent: --settings {','.join(unknown)!r} unknown; one of: "
+                  f"{', '.join(by_name)}", file=sys.stderr)
+            return 2
+        settings = [by_name[n] for n in wanted]
+    controllers = tb.CONTROLLERS if not args.controllers else tuple(c.strip() for c in args.controllers.split(","))
+    unknown = [c for c in controllers if c not in tb.CONTROLLERS]
+    if unknown or args.runs < 1:
+        what = f"--controllers {','.join(unknown)!r} unknown; one of: {', '.join(tb.CONTROLLERS)}" if unknown \
+            else f"--runs must be >= 1, got {args.runs}"
+        print(f"gasswarm experiment turbulent: {what}", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"runs/experiment-turbulent-{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir(parents=True, exist_ok=True)
+    progress = None if args.json else (lambda r: print(f"{r.setting} / {r.controller}: {100 * r.success_rate:.0f} % "
+                                                       f"in {r.seconds:.0f} s", file=sys.stderr, flush=True))
+    results = tb.run(settings, controllers, args.runs, args.seed, progress)
+    text = tb.table(results)
+    (out / "results.md").write_text(text + "\n")
+    rows = [{k: v for k, v in dataclasses.asdict(r).items() if k != "per_run"} for r in results]
+    (out / "results.json").write_text(json.dumps(rows, indent=2))
+    plots = [] if args.no_plots else [str(tb.plot_tracks(s, controllers, out, args.seed)) for s in settings]
+    print(json.dumps({"results": rows, "plots": plots, "out": str(out)}, indent=2) if args.json
+          else text + f"\n\nresults and plots in {out}")
     return 0
 
 

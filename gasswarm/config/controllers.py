@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, DEFAULT_SPEED_MPS, SourceEstimatorController
@@ -96,3 +96,81 @@ class PolicyConfig(Strict):
         policy = NumpyPolicy.load(self.path or DEFAULT_POLICY)
         return PolicyController(policy, self.calibration.build(), self.speed_mps, geometry.radius_m,
                                 self.stopping.build() if self.stopping else None)
+
+
+MAX_BELIEF_CELLS = 250_000  # a posterior this size costs milliseconds a tick
+
+
+class SearchAreaConfig(Strict):
+    """Where the source may be, in the local NED frame (m): the belief's grid covers it."""
+
+    north_m: tuple[float, float] = (-15.0, 15.0)
+    east_m: tuple[float, float] = (-15.0, 15.0)
+    cell_m: PositiveFloat = 1.0
+
+    @model_validator(mode="after")
+    def _sized(self):
+        (n0, n1), (e0, e1) = self.north_m, self.east_m
+        if not (n0 < n1 and e0 < e1):
+            raise ValueError(f"north_m and east_m must be [min, max] with min < max, got {list(self.north_m)}, "
+                             f"{list(self.east_m)}")
+        cells = (n1 - n0) * (e1 - e0) / self.cell_m ** 2
+        if cells > MAX_BELIEF_CELLS:
+            raise ValueError(f"{cells:.0f} cells of {self.cell_m:g} m, at most {MAX_BELIEF_CELLS} allowed: make "
+                             f"cell_m larger or the area smaller")
+        return self
+
+    def build(self):
+        from gasswarm.controllers.source_belief import SourceBelief
+
+        (n0, n1), (e0, e1) = self.north_m, self.east_m
+        return SourceBelief((n0, n1, e0, e1), self.cell_m)
+
+
+class SurgeCastConfig(Strict):
+    """Surge upwind on a hit, cast crosswind when the plume is lost (needs an anemometer)."""
+
+    kind: Literal["surge_cast"]
+    threshold: float  # a reading above this is a hit (the sensors' units)
+    speed_mps: float = Field(1.0, gt=0, le=20)
+    surge_s: float = Field(1.5, ge=0)
+    cast_width_m: PositiveFloat = 1.5
+    stopping: StoppingConfig | None = None
+
+    def build(self, geometry: SensorGeometry) -> Controller:
+        from gasswarm.controllers.surge_cast import SurgeCastController
+
+        return _with_stopping(SurgeCastController(self.threshold, self.speed_mps, self.surge_s, self.cast_width_m),
+                              self.stopping)
+
+
+class SwarmBeliefConfig(Strict):
+    """gasswarm's swarm method for intermittent plumes: a source posterior from the vehicle's own
+    hits and misses and the readings its neighbours share (NAMED_VALUE_FLOAT "GAS")."""
+
+    kind: Literal["swarm_belief", "infotaxis"]
+    threshold: float
+    speed_mps: float = Field(1.0, gt=0, le=20)
+    search_area: SearchAreaConfig = SearchAreaConfig()
+    share: bool = True  # fold the neighbours' readings in (infotaxis: False is the classic)
+    stopping: StoppingConfig | None = None
+
+    def build(self, geometry: SensorGeometry) -> Controller:
+        from gasswarm.controllers.infotaxis import InfotaxisController
+        from gasswarm.controllers.swarm_belief import SwarmBeliefController
+
+        belief = self.search_area.build()
+        if self.kind == "infotaxis":
+            ctl = InfotaxisController(belief, self.threshold, self.speed_mps, share=self.share)
+        else:
+            ctl = SwarmBeliefController(belief, self.threshold, self.speed_mps, share=self.share)
+        return _with_stopping(ctl, self.stopping)
+
+
+def _with_stopping(ctl, stopping: StoppingConfig | None):
+    """A plume tracker ends its search by the stopping rule on its mean level, when one is given."""
+    if stopping is not None:
+        from gasswarm.controllers.stopping import Stopped
+
+        return Stopped(ctl, stopping.build())
+    return ctl

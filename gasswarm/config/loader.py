@@ -16,7 +16,7 @@ from gasswarm.controllers.vector_sum import GeometryError, check_geometry
 
 # the discriminator tags pydantic puts in the location of a tagged union
 UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "sitl", "external", "vector_sum",
-              "source_estimator", "policy", "simulated", "can", "circle", "polygon"}
+              "source_estimator", "policy", "surge_cast", "swarm_belief", "infotaxis", "simulated", "can", "circle", "polygon"}
 
 
 def _format_loc(loc: tuple) -> str:

@@ -60,11 +60,16 @@ class PuffPlumeConfig(Strict):
     max_age_s: PositiveFloat = 120.0
     warm_up_s: float = Field(60.0, ge=0)  # run before the flight so the plume is established
     seed: int = 0
+    # the meander varies across this region (north_min, north_max, east_min, east_max), m; None:
+    # one meander for the whole field
+    meander_region_m: tuple[float, float, float, float] | None = None
+    walls_m: list[tuple[float, float, float, float]] = []  # [n0, e0, n1, e1] segments the puffs bounce off
 
     def build(self) -> PlumeModel:
         plume = PuffPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps, self.release_rate_hz,
                          self.wind_speed_mps, self.wind_from_deg, self.meander_sigma_mps, self.meander_tau_s,
                          self.puff_walk_mps, self.sigma0_m, self.diffusivity_m2ps, self.max_age_s,
-                         rng=np.random.default_rng(self.seed))
+                         rng=np.random.default_rng(self.seed), meander_region_m=self.meander_region_m,
+                         walls_m=self.walls_m or None)
         plume.warm_up(self.warm_up_s)
         return plume

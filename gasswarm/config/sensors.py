@@ -54,6 +54,7 @@ class SimulatedSensorsConfig(Strict):
         RingGeometryConfig(kind="ring")
     noise_sigma: float = Field(0.0, ge=0)
     dynamics: MoxDynamicsConfig | None = None  # None: the sensors read the field instantly
+    anemometer_sigma_mps: float = Field(0.0, ge=0)  # noise on the simulated anemometer's wind
 
     def build_geometry(self) -> SensorGeometry:
         return self.geometry.build()

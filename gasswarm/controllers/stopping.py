@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import math
 
+from gasswarm.controllers.base import Controller
+from gasswarm.core.command import Command
+
 
 class StoppingRule:
     """Decides when a search is over, from the mean sensor level alone.
@@ -42,3 +45,30 @@ class StoppingRule:
         elif self.no_progress_s is not None and time_s - self._best_time_s > self.no_progress_s:
             return "no_progress"
         return None
+
+
+class Stopped(Controller):
+    """A controller whose search ends by a StoppingRule on the frame's mean level: it hands out
+    the inner controller's commands until the rule fires, then stops for good. Every other
+    attribute (hear, decide_batch, ...) is the inner controller's."""
+
+    def __init__(self, inner, rule: StoppingRule) -> None:
+        self.inner, self.rule = inner, rule
+        self._done = None
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.rule.reset()
+        self._done = None
+
+    def decide(self, frame, state):
+        if self._done is not None:
+            return self._done
+        outcome = self.rule.update(frame.time_s, frame.mean_valid())
+        if outcome is not None:
+            self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
+            return self._done
+        return self.inner.decide(frame, state)

@@ -21,6 +21,23 @@ class BatchObservation:
     pos_ne_m: np.ndarray
     dt_s: float
     distances_m: np.ndarray | None = None  # (E, R, N) per-sensor Eq. 2 distances, if calibrated per sensor
+    wind_ne_mps: np.ndarray | None = None  # (E, R, 2) the wind each robot measures, if it has an anemometer
+    shared: "SharedReadings | None" = None  # what each robot has heard from the others
+
+
+@dataclass(frozen=True)
+class SharedReadings:
+    """What each robot has heard from the others over the network, as (E, R, R, ...) arrays:
+    [e, i, j] is robot i's latest message from robot j (the diagonal is never set). A message
+    carries the sender's position and one reading (its mean level, as a MAVLink
+    NAMED_VALUE_FLOAT would), so nothing but that can be shared.
+
+    pos_ne_m (E, R, R, 2), value (E, R, R), fresh (E, R, R) bool: the message arrived since
+    the last tick (a reading is evidence once, when it arrives)."""
+
+    pos_ne_m: np.ndarray
+    value: np.ndarray
+    fresh: np.ndarray
 
 
 @dataclass(frozen=True)

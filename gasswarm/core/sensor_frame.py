@@ -62,7 +62,8 @@ class SensorFrame:
     values: calibrated values (concentration units of the backend). valid: per-sensor validity;
     an invalid sensor's value must not be used. age_s: per-sensor time since its reading was
     taken, when the backend knows it. distance_m: per-sensor sensor-to-source distance from the
-    sensor's own Eq. 2 calibration, when the backend has one.
+    sensor's own Eq. 2 calibration, when the backend has one. wind_ne_mps: the wind (m/s,
+    north-east, the way it blows) from the array's anemometer, when it has one.
     """
 
     time_s: float
@@ -72,6 +73,7 @@ class SensorFrame:
     geometry: SensorGeometry = field(repr=False)
     age_s: np.ndarray | None = None
     distance_m: np.ndarray | None = None
+    wind_ne_mps: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.geometry.count
@@ -81,7 +83,7 @@ class SensorFrame:
                 raise ValueError(f"SensorFrame.{name} must have shape ({n},), got {a.shape}")
         object.__setattr__(self, "raw", _frozen(self.raw))
         object.__setattr__(self, "values", _frozen(self.values))
-        for name in ("age_s", "distance_m"):
+        for name in ("age_s", "distance_m", "wind_ne_mps"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _frozen(getattr(self, name)))
         valid = np.array(self.valid, dtype=bool)

@@ -40,6 +40,11 @@ class PlumeModel(ABC):
         rel = np.asarray(points_ne_m, dtype=float) - self.source_ne_m
         return np.hypot(rel[..., 0], rel[..., 1])
 
+    def wind_at_point(self, pos_ne_m) -> np.ndarray | None:
+        """The wind (m/s, NE, the way it blows) at one point, as an anemometer there reads it;
+        None for a field with no wind (the paper's Eq. 2)."""
+        return None
+
     def advance(self, dt_s: float) -> None:
         """Let `dt_s` seconds pass (a steady field ignores it)."""
 
@@ -100,6 +105,9 @@ class GaussianPlume(PlumeModel):
         to = np.deg2rad(wind_from_deg) + np.pi  # the wind blows *towards* this bearing
         self.downwind_ne = np.array([np.cos(to), np.sin(to)])
         self.crosswind_ne = np.array([-self.downwind_ne[1], self.downwind_ne[0]])
+
+    def wind_at_point(self, pos_ne_m) -> np.ndarray:
+        return self.u_mps * self.downwind_ne
 
     def sigmas_m(self, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ay, az, bz, pz = BRIGGS_RURAL[self.stability]

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
@@ -13,7 +14,7 @@ from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from gasswarm.mavlink.tlog import read_tlog
-from hil_tests.sitl.conftest import heading_span_rad, sitl_config
+from hil_tests.sitl.conftest import ROOT, heading_span_rad, sitl_config
 from hil_tests.test_bridge_per_drone import check_flown_apart, fly_per_drone
 from hil_tests.test_gcs_relay import MAVPROXY
 
@@ -85,3 +86,22 @@ def test_three_one_vehicle_bridges_on_ardupilot_sitl_through_mavproxy(sitl_facto
         assert len(pairs) == 3
         closest = min(float(d.min()) for _, d in pairs.values())
         assert closest >= cfg.safety.min_separation_m, (s["vehicles"][0]["vehicle"], closest, vehicles)
+
+
+def test_the_swarm_method_finds_a_turbulent_source_on_ardupilot_sitl(tmp_path):
+    """configs/turbulent_demo.yaml (puff plume, readings shared as NAMED_VALUE_FLOAT) on three
+    ArduCopter SITL instances at 5x."""
+    data = yaml.safe_load((ROOT / "configs" / "turbulent_demo.yaml").read_text())
+    data["autopilot"] = sitl_config("ardupilot", tmp_path)["autopilot"]
+    data["output"]["dir"] = str(tmp_path)
+    cfg = parse_scenario(data)
+    summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
+    vehicles = summary["vehicles"]
+    print({v["vehicle"]: (v["outcome"], v["closest_to_source_m"]) for v in vehicles})
+    for v in vehicles:
+        assert v["error"] is None and v["landed"], v
+        assert v["readings_shared"] >= 60 and len(v["readings_heard"]) == 2, v
+        assert not v["safety_violations"], v
+    # four runs by hand: the closest came 0.15, 0.50, 0.19 and 0.16 m from the source
+    assert min(v["closest_to_source_m"] for v in vehicles) < 1.5, vehicles
+    assert summary["final_separation_m"]["distance_m"] >= cfg.safety.min_separation_m

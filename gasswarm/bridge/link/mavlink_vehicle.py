@@ -95,6 +95,7 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()
         self._peers: dict[int, tuple] = {}  # other vehicles heard on this link: sysid -> (state, flown)
+        self._peer_readings: dict[int, tuple[float, float]] = {}  # sysid -> (shared gas level, when heard)
         self._peer_status: dict[int, tuple] = {}  # sysid -> (armed, mode, flown) from its last HEARTBEAT
         self._rtts_s: deque = deque(maxlen=9)
         self._latency_s = 0.0

@@ -14,6 +14,7 @@ import numpy as np
 from gasswarm.bridge.link.settings import M
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, flavour_for_autopilot
+from gasswarm.mavlink.shared_reading import decode, encode_gas_reading, is_gas_reading
 
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
 GROUND_ALT_MEDIAN_OF = 5  # altitude reports on the ground that home at arming is the median of
@@ -142,6 +143,9 @@ class TelemetryDecoder:
                 armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
                 mode = flavour.mode_name(msg.custom_mode)
                 self._peer_status[sysid] = (armed, mode, armed and mode == flavour.velocity_mode)
+        elif kind == "NAMED_VALUE_FLOAT" and is_gas_reading(msg):
+            with self._lock:
+                self._peer_readings[sysid] = (float(msg.value), self.clock.now())
         elif kind == "GLOBAL_POSITION_INT" and sysid in self._peer_status and has_fix(msg):
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
@@ -153,6 +157,24 @@ class TelemetryDecoder:
     def peers(self) -> dict[int, tuple[VehicleState, bool]]:
         with self._lock:
             return dict(self._peers)
+
+    def peer_readings(self) -> dict[int, tuple[float, float]]:
+        """The other vehicles' shared gas readings heard: sysid -> (level, when heard, vehicle s)."""
+        with self._lock:
+            return dict(self._peer_readings)
+
+    def share_reading(self, level: float) -> bytes:
+        """Send this vehicle's level to the others (NAMED_VALUE_FLOAT "GAS" from its companion
+        computer); returns the frame, for a one-process bridge to hand to its other vehicles."""
+        buf = encode_gas_reading(self.sysid, level, int(self.clock.now() * 1000))
+        self.write_raw(buf)
+        return buf
+
+    def hear_shared(self, buf: bytes) -> None:
+        """A frame another vehicle shared, delivered in-process (one bridge flying them all)."""
+        msg = decode(buf)
+        if msg is not None and msg.get_srcSystem() != self.sysid:
+            self._peer_message(msg.get_srcSystem(), msg.get_type(), msg)
 
     def _home_at_arming(self, armed: bool) -> None:
         """Both autopilots set home again where they arm (PX4: where its EKF's altitude has got

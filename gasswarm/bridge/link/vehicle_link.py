@@ -72,6 +72,17 @@ class VehicleLink(ABC):
         velocity-following mode). None here; MavlinkVehicle keeps them."""
         return {}
 
+    def peer_readings(self) -> dict[int, tuple[float, float]]:
+        """The other vehicles' shared gas readings heard: sysid -> (level, when heard). None here."""
+        return {}
+
+    def share_reading(self, level: float) -> bytes | None:
+        """Send this vehicle's gas level to the other drones; a link that cannot returns None."""
+        return None
+
+    def hear_shared(self, buf: bytes) -> None:
+        """A reading another vehicle shared, handed over in-process; ignored here."""
+
     # ---------------------------------------------------------------- procedures
     @abstractmethod
     def connect(self) -> None:

@@ -14,10 +14,13 @@ from gasswarm.sim.plumes import PlumeModel
 class SimulatedSensorArray(SensorArray):
     """Sensors at `geometry` on a vehicle whose pose comes from telemetry, reading `plume` at the
     vehicle's height above home, through optional sensor `dynamics` (e.g. a MOX lag), plus
-    additive Gaussian noise N(0, noise_sigma) from a seeded RNG."""
+    additive Gaussian noise N(0, noise_sigma) from a seeded RNG. An anemometer on the vehicle
+    reads the plume's wind where the vehicle is (frame.wind_ne_mps), plus N(0,
+    anemometer_sigma_mps) per component, for a plume that has a wind."""
 
     def __init__(self, geometry: SensorGeometry, plume: PlumeModel, noise_sigma: float = 0.0,
-                 rng: np.random.Generator | None = None, dynamics: MoxSensorModel | None = None) -> None:
+                 rng: np.random.Generator | None = None, dynamics: MoxSensorModel | None = None,
+                 anemometer_sigma_mps: float = 0.0) -> None:
         super().__init__(geometry)
         if noise_sigma < 0:
             raise ValueError(f"noise_sigma must be >= 0, got {noise_sigma}")
@@ -25,6 +28,7 @@ class SimulatedSensorArray(SensorArray):
         self.noise_sigma = float(noise_sigma)
         self.rng = rng if rng is not None else np.random.default_rng()
         self.dynamics = dynamics
+        self.anemometer_sigma_mps = float(anemometer_sigma_mps)
         self._last_time_s: float | None = None
 
     def _sample(self, state: VehicleState, time_s: float):
@@ -37,4 +41,9 @@ class SimulatedSensorArray(SensorArray):
         if self.noise_sigma > 0:
             values = values + self.rng.normal(0.0, self.noise_sigma, size=values.shape)
         valid = np.full(values.shape, state.has_position, dtype=bool)
-        return values, valid
+        wind = self.plume.wind_at_point(state.pos_ne_m[:2]) if state.has_position else None
+        if wind is None:
+            return values, valid
+        if self.anemometer_sigma_mps > 0:
+            wind = wind + self.rng.normal(0.0, self.anemometer_sigma_mps, size=2)
+        return values, valid, {"wind_ne_mps": wind}

@@ -1,0 +1,81 @@
+"""BatchController: a controller written once for E x R robots (decide_batch), flown on one
+vehicle by the same code (decide), as the simulator's batches and the live bridge need.
+
+decide() turns the vehicle's frame and state into a (1, 1) BatchObservation: its readings, its
+anemometer's wind (frame.wind_ne_mps) and what it has heard from the other vehicles (`hear`,
+fed by the bridge from the peers' NAMED_VALUE_FLOAT readings and positions).
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+
+import numpy as np
+
+from gasswarm.controllers.base import Controller
+from gasswarm.core.batch import BatchCommand, BatchObservation, SharedReadings
+from gasswarm.core.command import Command
+from gasswarm.core.sensor_frame import SensorFrame
+from gasswarm.core.vehicle_state import VehicleState
+
+
+class BatchController(Controller):
+    first_dt_s = 0.2  # decide(): the tick length before two frames give one
+
+    def __init__(self) -> None:
+        self._last_time_s: float | None = None
+        self._heard: dict[int, tuple[np.ndarray, float, bool]] = {}
+
+    @abstractmethod
+    def decide_batch(self, obs: BatchObservation) -> BatchCommand: ...
+
+    def reset(self) -> None:
+        self._last_time_s = None
+        self._heard = {}
+
+    def hear(self, peer_id: int, pos_ne_m, value: float) -> None:
+        """A reading another vehicle shared (its position, its level), evidence at the next tick."""
+        self._heard[int(peer_id)] = (np.asarray(pos_ne_m, dtype=float), float(value), True)
+
+    def _shared(self) -> SharedReadings | None:
+        if not self._heard:
+            return None
+        items = list(self._heard.values())
+        pos = np.array([[[p for p, _, _ in items]]])
+        value = np.array([[[v for _, v, _ in items]]])
+        fresh = np.array([[[f for _, _, f in items]]])
+        self._heard = {k: (p, v, False) for k, (p, v, _) in self._heard.items()}
+        return SharedReadings(pos, value, fresh)
+
+    def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
+        if not np.isfinite(state.yaw_rad):
+            return Command.stop("no heading: holding")
+        dt = self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
+        self._last_time_s = frame.time_s
+        wind = None if frame.wind_ne_mps is None else np.asarray(frame.wind_ne_mps, dtype=float)[None, None]
+        obs = BatchObservation(frame.values[None, None], frame.valid[None, None],
+                               frame.geometry.rotate_to_ned(state.yaw_rad)[None, None],
+                               np.asarray(state.pos_ne_m, dtype=float)[None, None], dt,
+                               wind_ne_mps=wind, shared=self._shared())
+        cmd = self.decide_batch(obs)
+        found = self.found()
+        if found:
+            return Command.stop(found, done=True, outcome="source_found")
+        if cmd.hold[0, 0]:
+            return Command.stop(self.describe())
+        v = cmd.vel_ne_mps[0, 0]
+        return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason=self.describe())
+
+    def describe(self) -> str:
+        """What the (single) vehicle is doing, for its Command's reason."""
+        return type(self).__name__
+
+    def found(self) -> str:
+        """After a decide_batch: why the (single) vehicle takes itself to be at the source, or ""."""
+        return ""
+
+
+def hits(obs: BatchObservation, threshold: float) -> tuple[np.ndarray, np.ndarray]:
+    """(level (E, R): the highest valid reading, hit (E, R): level above threshold)."""
+    level = np.where(obs.valid, obs.values, -np.inf).max(axis=-1)
+    return level, level > threshold

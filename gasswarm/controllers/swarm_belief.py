@@ -1,0 +1,120 @@
+"""SwarmBeliefController: gasswarm's own swarm method for intermittent plumes.
+
+Every robot keeps its own SourceBelief and folds into it its own hits and misses and every
+reading its neighbours share (position and level, one NAMED_VALUE_FLOAT each: nothing else
+crosses the network). Three robots sampling the plume at once narrow the posterior three times
+as fast, and they sample it apart:
+
+- each flies to the posterior mean, offset crosswind by its rank among the robots it can hear
+  (left to right across the wind, `spacing_m` apart), the offset shrinking with the posterior's
+  spread (and, with `gather_m` > 0, gone within gather_m of the mean), so the swarm spans the
+  plume as it closes in instead of bunching on one line;
+- on a hit it surges upwind for `surge_s` (the plume is there now; the belief follows);
+- once the posterior is tighter than `commit_m`, the robot nearest the likeliest place (the
+  posterior mean around its mode, finer than a cell) circles it on a widening spiral (radius
+  from 0.4 m, growing `spiral_growth_mps`, at most `max_spiral_m`): the estimate is good to a
+  metre or so, the score wants half a metre, and a robot parked on an estimate gets no new
+  evidence. The others wait `standoff_m` downwind of it, one either side.
+
+Speed falls as the target nears (arrive, do not overshoot). One vehicle (decide) declares the
+source found when its posterior is tighter than `declare_m`, it is within `declare_m` of the
+likeliest place and its reading there is a hit: in a puff plume a high level alone is no
+proof (a burst 9 m downwind reads as high as the source's edge). Needs the wind
+(BatchObservation.wind_ne_mps): without it the robot holds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gasswarm.controllers.batch_controller import hits
+from gasswarm.controllers.infotaxis import InfotaxisController
+from gasswarm.controllers.source_belief import SourceBelief
+from gasswarm.core.batch import BatchCommand, BatchObservation
+
+
+class SwarmBeliefController(InfotaxisController):
+    def __init__(self, belief: SourceBelief, threshold: float, speed_mps: float = 1.0, spacing_m: float = 2.0,
+                 surge_s: float = 1.0, commit_m: float = 1.5, approach_gain_per_s: float = 1.0,
+                 spiral_growth_mps: float = 0.1, max_spiral_m: float = 2.0, declare_m: float = 0.7,
+                 gather_m: float = 0.0, standoff_m: float = 3.5,
+                 share: bool = True) -> None:
+        super().__init__(belief, threshold, speed_mps, share=share)
+        self.spacing_m, self.surge_s, self.commit_m = spacing_m, surge_s, commit_m
+        self.approach_gain_per_s = approach_gain_per_s
+        self.spiral_growth_mps, self.max_spiral_m = spiral_growth_mps, max_spiral_m
+        self.declare_m, self.gather_m, self.standoff_m = declare_m, gather_m, standoff_m
+        self._found = ""
+        self._since_hit: np.ndarray | None = None
+        self._committed_s: np.ndarray | None = None
+        self._phase: np.ndarray | None = None
+        self._mode = ""
+
+    def reset(self) -> None:
+        super().reset()
+        self._since_hit = self._committed_s = self._phase = None
+        self._found = ""
+
+    def decide_batch(self, obs: BatchObservation) -> BatchCommand:
+        u = self.observe(obs)
+        shape = obs.values.shape[:2]
+        if u is None:
+            return BatchCommand(np.zeros((*shape, 2)), np.ones(shape, dtype=bool))
+        if self._since_hit is None or self._since_hit.shape != shape:
+            self._since_hit = np.full(shape, np.inf)
+            self._committed_s, self._phase = np.zeros(shape), np.zeros(shape)
+        _, hit = hits(obs, self.threshold)
+        self._since_hit = np.where(hit, 0.0, self._since_hit + obs.dt_s)
+        mean, spread = self.belief.mean_and_spread()
+        cross = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+        own_c = (obs.pos_ne_m * cross).sum(-1)
+        rank = np.zeros(shape)
+        n = np.ones(shape)
+        if obs.shared is not None:
+            # rank across the wind among the robots heard: a decentralised role, no assignment
+            other_c = (obs.shared.pos_ne_m * cross[..., None, :]).sum(-1)  # (E, R, K)
+            rank = (other_c < own_c[..., None]).sum(-1).astype(float)
+            n = n + obs.shared.value.shape[-1]
+        # apart while the posterior is wide (gather_m > 0: and the mean far). Gathering near the
+        # mean cost 8 and 10 points of success in the experiment's default setting (50 runs,
+        # two seeds): off by default
+        near = np.clip((np.linalg.norm(mean - obs.pos_ne_m, axis=-1) - self.gather_m) / max(self.gather_m, 1e-9),
+                       0.0, 1.0) if self.gather_m > 0 else np.ones(shape)
+        offset = (rank - (n - 1) / 2) * self.spacing_m * np.clip(spread / (2 * self.commit_m), 0.0, 1.0) * near
+        committed = spread < self.commit_m
+        self._committed_s = np.where(committed, self._committed_s + obs.dt_s, 0.0)
+        place = self.belief.local_mean()
+        # committed, the robot nearest the likeliest place searches it; the others wait
+        # `standoff_m` downwind of it, either side (three robots cannot all circle one spot
+        # with the bridge's separation layer keeping them metres apart)
+        own_d = np.linalg.norm(place - obs.pos_ne_m, axis=-1)
+        leader = np.ones(shape, dtype=bool)
+        if obs.shared is not None:
+            peer_d = np.linalg.norm(obs.shared.pos_ne_m - place[..., None, :], axis=-1)
+            leader = own_d <= peer_d.min(axis=-1)
+        radius = np.minimum(0.4 + self.spiral_growth_mps * self._committed_s, self.max_spiral_m)
+        self._phase = self._phase + self.speed_mps * obs.dt_s / radius
+        circle = radius[..., None] * np.stack([np.cos(self._phase), np.sin(self._phase)], axis=-1)
+        side = np.where(rank >= (n - 1) / 2, 1.0, -1.0)[..., None]
+        wait = place + self.standoff_m * (0.8 * u + 0.6 * side * cross)
+        search = np.where(leader[..., None], place + circle, wait)
+        target = np.where(committed[..., None], search, mean + offset[..., None] * cross)
+        self.target_ne_m = target
+        to = target - obs.pos_ne_m
+        dist = np.linalg.norm(to, axis=-1)
+        speed = np.minimum(self.speed_mps, self.approach_gain_per_s * dist)
+        heading = to / np.maximum(dist, 1e-9)[..., None]
+        surging = (self._since_hit <= self.surge_s) & ~committed
+        vel = np.where(surging[..., None], -u * self.speed_mps, heading * speed[..., None])
+        if spread[0, 0] < self.declare_m and hit[0, 0] and np.linalg.norm(place[0, 0] - obs.pos_ne_m[0, 0]) < self.declare_m:
+            self._found = f"at the likeliest place ({place[0, 0, 0]:.1f}, {place[0, 0, 1]:.1f}), posterior spread " \
+                          f"{spread[0, 0]:.2f} m"
+        self._mode = "surging upwind" if surging[0, 0] else ("to the likeliest cell" if committed[0, 0]
+                                                              else "to the posterior mean")
+        return BatchCommand(vel, np.zeros(shape, dtype=bool))
+
+    def describe(self) -> str:
+        return self._mode
+
+    def found(self) -> str:
+        return self._found

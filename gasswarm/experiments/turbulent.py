@@ -1,0 +1,145 @@
+"""`gasswarm experiment turbulent`: source seeking in turbulent puff plumes, scored as
+SniffySquad (arXiv 2411.06121) scores it: 3 robots, success = a robot within 0.5 m of the
+source inside the time limit, path efficiency = shortest path / path flown, 50+ runs a setting.
+
+Every controller flies the same maps and the same plumes (one seed per setting), in the batch
+simulator (sim/turbulent_world.py).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from gasswarm.controllers.infotaxis import InfotaxisController
+from gasswarm.controllers.source_belief import SourceBelief
+from gasswarm.controllers.source_estimator import SourceEstimatorController
+from gasswarm.controllers.surge_cast import SurgeCastController
+from gasswarm.controllers.swarm_belief import SwarmBeliefController
+from gasswarm.controllers.vector_sum import VectorSumController
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.sim.turbulent_world import TurbulentSetting, TurbulentWorld
+
+HIT_THRESHOLD = 5.0  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
+CONTROLLERS = ("vector-sum", "source-estimator", "surge-cast", "infotaxis", "swarm-infotaxis", "swarm-belief")
+
+BASE = TurbulentSetting(name="wind 1.0 m/s")
+SETTINGS = (
+    BASE,
+    replace(BASE, name="wind 0.5 m/s", wind_speed_mps=0.5, meander_sigma_mps=0.2),
+    replace(BASE, name="wind 2.0 m/s", wind_speed_mps=2.0, meander_sigma_mps=0.5),
+    replace(BASE, name="release 0.3 g/s", emission_rate_gps=0.3),
+    replace(BASE, name="walls (chicane)", obstacles=True),
+    replace(BASE, name="walls, no avoidance", obstacles=True, wall_slide=False),
+    replace(BASE, name="MOX lag (TGS2620)", mox=True),
+)
+
+
+def build_controller(name: str, setting: TurbulentSetting):
+    belief = lambda: SourceBelief(setting.bounds_m)  # noqa: E731
+    geometry = SensorGeometry.ring(setting.n_sensors, setting.frame_radius_m)
+    speed = setting.speed_mps
+    if name == "vector-sum":
+        return VectorSumController(geometry, speed, speed)
+    if name == "source-estimator":  # its Eq. 2 fit: a steady field, which this is not
+        return SourceEstimatorController(Eq2Calibration.spanning(55.0), speed, approach_gain_per_s=1.0)
+    if name == "surge-cast":
+        return SurgeCastController(HIT_THRESHOLD, speed)
+    if name == "infotaxis":
+        return InfotaxisController(belief(), HIT_THRESHOLD, speed)
+    if name == "swarm-infotaxis":
+        return InfotaxisController(belief(), HIT_THRESHOLD, speed, share=True)
+    if name == "swarm-belief":
+        return SwarmBeliefController(belief(), HIT_THRESHOLD, speed)
+    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+
+
+@dataclass
+class Result:
+    setting: str
+    controller: str
+    runs: int
+    success_rate: float
+    path_efficiency: float  # mean over the successful runs
+    time_to_source_s: float  # mean over the successful runs
+    blocked_moves_per_run: float  # moves cancelled by a wall, the room's edge or another robot
+    seconds: float
+    per_run: dict = field(default_factory=dict, repr=False)
+
+
+def fly(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> tuple[Result, TurbulentWorld]:
+    t0 = time.perf_counter()
+    world = TurbulentWorld(setting, runs, np.random.default_rng(seed))
+    ctl = build_controller(controller, setting)
+    while not world.over:
+        world.step(ctl.decide_batch(world.observe()).vel_ne_mps)
+    m = world.metrics()
+    ok = m["success"]
+    mean = lambda a: float(np.nanmean(a[ok])) if ok.any() else float("nan")  # noqa: E731
+    return Result(setting.name, controller, runs, float(ok.mean()), mean(m["path_efficiency"]), mean(m["time_s"]),
+                  float(m["collisions"].mean()), time.perf_counter() - t0, m), world
+
+
+def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 0, progress=None) -> list[Result]:
+    results = []
+    for k, setting in enumerate(settings):
+        for name in controllers:
+            result, _ = fly(setting, name, runs, seed + k)  # one seed a setting: the same maps for all
+            results.append(result)
+            if progress:
+                progress(result)
+    return results
+
+
+def table(results: list[Result]) -> str:
+    lines = ["| setting | controller | success | path efficiency | time to source (s) | blocked moves/run |",
+             "|---|---|---|---|---|---|"]
+    show = lambda x, fmt: "-" if np.isnan(x) else format(x, fmt)  # noqa: E731  (no run succeeded)
+    for r in results:
+        lines.append(f"| {r.setting} | {r.controller} | {100 * r.success_rate:.0f} % | {show(r.path_efficiency, '.2f')} | "
+                     f"{show(r.time_to_source_s, '.1f')} | {r.blocked_moves_per_run:.1f} |")
+    return "\n".join(lines)
+
+
+def plot_tracks(setting: TurbulentSetting, controllers, out: Path, seed: int = 0, episode: int = 0) -> Path:
+    """One run of each controller over a snapshot of its plume at the end (the same map)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = min(3, len(controllers))
+    rows = -(-len(controllers) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 2.9 * rows), squeeze=False)
+    for ax in axes.flat[len(controllers):]:
+        ax.set_visible(False)
+    n0, n1, e0, e1 = setting.bounds_m
+    for ax, name in zip(axes.flat, controllers):
+        _, world = fly(setting, name, episode + 1, seed)
+        en, nn = np.meshgrid(np.linspace(e0, e1, 160), np.linspace(n0, n1, 80))
+        grid = np.broadcast_to(np.stack([nn, en], -1), (world.n_envs, *nn.shape, 2))
+        conc = world.plume.concentration(grid, 0.0)[episode]
+        ax.imshow(np.log10(conc + 1.0), origin="lower", extent=(e0, e1, n0, n1), cmap="Greys", aspect="equal")
+        track = np.array(world.trajectory)[:, episode]  # (T, R, 2)
+        for r in range(track.shape[1]):
+            ax.plot(track[:, r, 1], track[:, r, 0], lw=1.0)
+            ax.plot(track[0, r, 1], track[0, r, 0], "o", ms=3, color="k")
+        for w in world.walls[episode]:
+            ax.plot([w[1], w[3]], [w[0], w[2]], color="tab:brown", lw=3)
+        src = world.sources[episode]
+        ax.plot(src[1], src[0], "*", color="red", ms=10)
+        found = "found" if world.done_episode()[episode] else "not found"
+        ax.set_title(f"{name}: {found} in {world.t:.0f} s", fontsize=9)
+        ax.set_xlabel("east (m, downwind)")
+        ax.set_ylabel("north (m)")
+    fig.suptitle(f"{setting.name}: tracks over the plume at the end (log10 mg/m^3 + 1)", fontsize=10)
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"tracks_{setting.name.replace(' ', '_').replace('/', '_').replace('(', '').replace(')', '')}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,81 @@
+"""Walls as line segments [n0, e0, n1, e1] (m): which moves cross them, and how far a point is
+from them. Batched: moves (E, P, 2), walls (E, K, 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def crossings(start: np.ndarray, end: np.ndarray, walls: np.ndarray, slack: float = 0.0) -> np.ndarray:
+    """(E, P, K) bool: the move start -> end (E, P, 2) crosses wall k (its length stretched by
+    `slack`, a fraction, at both ends)."""
+    a, b = walls[:, None, :, :2], walls[:, None, :, 2:]  # (E, 1, K, 2)
+    p, q = start[:, :, None, :], end[:, :, None, :]  # (E, P, 1, 2)
+    r, s = q - p, b - a
+    den = _cross(r, s)
+    ok = np.abs(den) > 1e-12  # parallel moves never cross
+    safe = np.where(ok, den, 1.0)
+    t, u = _cross(a - p, s) / safe, _cross(a - p, r) / safe
+    return ok & (t >= 0) & (t <= 1) & (u >= -slack) & (u <= 1 + slack)
+
+
+def distance_to_walls(points: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """(E, P, K) distance (m) from points (E, P, 2) to each wall segment."""
+    a, s = walls[:, None, :, :2], walls[:, None, :, 2:] - walls[:, None, :, :2]
+    rel = points[:, :, None, :] - a
+    along = np.clip((rel * s).sum(-1) / np.maximum((s * s).sum(-1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(rel - along[..., None] * s, axis=-1)
+
+
+def reflect_across_walls(start: np.ndarray, end: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """end (E, P, 2) mirrored across the first wall (E, K, 4) that the move start -> end crosses."""
+    if walls.shape[-2] == 0:
+        return end
+    hits = crossings(start, end, walls)
+    if not hits.any():
+        return end
+    k = np.argmax(hits, axis=-1)[..., None, None]  # the first wall crossed (one reflection a step)
+    a = np.take_along_axis(np.broadcast_to(walls[:, None, :, :2], (*hits.shape, 2)), k, axis=2)[:, :, 0]
+    s = np.take_along_axis(np.broadcast_to(walls[:, None, :, 2:] - walls[:, None, :, :2], (*hits.shape, 2)), k,
+                           axis=2)[:, :, 0]
+    n = np.stack([-s[..., 1], s[..., 0]], axis=-1)
+    n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    depth = ((end - a) * n).sum(axis=-1, keepdims=True)
+    return np.where(hits.any(axis=-1)[..., None], end - 2.0 * depth * n, end)
+
+
+def slide_along_walls(pos: np.ndarray, vel: np.ndarray, walls: np.ndarray, reach_m: float,
+                      bounds_m: tuple[float, float, float, float] | None = None) -> np.ndarray:
+    """vel (E, P, 2) of things at pos (E, P, 2) with the part into the nearest wall turned along
+    it, where that wall is within reach_m: the same speed, along the wall, towards its nearer end
+    when the motion is square on to it. Air flows round a wall this way (a slip condition, no
+    wake), and a robot with a range sensor follows one. An end within reach_m of the room's
+    edge (bounds_m: north_min, north_max, east_min, east_max) is closed: it goes the other way."""
+    if walls.shape[-2] == 0:
+        return vel
+    d = distance_to_walls(pos, walls)  # (E, P, K)
+    k = np.argmin(d, axis=-1)
+    near = np.take_along_axis(d, k[..., None], -1)[..., 0] < reach_m
+    if not near.any():
+        return vel
+    w = np.take_along_axis(walls[:, None], k[..., None, None], axis=2)[:, :, 0]  # (E, P, 4)
+    a, b = w[..., :2], w[..., 2:]
+    t = (b - a) / np.maximum(np.linalg.norm(b - a, axis=-1, keepdims=True), 1e-12)
+    normal = np.stack([-t[..., 1], t[..., 0]], -1)
+    side = np.sign(((pos - a) * normal).sum(-1, keepdims=True))  # which side it is on
+    into = ((vel * normal).sum(-1, keepdims=True) * side) < 0
+    along = (vel * t).sum(-1, keepdims=True)
+    speed = np.linalg.norm(vel, axis=-1, keepdims=True)
+    da, db = np.linalg.norm(pos - a, axis=-1, keepdims=True), np.linalg.norm(pos - b, axis=-1, keepdims=True)
+    if bounds_m is not None:
+        n0, n1, e0, e1 = bounds_m
+        closed = lambda p: ((p[..., :1] - n0 < reach_m) | (n1 - p[..., :1] < reach_m)  # noqa: E731
+                            | (p[..., 1:] - e0 < reach_m) | (e1 - p[..., 1:] < reach_m))
+        da, db = np.where(closed(a), np.inf, da), np.where(closed(b), np.inf, db)
+    to_end = np.where(da < db, -1.0, 1.0)
+    direction = np.where(np.abs(along) > 0.2 * speed, np.sign(along), to_end)
+    return np.where(near[..., None] & into, direction * t * speed, vel)

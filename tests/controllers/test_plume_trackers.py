@@ -1,0 +1,102 @@
+"""Surge-cast, infotaxis and the swarm method: what each does with a hit, a miss and a wind,
+and the one-vehicle path (decide) against the batched one (decide_batch)."""
+
+import numpy as np
+import pytest
+
+from gasswarm.controllers.infotaxis import InfotaxisController
+from gasswarm.controllers.source_belief import SourceBelief
+from gasswarm.controllers.stopping import Stopped, StoppingRule
+from gasswarm.controllers.surge_cast import SurgeCastController
+from gasswarm.controllers.swarm_belief import SwarmBeliefController
+from gasswarm.core.batch import BatchObservation, SharedReadings
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
+from tests.helpers import state_at
+
+GEOM = SensorGeometry.ring(4, 0.2)
+WIND = np.array([[[0.0, 1.0]]])  # blowing east: upwind is west
+
+
+def obs(level, pos=(0.0, 20.0), wind=WIND, dt=0.25, shared=None):
+    values = np.full((1, 1, 4), float(level))
+    return BatchObservation(values, np.ones(values.shape, bool), GEOM.positions_body_m[None, None],
+                            np.array([[pos]], dtype=float), dt, wind_ne_mps=wind, shared=shared)
+
+
+def test_surge_cast_surges_upwind_on_a_hit_then_casts_crosswind_wider_and_wider():
+    ctl = SurgeCastController(threshold=5.0, speed_mps=1.0, surge_s=1.0, cast_width_m=1.0, cast_growth=2.0)
+    v = ctl.decide_batch(obs(50.0)).vel_ne_mps[0, 0]
+    assert v == pytest.approx([0.0, -1.0])  # against the wind
+    for _ in range(4):  # 1 s of surge after the last hit
+        assert ctl.decide_batch(obs(0.0)).vel_ne_mps[0, 0] == pytest.approx([0.0, -1.0])
+    sides, widths = [], []
+    for _ in range(60):
+        v = ctl.decide_batch(obs(0.0)).vel_ne_mps[0, 0]
+        assert abs(v[1]) < 1e-9 and abs(v[0]) == pytest.approx(1.0)  # crosswind
+        sides.append(np.sign(v[0]))
+        widths.append(ctl.width_m[0, 0])
+    assert len(set(sides)) == 2 and widths[-1] > widths[0]
+
+
+def test_surge_cast_holds_without_a_wind():
+    assert SurgeCastController(5.0).decide_batch(obs(50.0, wind=None)).hold.all()
+
+
+def belief():
+    return SourceBelief((-10.0, 10.0, 0.0, 40.0))
+
+
+def test_infotaxis_heads_upwind_after_hits():
+    ctl = InfotaxisController(belief(), 5.0)
+    for _ in range(8):
+        cmd = ctl.decide_batch(obs(50.0))
+    assert cmd.vel_ne_mps[0, 0, 1] < 0  # west: towards where the source must be
+
+
+def test_the_swarm_method_uses_what_the_others_share():
+    shared_hit = SharedReadings(np.array([[[[4.0, 15.0], [-4.0, 15.0]]]]), np.array([[[40.0, 0.0]]]),
+                                np.ones((1, 1, 2), bool))
+    alone, told = SwarmBeliefController(belief(), 5.0), SwarmBeliefController(belief(), 5.0)
+    alone_ignoring = SwarmBeliefController(belief(), 5.0, share=False)
+    for _ in range(10):
+        alone.decide_batch(obs(0.0))
+        told.decide_batch(obs(0.0, shared=shared_hit))
+        alone_ignoring.decide_batch(obs(0.0, shared=shared_hit))
+    m_alone, m_told = alone.belief.mean_and_spread()[0][0, 0], told.belief.mean_and_spread()[0][0, 0]
+    # a neighbour's hit at north +4 pulls the posterior north; unshared, nothing moves
+    assert m_told[0] > m_alone[0] + 1.0
+    assert alone_ignoring.belief.mean_and_spread()[0][0, 0] == pytest.approx(m_alone)
+
+
+def test_the_swarm_method_spreads_across_the_wind_by_rank():
+    """Three robots with the same belief aim at points across the wind, one per rank."""
+    ctl = SwarmBeliefController(belief(), 5.0)
+    pos = np.array([[[-3.0, 30.0], [0.0, 30.0], [3.0, 30.0]]])
+    others = np.array([[[1, 2], [0, 2], [0, 1]]])
+    shared = SharedReadings(pos[0][others[0]][None], np.zeros((1, 3, 2)), np.zeros((1, 3, 2), bool))
+    values = np.zeros((1, 3, 4))
+    o = BatchObservation(values, np.ones(values.shape, bool), np.broadcast_to(GEOM.positions_body_m, (1, 3, 4, 2)),
+                         pos, 0.25, wind_ne_mps=np.broadcast_to(WIND, (1, 3, 2)), shared=shared)
+    ctl.decide_batch(o)
+    north = ctl.target_ne_m[0, :, 0]
+    assert north[0] < north[1] < north[2] and north[2] - north[0] > 2.0  # in the robots' order, apart
+
+
+def test_one_vehicle_decide_hears_peers_and_stops_by_its_rule():
+    ctl = Stopped(SwarmBeliefController(belief(), 5.0), StoppingRule(threshold=500.0, confirm_ticks=2))
+    frame = lambda t, v: SensorFrame(t, np.full(4, v), np.full(4, v), np.ones(4, bool), GEOM,  # noqa: E731
+                                     wind_ne_mps=np.array([0.0, 1.0]))
+    for k in range(10):
+        ctl.hear(2, [4.0, 15.0], 40.0)
+        cmd = ctl.decide(frame(-2.0 + 0.2 * k, 0.0), state_at(0.0, 20.0))
+        assert not cmd.hold and not cmd.done
+    assert ctl.inner.belief.mean_and_spread()[0][0, 0, 0] > 0.5  # the peer's hit counted
+    ctl.decide(frame(0.2, 900.0), state_at(0.0, 20.0))
+    cmd = ctl.decide(frame(0.4, 900.0), state_at(0.0, 20.0))
+    assert cmd.done and cmd.outcome == "source_found"
+
+
+def test_one_vehicle_without_an_anemometer_holds():
+    ctl = SurgeCastController(5.0)
+    frame = SensorFrame(0.0, np.full(4, 50.0), np.full(4, 50.0), np.ones(4, bool), GEOM)
+    assert ctl.decide(frame, state_at(0.0, 0.0)).hold

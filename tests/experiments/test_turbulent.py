@@ -1,0 +1,45 @@
+import json
+
+import numpy as np
+import pytest
+
+from gasswarm.cli import main
+from gasswarm.experiments import turbulent as tb
+
+
+def test_cli_scores_every_controller_asked_and_writes_table_and_plots(tmp_path, capsys):
+    code = main(["experiment", "turbulent", "--runs", "3", "--settings", "wind 1.0 m/s",
+                 "--controllers", "vector-sum,surge-cast", "--out", str(tmp_path), "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [(r["setting"], r["controller"], r["runs"]) for r in out["results"]] == [
+        ("wind 1.0 m/s", "vector-sum", 3), ("wind 1.0 m/s", "surge-cast", 3)]
+    for r in out["results"]:
+        assert 0.0 <= r["success_rate"] <= 1.0
+    assert "| wind 1.0 m/s | surge-cast |" in (tmp_path / "results.md").read_text()
+    assert len(out["plots"]) == 1 and (tmp_path / out["plots"][0].split("/")[-1]).stat().st_size > 10_000
+
+
+def test_cli_names_an_unknown_setting_or_controller_without_traceback(capsys):
+    assert main(["experiment", "turbulent", "--settings", "hurricane"]) == 2
+    err = capsys.readouterr().err
+    assert "'hurricane'" in err and "wind 1.0 m/s" in err and "Traceback" not in err
+    assert main(["experiment", "turbulent", "--controllers", "magic"]) == 2
+    assert "'magic'" in capsys.readouterr().err
+    assert main(["experiment", "turbulent", "--list"]) == 0
+    assert "swarm-belief" in capsys.readouterr().out
+
+
+def test_every_controller_flies_the_same_maps():
+    a, wa = tb.fly(tb.BASE, "vector-sum", 3, seed=5)
+    b, wb = tb.fly(tb.BASE, "surge-cast", 3, seed=5)
+    np.testing.assert_array_equal(wa.sources, wb.sources)
+    np.testing.assert_array_equal(wa.trajectory[0], wb.trajectory[0])
+
+
+def test_the_swarm_method_finds_the_source_where_vector_sum_cannot():
+    """A small sample of the experiment's default setting (docs/turbulent.md has the 50-run table)."""
+    vs, _ = tb.fly(tb.BASE, "vector-sum", 12, seed=11)
+    sw, _ = tb.fly(tb.BASE, "swarm-belief", 12, seed=11)
+    assert vs.success_rate <= 0.2
+    assert sw.success_rate >= 0.75 and sw.path_efficiency > 0.6
