@@ -135,13 +135,15 @@ class SurgeCastConfig(Strict):
     speed_mps: float = Field(1.0, gt=0, le=20)
     surge_s: float = Field(1.5, ge=0)
     cast_width_m: PositiveFloat = 1.5
+    # MOX sensors: their decay time constant; a reading decaying that fast is no hit
+    mox_decay_s: PositiveFloat | None = None
     stopping: StoppingConfig | None = None
 
     def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.surge_cast import SurgeCastController
 
-        return _with_stopping(SurgeCastController(self.threshold, self.speed_mps, self.surge_s, self.cast_width_m),
-                              self.stopping)
+        return _with_stopping(SurgeCastController(self.threshold, self.speed_mps, self.surge_s, self.cast_width_m,
+                                                  mox_decay_s=self.mox_decay_s), self.stopping)
 
 
 class SwarmBeliefConfig(Strict):
@@ -153,6 +155,8 @@ class SwarmBeliefConfig(Strict):
     speed_mps: float = Field(1.0, gt=0, le=20)
     search_area: SearchAreaConfig = SearchAreaConfig()
     share: bool = True  # fold the neighbours' readings in (infotaxis: False is the classic)
+    mox_decay_s: PositiveFloat | None = None  # as surge_cast's
+    reading_lag_s: float = Field(0.0, ge=0, le=30)  # a reading belongs where the vehicle was this long ago
     stopping: StoppingConfig | None = None
 
     def build(self, geometry: SensorGeometry) -> Controller:
@@ -161,9 +165,11 @@ class SwarmBeliefConfig(Strict):
 
         belief = self.search_area.build()
         if self.kind == "infotaxis":
-            ctl = InfotaxisController(belief, self.threshold, self.speed_mps, share=self.share)
+            ctl = InfotaxisController(belief, self.threshold, self.speed_mps, share=self.share,
+                                      mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s)
         else:
-            ctl = SwarmBeliefController(belief, self.threshold, self.speed_mps, share=self.share)
+            ctl = SwarmBeliefController(belief, self.threshold, self.speed_mps, share=self.share,
+                                        mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s)
         return _with_stopping(ctl, self.stopping)
 
 

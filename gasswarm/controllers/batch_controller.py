@@ -76,6 +76,49 @@ class BatchController(Controller):
 
 
 def hits(obs: BatchObservation, threshold: float) -> tuple[np.ndarray, np.ndarray]:
-    """(level (E, R): the highest valid reading, hit (E, R): level above threshold)."""
+    """(level (E, R): the highest valid reading, hit (E, R): level above threshold). A robot
+    with no valid sensor has no reading at all: level -inf, and it is no miss either
+    (sensing(obs) says which robots can sense)."""
     level = np.where(obs.valid, obs.values, -np.inf).max(axis=-1)
     return level, level > threshold
+
+
+class HitDetector:
+    """Hit or no hit, per robot and tick: the highest valid reading above `threshold`.
+
+    With `mox_decay_s` (a metal-oxide sensor's decay time constant), a reading that falls as
+    fast as an unexposed MOX sensor decays is no hit, however high it still is: a TGS2620
+    (decay 15.7 s) reads above threshold for seconds after the plume has gone, and those
+    late hits send a surge-cast robot upwind of nothing. Falling at more than half the free
+    decay rate, dy/dt < -y / (2 mox_decay_s), on the level smoothed over `window_s`, counts
+    as unexposed."""
+
+    def __init__(self, threshold: float, mox_decay_s: float | None = None, window_s: float = 1.0) -> None:
+        if mox_decay_s is not None and not mox_decay_s > 0:
+            raise ValueError(f"mox_decay_s must be > 0 s, got {mox_decay_s}")
+        self.threshold, self.mox_decay_s, self.window_s = float(threshold), mox_decay_s, window_s
+        self._smooth: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._smooth = None
+
+    def __call__(self, obs: BatchObservation) -> np.ndarray:
+        level, hit = hits(obs, self.threshold)
+        if self.mox_decay_s is None:
+            return hit
+        known = np.isfinite(level)
+        now = np.where(known, level, 0.0)
+        prev = self._smooth
+        if prev is None or prev.shape != now.shape:
+            self._smooth = now
+            return hit
+        a = min(obs.dt_s / self.window_s, 1.0)
+        self._smooth = np.where(known, (1 - a) * prev + a * now, prev)
+        rate = (self._smooth - prev) / obs.dt_s
+        return hit & (rate > -0.5 * self._smooth / self.mox_decay_s)
+
+
+def sensing(obs: BatchObservation) -> np.ndarray:
+    """(E, R) bool: at least one valid sensor. A plume tracker without one holds: it cannot
+    tell a miss from a dead array."""
+    return obs.valid.any(axis=-1)

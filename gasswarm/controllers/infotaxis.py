@@ -7,15 +7,15 @@ robot weighs `n_moves` headings and staying put. For a move to q, with P the pos
 
     E[S after] = P(source at q) * 0 + (1 - P(source at q)) * [P(hit at q) S(P | hit) + P(miss at q) S(P | miss)]
 
-(a robot within `found_radius_m` of the source has found it). Needs the wind
-(BatchObservation.wind_ne_mps): without it the robot holds.
+(a move that ends in the source's cell finds it: P(source at q) is that cell's mass). Needs the wind
+(BatchObservation.wind_ne_mps) and a valid sensor: without either the robot holds.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.controllers.batch_controller import BatchController, hits
+from gasswarm.controllers.batch_controller import BatchController, HitDetector, sensing
 from gasswarm.controllers.source_belief import SourceBelief, WindEstimate
 from gasswarm.core.batch import BatchCommand, BatchObservation
 from gasswarm.core.rotation import ring_directions
@@ -27,19 +27,29 @@ def entropy(p: np.ndarray) -> np.ndarray:
 
 class InfotaxisController(BatchController):
     def __init__(self, belief: SourceBelief, threshold: float, speed_mps: float = 1.0, n_moves: int = 8,
-                 found_radius_m: float = 0.5, share: bool = False) -> None:
+                 share: bool = False, mox_decay_s: float | None = None,
+                 reading_lag_s: float = 0.0) -> None:
         super().__init__()
         if speed_mps <= 0 or n_moves < 3:
             raise ValueError(f"need speed_mps > 0 and n_moves >= 3, got {speed_mps}, {n_moves}")
         self.belief, self.threshold, self.speed_mps = belief, float(threshold), float(speed_mps)
+        self.hit = HitDetector(threshold, mox_decay_s)
+        if not reading_lag_s >= 0:
+            raise ValueError(f"reading_lag_s must be >= 0 s, got {reading_lag_s}")
+        # a slow sensor reports a puff after the robot has left it: its own readings are put
+        # where it was this long ago (MOX: about half the rise time, when the rise is detected)
+        self.reading_lag_s = float(reading_lag_s)
+        self._past_pos: list[np.ndarray] = []
         self.moves = np.concatenate([ring_directions(n_moves), np.zeros((1, 2))])  # the last: stay
-        self.found_radius_m, self.share = found_radius_m, share
+        self.share = share
         self.wind = WindEstimate()
         self._shape = None
 
     def reset(self) -> None:
         super().reset()
         self.wind.reset()
+        self.hit.reset()
+        self._past_pos = []
         self._shape = None
 
     def observe(self, obs: BatchObservation) -> np.ndarray | None:
@@ -53,14 +63,25 @@ class InfotaxisController(BatchController):
             return None
         self.wind.update(obs.wind_ne_mps, obs.dt_s)
         u, tan = self.wind.direction(), self.wind.tan_spread()
-        _, hit = hits(obs, self.threshold)
-        self.belief.update(obs.pos_ne_m, hit, u, tan, obs.dt_s)
+        hit = self._hit_now = self.hit(obs)
+        self.belief.update(self._where_read(obs), hit, u, tan, obs.dt_s, use=sensing(obs))
         if self.share and obs.shared is not None:
             sh = obs.shared
             for j in range(sh.value.shape[2]):  # one heard robot at a time: (E, R) each
                 self.belief.update(sh.pos_ne_m[:, :, j], sh.value[:, :, j] > self.threshold, u, tan, obs.dt_s,
                                    use=sh.fresh[:, :, j])
         return u
+
+    def _where_read(self, obs: BatchObservation) -> np.ndarray:
+        """(E, R, 2) where the robots were reading_lag_s ago (their first position until then)."""
+        if self.reading_lag_s == 0:
+            return obs.pos_ne_m
+        if self._past_pos and self._past_pos[-1].shape != obs.pos_ne_m.shape:
+            self._past_pos = []
+        self._past_pos.append(obs.pos_ne_m.copy())
+        lag = int(round(self.reading_lag_s / obs.dt_s))
+        del self._past_pos[:-(lag + 1)]
+        return self._past_pos[0]
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
         u = self.observe(obs)
@@ -84,8 +105,9 @@ class InfotaxisController(BatchController):
         p_found = np.take_along_axis(post, b.cell_index(q), axis=-1)  # the cell the move ends in
         expected = (1 - p_found) * (p_hit * s_hit + (1 - p_hit) * s_miss)
         best = np.argmin(expected, axis=-1)
-        heading = self.moves[best]
-        return BatchCommand(self.speed_mps * heading, np.zeros(shape, dtype=bool))
+        blind = ~sensing(obs)
+        heading = np.where(blind[..., None], 0.0, self.moves[best])
+        return BatchCommand(self.speed_mps * heading, blind)
 
     def describe(self) -> str:
         return "infotaxis"

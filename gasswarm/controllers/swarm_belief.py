@@ -20,14 +20,14 @@ Speed falls as the target nears (arrive, do not overshoot). One vehicle (decide)
 source found when its posterior is tighter than `declare_m`, it is within `declare_m` of the
 likeliest place and its reading there is a hit: in a puff plume a high level alone is no
 proof (a burst 9 m downwind reads as high as the source's edge). Needs the wind
-(BatchObservation.wind_ne_mps): without it the robot holds.
+(BatchObservation.wind_ne_mps) and a valid sensor: without either the robot holds.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.controllers.batch_controller import hits
+from gasswarm.controllers.batch_controller import sensing
 from gasswarm.controllers.infotaxis import InfotaxisController
 from gasswarm.controllers.source_belief import SourceBelief
 from gasswarm.core.batch import BatchCommand, BatchObservation
@@ -38,8 +38,9 @@ class SwarmBeliefController(InfotaxisController):
                  surge_s: float = 1.0, commit_m: float = 1.5, approach_gain_per_s: float = 1.0,
                  spiral_growth_mps: float = 0.1, max_spiral_m: float = 2.0, declare_m: float = 0.7,
                  gather_m: float = 0.0, standoff_m: float = 3.5,
-                 share: bool = True) -> None:
-        super().__init__(belief, threshold, speed_mps, share=share)
+                 share: bool = True, mox_decay_s: float | None = None, reading_lag_s: float = 0.0) -> None:
+        super().__init__(belief, threshold, speed_mps, share=share, mox_decay_s=mox_decay_s,
+                         reading_lag_s=reading_lag_s)
         self.spacing_m, self.surge_s, self.commit_m = spacing_m, surge_s, commit_m
         self.approach_gain_per_s = approach_gain_per_s
         self.spiral_growth_mps, self.max_spiral_m = spiral_growth_mps, max_spiral_m
@@ -63,7 +64,7 @@ class SwarmBeliefController(InfotaxisController):
         if self._since_hit is None or self._since_hit.shape != shape:
             self._since_hit = np.full(shape, np.inf)
             self._committed_s, self._phase = np.zeros(shape), np.zeros(shape)
-        _, hit = hits(obs, self.threshold)
+        hit = self._hit_now
         self._since_hit = np.where(hit, 0.0, self._since_hit + obs.dt_s)
         mean, spread = self.belief.mean_and_spread()
         cross = np.stack([-u[..., 1], u[..., 0]], axis=-1)
@@ -76,8 +77,8 @@ class SwarmBeliefController(InfotaxisController):
             rank = (other_c < own_c[..., None]).sum(-1).astype(float)
             n = n + obs.shared.value.shape[-1]
         # apart while the posterior is wide (gather_m > 0: and the mean far). Gathering near the
-        # mean cost 8 and 10 points of success in the experiment's default setting (50 runs,
-        # two seeds): off by default
+        # mean (gather_m 3) cost 6 and 10 points of success in the experiment's default setting
+        # (50 runs, two seeds): off by default
         near = np.clip((np.linalg.norm(mean - obs.pos_ne_m, axis=-1) - self.gather_m) / max(self.gather_m, 1e-9),
                        0.0, 1.0) if self.gather_m > 0 else np.ones(shape)
         offset = (rank - (n - 1) / 2) * self.spacing_m * np.clip(spread / (2 * self.commit_m), 0.0, 1.0) * near
@@ -106,12 +107,14 @@ class SwarmBeliefController(InfotaxisController):
         heading = to / np.maximum(dist, 1e-9)[..., None]
         surging = (self._since_hit <= self.surge_s) & ~committed
         vel = np.where(surging[..., None], -u * self.speed_mps, heading * speed[..., None])
+        blind = ~sensing(obs)
+        vel = np.where(blind[..., None], 0.0, vel)
         if spread[0, 0] < self.declare_m and hit[0, 0] and np.linalg.norm(place[0, 0] - obs.pos_ne_m[0, 0]) < self.declare_m:
             self._found = f"at the likeliest place ({place[0, 0, 0]:.1f}, {place[0, 0, 1]:.1f}), posterior spread " \
                           f"{spread[0, 0]:.2f} m"
-        self._mode = "surging upwind" if surging[0, 0] else ("to the likeliest cell" if committed[0, 0]
-                                                              else "to the posterior mean")
-        return BatchCommand(vel, np.zeros(shape, dtype=bool))
+        self._mode = ("surging upwind" if surging[0, 0] else "to the posterior mean" if not committed[0, 0]
+                      else "circling the likeliest place" if leader[0, 0] else "waiting at a stand-off")
+        return BatchCommand(vel, blind)
 
     def describe(self) -> str:
         return self._mode

@@ -47,14 +47,18 @@ def build_controller(name: str, setting: TurbulentSetting):
         return VectorSumController(geometry, speed, speed)
     if name == "source-estimator":  # its Eq. 2 fit: a steady field, which this is not
         return SourceEstimatorController(Eq2Calibration.spanning(55.0), speed, approach_gain_per_s=1.0)
+    # with MOX sensors the trackers are told the sensor's time constants: a decaying reading is
+    # no hit (HitDetector), and a reading is put where the robot was half a rise time before
+    mox = setting.mox_decay_s if setting.mox else None
+    lag = {"reading_lag_s": setting.mox_rise_s / 2 if setting.mox else 0.0}
     if name == "surge-cast":
-        return SurgeCastController(HIT_THRESHOLD, speed)
+        return SurgeCastController(HIT_THRESHOLD, speed, mox_decay_s=mox)
     if name == "infotaxis":
-        return InfotaxisController(belief(), HIT_THRESHOLD, speed)
+        return InfotaxisController(belief(), HIT_THRESHOLD, speed, mox_decay_s=mox, **lag)
     if name == "swarm-infotaxis":
-        return InfotaxisController(belief(), HIT_THRESHOLD, speed, share=True)
+        return InfotaxisController(belief(), HIT_THRESHOLD, speed, share=True, mox_decay_s=mox, **lag)
     if name == "swarm-belief":
-        return SwarmBeliefController(belief(), HIT_THRESHOLD, speed)
+        return SwarmBeliefController(belief(), HIT_THRESHOLD, speed, mox_decay_s=mox, **lag)
     raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
 
 
@@ -87,8 +91,11 @@ def fly(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> tup
 def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 0, progress=None) -> list[Result]:
     results = []
     for k, setting in enumerate(settings):
+        # one seed a setting, the same maps for every controller; a shipped setting keeps its
+        # own (its place in SETTINGS), so a run of some settings repeats the full run's figures
+        offset = SETTINGS.index(setting) if setting in SETTINGS else k
         for name in controllers:
-            result, _ = fly(setting, name, runs, seed + k)  # one seed a setting: the same maps for all
+            result, _ = fly(setting, name, runs, seed + offset)
             results.append(result)
             if progress:
                 progress(result)

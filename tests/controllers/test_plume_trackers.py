@@ -100,3 +100,44 @@ def test_one_vehicle_without_an_anemometer_holds():
     ctl = SurgeCastController(5.0)
     frame = SensorFrame(0.0, np.full(4, 50.0), np.full(4, 50.0), np.ones(4, bool), GEOM)
     assert ctl.decide(frame, state_at(0.0, 0.0)).hold
+
+
+@pytest.mark.parametrize("make", [lambda: SurgeCastController(5.0), lambda: InfotaxisController(belief(), 5.0),
+                                  lambda: SwarmBeliefController(belief(), 5.0)])
+def test_with_no_valid_sensor_a_tracker_holds_and_learns_nothing(make):
+    ctl = make()
+    o = obs(0.0)
+    dead = BatchObservation(o.values, np.zeros(o.valid.shape, bool), o.basis_ned_m, o.pos_ne_m, o.dt_s,
+                            wind_ne_mps=o.wind_ne_mps)
+    for _ in range(20):
+        cmd = ctl.decide_batch(dead)
+        assert cmd.hold.all() and not cmd.vel_ne_mps.any()
+    if hasattr(ctl, "belief"):  # a dead array is not twenty misses
+        assert np.ptp(ctl.belief.log_post) == 0.0
+
+
+def test_a_decaying_mox_reading_is_no_hit_however_high():
+    from gasswarm.controllers.batch_controller import HitDetector
+    from gasswarm.sim.mox_sensor import MoxSensorModel
+
+    mox = MoxSensorModel()
+    plain, told = HitDetector(5.0), HitDetector(5.0, mox_decay_s=mox.tau_decay_s)
+    seen_plain, seen_told = [], []
+    for k in range(200):  # 10 s in a plume of 100, then 40 s out of it, at 4 Hz
+        y = mox.update(np.full(4, 100.0 if k < 40 else 0.0), 0.25)
+        o = obs(0.0)
+        o = BatchObservation(y[None, None], o.valid, o.basis_ned_m, o.pos_ne_m, 0.25, wind_ne_mps=WIND)
+        seen_plain.append(bool(plain(o)[0, 0])), seen_told.append(bool(told(o)[0, 0]))
+    assert all(seen_plain[8:40]) and all(seen_told[8:40])  # exposed: a hit either way
+    late_plain = sum(seen_plain[44:])  # out of the plume: the reading stays above 5 for ~45 s
+    assert late_plain > 100 and sum(seen_told[44:]) == 0
+    with pytest.raises(ValueError, match="mox_decay_s"):
+        HitDetector(5.0, mox_decay_s=0.0)
+
+
+def test_a_lagged_reading_is_put_where_the_robot_was():
+    ctl = InfotaxisController(belief(), 5.0, reading_lag_s=1.0)
+    for k in range(8):  # 0.25 s ticks, moving 1 m a tick
+        where = ctl._where_read(obs(0.0, pos=(0.0, 30.0 - k)))
+    assert where[0, 0] == pytest.approx([0.0, 30.0 - 7 + 4])  # four ticks back
+    assert InfotaxisController(belief(), 5.0)._where_read(obs(0.0, pos=(1.0, 2.0)))[0, 0] == pytest.approx([1.0, 2.0])

@@ -43,3 +43,11 @@ def test_the_swarm_method_finds_the_source_where_vector_sum_cannot():
     sw, _ = tb.fly(tb.BASE, "swarm-belief", 12, seed=11)
     assert vs.success_rate <= 0.2
     assert sw.success_rate >= 0.75 and sw.path_efficiency > 0.6
+
+
+def test_a_run_of_one_setting_repeats_what_the_full_run_gives_for_it():
+    (one,) = tb.run(settings=[tb.SETTINGS[2]], controllers=("surge-cast",), runs=3, seed=10)
+    alone, _ = tb.fly(tb.SETTINGS[2], "surge-cast", 3, seed=12)  # the setting's own seed: 10 + its index
+    assert (one.success_rate, one.time_to_source_s) == (alone.success_rate, alone.time_to_source_s) or \
+        np.isnan(one.time_to_source_s) and np.isnan(alone.time_to_source_s)
+    np.testing.assert_array_equal(one.per_run["success"], alone.per_run["success"])
