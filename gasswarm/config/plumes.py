@@ -63,7 +63,9 @@ class PuffPlumeConfig(Strict):
     # the meander varies across this region (north_min, north_max, east_min, east_max), m; None:
     # one meander for the whole field
     meander_region_m: tuple[float, float, float, float] | None = None
-    walls_m: list[tuple[float, float, float, float]] = []  # [n0, e0, n1, e1] segments the puffs bounce off
+    # [n0, e0, n1, e1] segments the air goes round (the plume only: vehicles are kept off them by nothing
+    # but the geofence)
+    walls_m: list[tuple[float, float, float, float]] = []
 
     def build(self) -> PlumeModel:
         plume = PuffPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps, self.release_rate_hz,
