@@ -66,7 +66,8 @@ class VehicleRun:
         s = self.last_state
         dist = None if s is None else float(np.linalg.norm(s.pos_ne_m - source_ne_m))
         # the simulated plume's true source: how close the seek came (SniffySquad's success is
-        # coming within 0.5 m), whether or not the vehicle then knew it was there
+        # coming within 0.5 m), whether or not the vehicle then knew it was there; the landing
+        # after it is not in the track (final_distance_m is after it)
         closest = min((float(np.linalg.norm(np.asarray(p)[:2] - source_ne_m[:2])) for p in self.track), default=None)
         return {"vehicle": self.name, "outcome": self.outcome or ("error" if self.error else "unfinished"),
                 "final_distance_m": None if dist is None else round(dist, 3),

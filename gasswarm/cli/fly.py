@@ -82,7 +82,7 @@ def print_summary(summary: dict) -> None:
     for v in summary["vehicles"]:
         dist = "-" if v["final_distance_m"] is None else f"{v['final_distance_m']:.2f} m"
         print(f"  {v['vehicle']:>8}: {v['outcome']:<13} final distance {dist:>8}, flown {v['path_length_m']:.1f} m "
-              f"in {v['time_s']:.1f} s" + (f", {v['closest_to_source_m']:.2f} m from the source at the closest"
+              f"in {v['time_s']:.1f} s" + (f", {v['closest_to_source_m']:.2f} m from the source at the closest in its seek"
                                             if v.get("closest_to_source_m") is not None else "")
               + (f"  ERROR: {v['error']}" if v["error"] else ""))
         est = v.get("source_estimate")
