@@ -25,7 +25,7 @@ def test_numpy_forward_matches_torch():
     with torch.no_grad():
         expected = net(torch.as_tensor(x * obs_scale(world), dtype=torch.float32)).numpy()
     # float64 numpy against torch's float32 kernels: a wrong weight, bias or transposition is off
-    # by O(0.1). 1e-5 failed once in CI (e76e10a's next commit, max difference 2.5e-5 over 467 of
+    # by O(0.1). 1e-5 failed once in CI (c2a5b30, max difference 2.5e-5 over 467 of
     # 18000 logits; it passes alone and beside the RL tests: cause not found; this CPU has
     # AMX-BF16, which torch's oneDNN kernels can use)
     np.testing.assert_allclose(policy.logits(x), expected, atol=1e-4)
