@@ -100,9 +100,6 @@ class SourceBelief:
         p = np.exp(lp - lp.max(axis=-1, keepdims=True))
         return (p[..., None] * self.cells_ne_m[idx]).sum(-2) / p.sum(-1)[..., None]
 
-    def mode(self) -> np.ndarray:
-        return self.cells_ne_m[np.argmax(self.log_post, axis=-1)]
-
 
 class WindEstimate:
     """The mean wind direction and the gustiness (crosswind std / mean speed) from a vehicle's

@@ -7,8 +7,7 @@ as fast, and they sample it apart:
 
 - each flies to the posterior mean, offset crosswind by its rank among the robots it can hear
   (left to right across the wind, `spacing_m` apart), the offset shrinking with the posterior's
-  spread (and, with `gather_m` > 0, gone within gather_m of the mean), so the swarm spans the
-  plume as it closes in instead of bunching on one line;
+  spread, so the swarm spans the plume as it closes in instead of bunching on one line;
 - on a hit it surges upwind for `surge_s` (the plume is there now; the belief follows);
 - once the posterior is tighter than `commit_m`, the robot nearest the likeliest place (the
   posterior mean around its mode, finer than a cell) circles it on a widening spiral (radius
@@ -37,14 +36,14 @@ class SwarmBeliefController(InfotaxisController):
     def __init__(self, belief: SourceBelief, threshold: float, speed_mps: float = 1.0, spacing_m: float = 2.0,
                  surge_s: float = 1.0, commit_m: float = 1.5, approach_gain_per_s: float = 1.0,
                  spiral_growth_mps: float = 0.1, max_spiral_m: float = 2.0, declare_m: float = 0.7,
-                 gather_m: float = 0.0, standoff_m: float = 3.5,
+                 standoff_m: float = 3.5,
                  share: bool = True, mox_decay_s: float | None = None, reading_lag_s: float = 0.0) -> None:
         super().__init__(belief, threshold, speed_mps, share=share, mox_decay_s=mox_decay_s,
                          reading_lag_s=reading_lag_s)
         self.spacing_m, self.surge_s, self.commit_m = spacing_m, surge_s, commit_m
         self.approach_gain_per_s = approach_gain_per_s
         self.spiral_growth_mps, self.max_spiral_m = spiral_growth_mps, max_spiral_m
-        self.declare_m, self.gather_m, self.standoff_m = declare_m, gather_m, standoff_m
+        self.declare_m, self.standoff_m = declare_m, standoff_m
         self._found = ""
         self._since_hit: np.ndarray | None = None
         self._committed_s: np.ndarray | None = None
@@ -76,12 +75,9 @@ class SwarmBeliefController(InfotaxisController):
             other_c = (obs.shared.pos_ne_m * cross[..., None, :]).sum(-1)  # (E, R, K)
             rank = (other_c < own_c[..., None]).sum(-1).astype(float)
             n = n + obs.shared.value.shape[-1]
-        # apart while the posterior is wide (gather_m > 0: and the mean far). Gathering near the
-        # mean (gather_m 3) cost 6 and 10 points of success in the experiment's default setting
-        # (50 runs, two seeds): off by default
-        near = np.clip((np.linalg.norm(mean - obs.pos_ne_m, axis=-1) - self.gather_m) / max(self.gather_m, 1e-9),
-                       0.0, 1.0) if self.gather_m > 0 else np.ones(shape)
-        offset = (rank - (n - 1) / 2) * self.spacing_m * np.clip(spread / (2 * self.commit_m), 0.0, 1.0) * near
+        # apart while the posterior is wide (keeping the offset near the mean as well measured
+        # better than dropping it there: 96 and 98 % against 90 and 88 %, default setting, two seeds)
+        offset = (rank - (n - 1) / 2) * self.spacing_m * np.clip(spread / (2 * self.commit_m), 0.0, 1.0)
         committed = spread < self.commit_m
         self._committed_s = np.where(committed, self._committed_s + obs.dt_s, 0.0)
         place = self.belief.local_mean()
