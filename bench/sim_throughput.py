@@ -4,7 +4,7 @@ same model, measured side by side in one run.
 One robot-step = sense 6 sensors (with noise) + ranging (d_min, theta_min) + the vector-sum
 decision + the move with obstacle, robot-robot and map collision checks. Each episode is a
 50 m x 50 m map with 20 obstacles (radius 2 m) and up to 10 robots, so 10,000 robots run as
-1,000 episodes of 10 robots. Run: `python bench/sim_throughput.py [--quick]`.
+1,000 episodes of 10 robots. Run: `python bench/sim_throughput.py [--quick] [--repeats 5]`.
 """
 
 from __future__ import annotations
@@ -72,14 +72,21 @@ def loop_rate(robots: int, min_time_s: float) -> float:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="shorter timing windows")
+    p.add_argument("--repeats", type=int, default=5, help="batch and loop windows, alternated (default 5)")
     args = p.parse_args()
-    window = 0.5 if args.quick else 2.0
-    print(f"{'robots':>8} {'layout':>14} {'batch robot-steps/s':>20} {'loop robot-steps/s':>19} {'ratio':>8}")
+    window = 0.5 if args.quick else 1.0
+    print(f"{'robots':>8} {'layout':>11} {'batch robot-steps/s':>22} {'loop robot-steps/s':>18} {'ratio':>7} "
+          f"{'paired ratios':>15}")
     for robots in (1, 100, 10_000):
         per_env = min(robots, 10)
-        b = batch_rate(robots, window)
-        lp = loop_rate(robots, window)
-        print(f"{robots:>8} {f'{robots // per_env} x {per_env}':>14} {b:>20,.0f} {lp:>19,.0f} {b / lp:>7.1f}x", flush=True)
+        # alternate the two, so that a neighbour's load on the shared cores hits both alike
+        pairs = [(batch_rate(robots, window), loop_rate(robots, window)) for _ in range(args.repeats)]
+        b, lp = (float(np.median(x)) for x in zip(*pairs))
+        ratios = [x / y for x, y in pairs]
+        print(f"{robots:>8} {f'{robots // per_env} x {per_env}':>11} {b:>22,.0f} {lp:>18,.0f} {b / lp:>6.1f}x "
+              f"{f'{min(ratios):.0f}-{max(ratios):.0f}x':>15}", flush=True)
+    print(f"medians of {args.repeats} windows of {window} s each; paired ratios: each batch window over the loop "
+          "window after it")
 
 
 if __name__ == "__main__":

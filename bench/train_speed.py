@@ -1,5 +1,5 @@
 """Training speed at the paper's budget: 10,000 REINFORCE episodes (configs/train_paper.yaml) on
-this machine (target <= 5 minutes), beside the same trainer stepping one episode at a time
+this machine (target <= 30 s), beside the same trainer stepping one episode at a time
 (batch_episodes = 1) for a sample of episodes, measured in the same run.
 
 Run: `python bench/train_speed.py [--sample 300]`.
@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 
 from gasswarm.config import load_model
-from gasswarm.controllers.reinforce import TrainArgs, train
+from gasswarm.controllers.training import TrainArgs, train
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,7 +27,7 @@ def main() -> None:
         single = train(base.model_copy(update={"out_dir": tmp, "batch_episodes": 1, "total_episodes": args.sample}),
                        progress=False)
     print(f"batched ({base.batch_episodes} episodes per update): {full['episodes']} episodes in {full['seconds']:.1f} s "
-          f"= {full['episodes_per_s']:.0f} episodes/s (target <= 300 s: {300 / full['seconds']:.1f}x margin)")
+          f"= {full['episodes_per_s']:.0f} episodes/s (target <= 30 s: {30 / full['seconds']:.2f}x margin)")
     print(f"one episode per update: {single['episodes_per_s']:.1f} episodes/s "
           f"-> 10,000 episodes would take {10_000 / single['episodes_per_s']:.0f} s; "
           f"batching is {full['episodes_per_s'] / single['episodes_per_s']:.1f}x faster")

@@ -173,7 +173,7 @@ def test_can_config_errors(tmp_path):
 @pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("train_*.yaml")))
 def test_shipped_training_configs_load(name):
     from gasswarm.config import load_model
-    from gasswarm.controllers.reinforce import TrainArgs
+    from gasswarm.controllers.training_run import TrainArgs
     from gasswarm.sim.gas_world import WorldConfig
 
     args = load_model(CONFIGS / name, TrainArgs)
@@ -182,14 +182,18 @@ def test_shipped_training_configs_load(name):
 
 def test_a_training_world_s_bad_value_is_named(tmp_path):
     from gasswarm.config import ConfigError, load_model
-    from gasswarm.controllers.reinforce import TrainArgs
+    from gasswarm.controllers.training_run import TrainArgs
 
     path = tmp_path / "train.yaml"
     path.write_text("world: {n_robots: 0, formation: ring}\n")
     with pytest.raises(ConfigError) as e:
         load_model(path, TrainArgs)
     assert "world.n_robots" in str(e.value) and "greater than or equal to 1" in str(e.value) and "(got 0)" in str(e.value)
-    assert "world.formation" in str(e.value) and "'uniform' or 'random'" in str(e.value)
+    assert "world.formation" in str(e.value) and "'uniform', 'random' or 'fixed'" in str(e.value)
+    path.write_text("world: {formation: fixed, sensor_angles_deg: [0, 90]}\n")
+    with pytest.raises(ConfigError, match=r"world: .*fixed' needs sensor_angles_deg with n_sensors = 6 angles, got "
+                                          r"\(0.0, 90.0\)"):
+        load_model(path, TrainArgs)
 
 
 def test_a_gcs_output_that_is_not_a_udp_connection_string_is_named(tmp_path):

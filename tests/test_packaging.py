@@ -59,7 +59,7 @@ def test_the_wheel_flies_the_demo_outside_the_checkout(tmp_path):
     assert sorted(p.name for p in (work / "mine").iterdir()) == ["can_demo.yaml", "gas_sensor_array.dbc"]
 
 
-@pytest.mark.parametrize("argv", [["train", "configs/train_default.yaml"], ["experiment", "rl-noise", "--episodes", "10"]])
+@pytest.mark.parametrize("argv", [["train", "configs/train_shielded.yaml"], ["experiment", "rl-noise", "--episodes", "10"]])
 def test_without_the_rl_extra_training_names_the_extra_to_install(argv):
     code = ("import sys\n"
             "for m in ('torch', 'gymnasium', 'pettingzoo'): sys.modules[m] = None  # not installed\n"

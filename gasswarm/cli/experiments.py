@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -29,13 +30,17 @@ def add_parsers(sub) -> None:
     sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
     sens.add_argument("--json", action="store_true")
     sens.set_defaults(run=_experiment_sensors)
-    for name, text in (("rl-formation", "Fig. 6: uniform vs random sensor formation"),
-                       ("rl-noise", "Fig. 7: mu_noise 0 .. 1.0"), ("rl-obstacles", "Fig. 8-9: 20 obstacles vs none"),
-                       ("rl-swarm", "Fig. 10-11: 20 and 30 robots sharing one policy")):
+    for name, text, budget in (
+            ("rl-formation", "Fig. 6: uniform, random per run, random per episode (3 seeds)", 10_000),
+            ("rl-noise", "Fig. 7: mu_noise 0 .. 1.0", 10_000), ("rl-obstacles", "Fig. 8-9: 20 obstacles vs none", 10_000),
+            ("rl-swarm", "Fig. 10-11: 20 and 30 robots sharing one policy", 10_000),
+            ("rl-ppo", "PPO beside REINFORCE: the same worlds and budget", 10_000),
+            ("rl-safety", "the shield and a richer observation, measured apart (train_shielded/rich.yaml)", 30_000)):
         e = exp_sub.add_parser(name, help=text)
-        e.add_argument("--episodes", type=int, default=10_000, help="training budget per variant")
-        e.add_argument("--eval-episodes", type=int, default=1000)
-        e.add_argument("--seed", type=int, default=1)
+        e.add_argument("--episodes", type=int, default=budget, help=f"training budget per run (default {budget})")
+        e.add_argument("--eval-episodes", type=int, default=1000, help="held-out maps per setting (default 1000)")
+        e.add_argument("--seeds", default=None, help="comma-separated training seeds (default the experiment's)")
+        e.add_argument("--jobs", type=int, default=1, help="training runs in parallel processes (default 1)")
         e.add_argument("--out", default=None)
         e.add_argument("--json", action="store_true")
         e.set_defaults(run=_experiment_rl)
@@ -69,6 +74,9 @@ def add_parsers(sub) -> None:
     ev.add_argument("--formation", choices=("uniform", "random"), default="uniform")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--greedy", action="store_true", help="the policy's most likely action instead of sampling")
+    ev.add_argument("--shield", action=argparse.BooleanOptionalAction, default=None,
+                    help="mask the policy's actions that could collide (sim/action_shield.py); default: as the "
+                         "policy was trained (the shipped one: with)")
     ev.add_argument("--plot", help="write trajectory plots (PNG) of the first episodes here")
     ev.add_argument("--json", action="store_true")
     ev.set_defaults(run=_evaluate)
@@ -113,10 +121,17 @@ def _experiment_sensors(args) -> int:
 def _experiment_rl(args) -> int:
     from gasswarm.experiments import rl
 
-    result = rl.run(args.experiment, args.episodes, args.eval_episodes, args.seed, Path(args.out) if args.out else None,
-                    progress=False, log=lambda m: print(m, file=sys.stderr, flush=True))
-    print(json.dumps(result, indent=2) if args.json else (Path(result["out"]) / "results.md").read_text()
-          + f"\nplots in {result['out']}")
+    try:
+        seeds = tuple(int(x) for x in args.seeds.split(",")) if args.seeds else None
+        if min(args.episodes, args.eval_episodes, args.jobs) < 1:
+            raise ValueError(f"--episodes, --eval-episodes and --jobs must be >= 1, got {args.episodes}, "
+                             f"{args.eval_episodes} and {args.jobs}")
+    except ValueError as e:
+        print(f"gasswarm experiment {args.experiment}: {e} (--seeds is comma-separated integers)", file=sys.stderr)
+        return 2
+    result = rl.run(args.experiment, args.episodes, args.eval_episodes, seeds, Path(args.out) if args.out else None,
+                    log=lambda m: print(m, file=sys.stderr, flush=True), jobs=args.jobs)
+    print(json.dumps(result, indent=2) if args.json else rl.markdown(result) + f"\nplots in {result['out']}")
     return 0
 
 
@@ -163,7 +178,7 @@ def _experiment_turbulent(args) -> int:
 
 def _train(args) -> int:
     from gasswarm.config import load_model
-    from gasswarm.controllers.reinforce import TrainArgs, train
+    from gasswarm.controllers.training import TrainArgs, train
 
     targs = load_model(args.config, TrainArgs)
     updates = {k: v for k, v in (("total_episodes", args.episodes), ("seed", args.seed), ("out_dir", args.out))
@@ -177,18 +192,22 @@ def _train(args) -> int:
 
 
 def _evaluate(args) -> int:
-    from gasswarm.experiments.evaluate import evaluate, plot_trajectories
+    from gasswarm.experiments.evaluate import evaluate, load_controller, plot_trajectories
     from gasswarm.sim.gas_world import WorldConfig
 
     try:
+        shield = args.shield
+        if shield is None:
+            kind, policy = load_controller(args.controller)
+            shield = bool(kind == "policy" and policy.meta.get("shield", False))
         world = WorldConfig(n_robots=args.robots, n_obstacles=args.obstacles, mu_noise=args.mu_noise,
-                            formation=args.formation)
+                            formation=args.formation, shield=shield)
         ev = evaluate(args.controller, world, args.episodes, args.seed, keep_trajectories=6 if args.plot else 0,
                       sample=not args.greedy)
     except ValueError as e:
         print(f"gasswarm evaluate: {e}", file=sys.stderr)
         return 2
-    result = ev.public()
+    result = ev.public() | {"shield": world.shield}
     if args.plot:
         result["plot"] = str(plot_trajectories(ev, Path(args.plot), f"{args.controller}: {args.robots} robot(s), "
                                                                       f"{args.obstacles} obstacles"))

@@ -1,4 +1,4 @@
-# The shipped REINFORCE policy (gasswarm/policies/default.npz, numpy inference: no torch needed)
+# The shipped policy (gasswarm/policies/default.npz: PPO, numpy inference, no torch needed)
 # flying two vehicles on the mock autopilot over the RL world's Eq. 2 field.
 name: policy_demo
 seed: 5

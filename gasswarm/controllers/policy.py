@@ -1,5 +1,5 @@
 """The paper's policy network for flying: a numpy forward pass over exported weights, so the
-live bridge needs no torch. Trained by controllers/reinforce.py, which writes the .npz file.
+live bridge needs no torch. Trained by controllers/reinforce.py or ppo.py, which write the .npz file.
 
 File format (.npz): arrays W0, b0, W1, b1, ... (layer i maps h_i -> h_{i+1} as h @ W + b, tanh
 between layers, logits out) and `meta`, a JSON string: obs_scale (multiplied into the input),
@@ -56,15 +56,25 @@ class NumpyPolicy:
                 h = np.tanh(h)
         return h
 
-    def act(self, obs: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
-        """Greedy action indices, or sampled from the softmax when `rng` is given."""
+    def act(self, obs: np.ndarray, rng: np.random.Generator | None = None, mask: np.ndarray | None = None) -> np.ndarray:
+        """Greedy action indices, or sampled from the softmax when `rng` is given. `mask` (..., N_A):
+        the allowed actions (a safety shield's); the distribution is renormalised over them, and
+        where none is allowed the index is N_A (stay)."""
         z = self.logits(obs)
+        if mask is not None:
+            z = np.where(mask, z, -np.inf)
+            none = ~mask.any(axis=-1)
+            z = np.where(none[..., None], 0.0, z)
         if rng is None:
-            return np.argmax(z, axis=-1)
-        p = np.exp(z - z.max(axis=-1, keepdims=True))
-        p /= p.sum(axis=-1, keepdims=True)
-        u = rng.random(p.shape[:-1] + (1,))
-        return np.minimum((np.cumsum(p, axis=-1) < u).sum(axis=-1), self.n_actions - 1)
+            a = np.argmax(z, axis=-1)
+        else:
+            p = np.exp(z - z.max(axis=-1, keepdims=True))
+            p /= p.sum(axis=-1, keepdims=True)
+            u = rng.random(p.shape[:-1] + (1,))
+            a = np.minimum((np.cumsum(p, axis=-1) < u).sum(axis=-1), self.n_actions - 1)
+            if mask is not None:  # rounding at the cumsum's end must not pick a masked action
+                a = np.where(np.take_along_axis(mask, a[..., None], -1)[..., 0], a, np.argmax(z, axis=-1))
+        return a if mask is None else np.where(none, self.n_actions, a)
 
 
 class PolicyController(Controller):
@@ -96,7 +106,12 @@ class PolicyController(Controller):
         shape = distances.shape[:-1]
         d_min = np.full(shape, self.ranging_max_m) if d_min is None else d_min
         theta = np.zeros(shape) if theta is None else theta
-        return np.concatenate([diffs, d_min[..., None], theta[..., None]], axis=-1)
+        seen = self.policy.meta.get("observation") or {}
+        # a policy with a scan and neighbours' offsets: nothing in range (the live vehicle has
+        # no ranging sensor; the bridge's separation layer keeps it off the others)
+        beams, neighbours = int(seen.get("ranging_beams", 0)), int(seen.get("neighbours", 0))
+        extra = [np.full(shape + (beams,), self.ranging_max_m), np.zeros(shape + (2 * neighbours,))]
+        return np.concatenate([diffs, d_min[..., None], theta[..., None], *extra], axis=-1)
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
         d = self.calibration.distance(obs.values) if obs.distances_m is None else obs.distances_m

@@ -46,8 +46,15 @@ def masked_vector_sum(values: np.ndarray, valid: np.ndarray, basis: np.ndarray) 
     every sensor valid is sum (s_k - mean s) v_k: Eq. 1 for a balanced array, exactly. Fewer
     than 3 valid sensors, or valid sensors in a line, give M = 0 (no direction)."""
     values = np.asarray(values, dtype=float)
-    w = np.asarray(valid, dtype=bool).astype(float)
+    valid = np.asarray(valid, dtype=bool)
     basis = np.asarray(basis, dtype=float)
+    if valid.all():
+        return _full_vector_sum(values, basis)
+    return _fitted_vector_sum(values, valid, basis)
+
+
+def _fitted_vector_sum(values: np.ndarray, valid: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    w = valid.astype(float)
     count = w.sum(axis=-1)
     n = np.maximum(count, 1.0)[..., None]
     centre = np.einsum("...n,...nk->...k", w, basis) / n
@@ -64,6 +71,23 @@ def masked_vector_sum(values: np.ndarray, valid: np.ndarray, basis: np.ndarray) 
                   a[..., 0, 0] * b[..., 1] - a[..., 1, 0] * b[..., 0]], axis=-1) / safe_det[..., None]
     full = basis - basis.mean(axis=-2, keepdims=True)
     m = np.einsum("...kl,...l->...k", np.einsum("...nk,...nl->...kl", full, full), g)
+    return np.where(ok[..., None], m, 0.0), count
+
+
+def _full_vector_sum(values: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """masked_vector_sum with every sensor valid, where the fit reduces to Eq. 1 on the centred
+    readings: M = C C^-1 X^T dev = sum_k (s_k - mean s)(v_k - mean v). Written in component
+    arrays because this is the batch simulator's hot path (about 6x faster than the fit)."""
+    # a basis broadcast over robots (stride 0) is centred once, not once per robot
+    basis = basis[tuple(slice(0, 1) if st == 0 else slice(None) for st in basis.strides[:-2])]
+    bn, be = basis[..., 0], basis[..., 1]
+    bn = bn - bn.mean(axis=-1, keepdims=True)
+    be = be - be.mean(axis=-1, keepdims=True)
+    dev = values - values.mean(axis=-1, keepdims=True)
+    m = np.stack([(dev * bn).sum(axis=-1), (dev * be).sum(axis=-1)], axis=-1)
+    snn, see, sne = (bn * bn).sum(axis=-1), (be * be).sum(axis=-1), (bn * be).sum(axis=-1)
+    count = np.full(values.shape[:-1], float(values.shape[-1]))
+    ok = (count >= MIN_SENSORS) & (snn * see - sne * sne > COLLINEAR_TOLERANCE * (snn + see) ** 2)
     return np.where(ok[..., None], m, 0.0), count
 
 

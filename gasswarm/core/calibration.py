@@ -33,7 +33,7 @@ class Eq2Calibration:
             raise ValueError(f"alpha and beta must be > 0, got alpha={self.alpha}, beta={self.beta}")
 
     def value(self, distance_m) -> np.ndarray:
-        return self.alpha * np.sqrt(np.clip(self.beta - np.asarray(distance_m, dtype=float), 0.0, None)) + self.gamma
+        return self.alpha * np.sqrt(np.maximum(self.beta - np.asarray(distance_m, dtype=float), 0.0)) + self.gamma
 
     def distance(self, value) -> np.ndarray:
         root = np.clip((np.asarray(value, dtype=float) - self.gamma) / self.alpha, 0.0, np.sqrt(self.beta))

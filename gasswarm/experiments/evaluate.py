@@ -8,6 +8,7 @@ never coincide with a training run's seed stream.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,6 +58,8 @@ def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0,
     """sample: draw the policy's actions from its softmax (as trained; a greedy policy can repeat
     a blocked move forever) rather than taking the most likely one."""
     kind, policy = load_controller(spec)
+    if kind == "policy":
+        world = world_for_policy(world, policy)
     if kind == "policy" and (policy.meta.get("n_sensors") != world.n_sensors):
         raise ValueError(f"policy was trained with {policy.meta.get('n_sensors')} sensors, the world has "
                          f"{world.n_sensors}")
@@ -72,7 +75,8 @@ def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0,
         ctl = _batched(kind, w)
         for _ in range(world.max_steps):
             if kind == "policy":
-                obs, _, _, over = w.step(policy.act(obs, act_rng if sample else None))
+                mask = w.action_mask()
+                obs, _, _, over = w.step(policy.act(obs, act_rng if sample else None, mask), mask)
             else:
                 d = world.calibration.distance(w.sim.concentrations())
                 if world.mu_noise > 0:
@@ -104,6 +108,18 @@ def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0,
                       float((coll > 0).mean()), float((rcoll == 0).mean()),
                       float(steps.mean()) if steps.size else float("nan"),
                       float(eff.mean()) if eff.size else float("nan"), trajectories or None)
+
+
+def world_for_policy(world: WorldConfig, policy) -> WorldConfig:
+    """The world with the policy's own observation (scan, neighbours, a fixed formation)."""
+    seen = policy.meta.get("observation")
+    if not seen:
+        return world
+    if seen["formation"] != "fixed":
+        seen = {k: v for k, v in seen.items() if k not in ("formation", "sensor_angles_deg")}
+    else:
+        seen = seen | {"sensor_angles_deg": tuple(seen["sensor_angles_deg"])}
+    return dataclasses.replace(world, **seen)
 
 
 def _batched(kind: str, w: GasWorld):

@@ -24,10 +24,12 @@ import numpy as np
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
-from gasswarm.core.rotation import ring_directions
+from gasswarm.core.rotation import ring_directions, unit_vectors
 from gasswarm.core.path_metrics import path_efficiency
 from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.sim.action_shield import safe_moves
 from gasswarm.sim.batch_sim import BatchSimulator
+from gasswarm.sim.range_scan import free_distances, nearest_neighbours
 from gasswarm.sim.plumes import SqrtDistancePlume
 from gasswarm.sim.sensor_layouts import random_layout, uniform_layout
 
@@ -47,7 +49,11 @@ class WorldConfig:
     n_robots: int = Field(1, ge=1, le=100)
     n_sensors: int = Field(6, ge=2, le=64)
     frame_radius_m: float = Field(0.5, gt=0)  # sensors sit on the frame's edge; also the collision radius
-    formation: Literal["uniform", "random"] = "uniform"  # random: new random sensor angles every episode
+    # uniform: the paper's ring; random: new random angles for every robot in every episode;
+    # fixed: `sensor_angles_deg` on every robot (one random draw per training run, the other
+    # reading of the paper's "random formation", Sect. 4.2.2)
+    formation: Literal["uniform", "random", "fixed"] = "uniform"
+    sensor_angles_deg: tuple[float, ...] | None = None
     mu_noise: float = Field(0.0, ge=0)  # N(0, mu_noise) on every sensor's distance estimate (m)
     n_obstacles: int = Field(0, ge=0, le=100)
     obstacle_radius_m: float = Field(2.0, gt=0)
@@ -60,11 +66,39 @@ class WorldConfig:
     ranging_max_m: float = Field(5.0, gt=0)
     min_start_distance_m: float = Field(5.0, ge=0)
     remove_on_success: bool = True
+    # the safety shield (sim/action_shield.py): unsafe actions are masked before sampling, and
+    # one chosen anyway is replaced by staying put
+    shield: bool = False
+    # richer observations than Eq. 5, appended to it: free distances along this many evenly
+    # spaced directions (a 2-D lidar), and the offsets of this many nearest robots in range
+    ranging_beams: int = Field(0, ge=0, le=72)
+    neighbours: int = Field(0, ge=0, le=10)
     calibration: Eq2Calibration = Field(default_factory=eq2_fit)
+
+    def __post_init__(self) -> None:
+        fixed = self.formation == "fixed"
+        if fixed and (self.sensor_angles_deg is None or len(self.sensor_angles_deg) != self.n_sensors):
+            raise ValueError(f"formation 'fixed' needs sensor_angles_deg with n_sensors = {self.n_sensors} angles, "
+                             f"got {self.sensor_angles_deg}")
+        if not fixed and self.sensor_angles_deg is not None:
+            raise ValueError(f"sensor_angles_deg is only for formation 'fixed' (formation is {self.formation!r})")
+
+    def layout(self, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
+        """The sensors' body-frame positions: (N, 2) shared, or shape + (N, 2) when random."""
+        if self.formation == "uniform":
+            return uniform_layout(self.n_sensors, self.frame_radius_m)
+        if self.formation == "fixed":
+            return self.frame_radius_m * unit_vectors(np.radians(np.asarray(self.sensor_angles_deg, dtype=float)))
+        return random_layout(shape, self.n_sensors, self.frame_radius_m, rng)
 
     @property
     def obs_dim(self) -> int:
-        return self.n_sensors - 1 + 2
+        return self.n_sensors - 1 + 2 + self.ranging_beams + 2 * self.neighbours
+
+    def observation(self) -> dict:
+        """What a policy's input depends on beyond Eq. 5 (kept in the policy file)."""
+        return {"ranging_beams": self.ranging_beams, "neighbours": self.neighbours,
+                "formation": self.formation, "sensor_angles_deg": self.sensor_angles_deg}
 
     def actions(self) -> np.ndarray:
         return ring_directions(self.n_actions)
@@ -156,10 +190,7 @@ class GasWorld:
         sources = self._sample_points(1, 2.0)[:, 0]
         starts = self._starts(sources)
         obstacles = self._obstacles(sources, starts)
-        if cfg.formation == "uniform":
-            layout = uniform_layout(cfg.n_sensors, cfg.frame_radius_m)
-        else:
-            layout = random_layout((self.n_envs, cfg.n_robots), cfg.n_sensors, cfg.frame_radius_m, self.rng)
+        layout = cfg.layout((self.n_envs, cfg.n_robots), self.rng)
         s = cfg.map_size_m
         self.sim = BatchSimulator(self.plume, starts, layout, obstacles, robot_radius_m=cfg.frame_radius_m,
                                   map_bounds_m=(0.0, s, 0.0, s), ranging_max_m=cfg.ranging_max_m, rng=self.rng,
@@ -181,18 +212,38 @@ class GasWorld:
         return self.sim.active
 
     def observe(self) -> np.ndarray:
-        """(E, R, N + 1): Eq. 5 for every robot."""
+        """(E, R, obs_dim): Eq. 5 for every robot, then the scan and neighbours if configured."""
         sim, cfg = self.sim, self.cfg
         values = sim.concentrations()
         d = cfg.calibration.distance(values)
         if cfg.mu_noise > 0:
             d = d + self.rng.normal(0.0, cfg.mu_noise, size=d.shape)
         d_min, theta = sim.ranging()
-        return np.concatenate([d[..., 1:] - d[..., :1], d_min[..., None], theta[..., None]], axis=-1)
+        parts = [d[..., 1:] - d[..., :1], d_min[..., None], theta[..., None]]
+        if cfg.ranging_beams:
+            parts.append(free_distances(sim, ring_directions(cfg.ranging_beams)))
+        if cfg.neighbours:
+            parts.append(nearest_neighbours(sim, cfg.neighbours).reshape(*d.shape[:2], -1))
+        return np.concatenate(parts, axis=-1)
 
-    def step(self, actions: np.ndarray):
-        """actions (E, R) action indices -> (obs, reward (E, R), done (E, R), episode_over (E,))."""
-        return self.step_vectors(self.action_vectors[actions])
+    def action_mask(self) -> np.ndarray | None:
+        """(E, R, N_A) the actions the shield allows (None without the shield); a robot with none
+        allowed stays (action index N_A)."""
+        if not self.cfg.shield:
+            return None
+        return safe_moves(self.sim, self.action_vectors * self.cfg.speed_mps * self.sim.dt_s)
+
+    def step(self, actions: np.ndarray, mask: np.ndarray | None = None):
+        """actions (E, R) action indices (N_A: stay) -> (obs, reward (E, R), done (E, R),
+        episode_over (E,)). With the shield, an action it does not allow is replaced by staying
+        (`mask`: this step's action_mask(), if the caller already has it)."""
+        actions = np.asarray(actions)
+        stay = actions >= self.cfg.n_actions
+        headings = self.action_vectors[np.where(stay, 0, actions)]
+        if self.cfg.shield:
+            mask = self.action_mask() if mask is None else mask
+            stay = stay | ~np.take_along_axis(mask, np.minimum(actions, self.cfg.n_actions - 1)[..., None], -1)[..., 0]
+        return self.step_vectors(np.where(stay[..., None], 0.0, headings))
 
     def step_vectors(self, headings: np.ndarray):
         """Like step() for any headings (E, R, 2), scaled to unit length (zero: stay); for

@@ -21,11 +21,12 @@ def _diff_bound(cfg: WorldConfig) -> float:
 
 
 def _observation_space(cfg: WorldConfig) -> spaces.Box:
-    """Eq. 5: N - 1 distance differences (m), d_min (m), theta_min (rad)."""
-    b = _diff_bound(cfg)
-    low = np.array([-b] * (cfg.n_sensors - 1) + [0.0, -np.pi], dtype=np.float32)
-    high = np.array([b] * (cfg.n_sensors - 1) + [cfg.ranging_max_m, np.pi], dtype=np.float32)
-    return spaces.Box(low, high, dtype=np.float32)
+    """Eq. 5: N - 1 distance differences (m), d_min (m), theta_min (rad); then the scan's free
+    distances (m) and the neighbours' (north, east) offsets (m) when the world has them."""
+    b, rng_m = _diff_bound(cfg), cfg.ranging_max_m
+    low = [-b] * (cfg.n_sensors - 1) + [0.0, -np.pi] + [0.0] * cfg.ranging_beams + [-rng_m] * (2 * cfg.neighbours)
+    high = [b] * (cfg.n_sensors - 1) + [rng_m, np.pi] + [rng_m] * cfg.ranging_beams + [rng_m] * (2 * cfg.neighbours)
+    return spaces.Box(np.array(low, dtype=np.float32), np.array(high, dtype=np.float32), dtype=np.float32)
 
 
 def _clip(obs: np.ndarray, cfg: WorldConfig) -> np.ndarray:
@@ -49,14 +50,23 @@ class GasSeekEnv(gym.Env):
         super().reset(seed=seed)
         self.world = GasWorld(self.cfg, 1, self.np_random)
         obs = self.world.reset()
-        return _clip(obs[0, 0], self.cfg), {"source_ne_m": self.world.sources[0].copy()}
+        return _clip(obs[0, 0], self.cfg), {"source_ne_m": self.world.sources[0].copy(), **self._mask_info()}
 
     def step(self, action):
         obs, reward, _, _ = self.world.step(np.array([[int(action)]]))
         success = bool(self.world.success[0, 0])
         truncated = not success and self.world.t >= self.cfg.max_steps
-        info = {"success": success, "collisions": int(self.world.collisions[0, 0])}
+        info = {"success": success, "collisions": int(self.world.collisions[0, 0]), **self._mask_info()}
         return _clip(obs[0, 0], self.cfg), float(reward[0, 0]), success, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """The actions the shield allows now (all without the shield), as sb3-contrib's
+        MaskablePPO asks for them; an action it forbids is flown as staying put."""
+        mask = self.world.action_mask()
+        return np.ones(self.cfg.n_actions, dtype=bool) if mask is None else mask[0, 0]
+
+    def _mask_info(self) -> dict:
+        return {"action_mask": self.action_masks().astype(np.int8)} if self.cfg.shield else {}
 
 
 class GasSwarmEnv(ParallelEnv):

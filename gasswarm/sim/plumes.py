@@ -38,7 +38,8 @@ class PlumeModel(ABC):
 
     def distance_to_source(self, points_ne_m: np.ndarray) -> np.ndarray:
         rel = np.asarray(points_ne_m, dtype=float) - self.source_ne_m
-        return np.hypot(rel[..., 0], rel[..., 1])
+        rn, re = rel[..., 0], rel[..., 1]
+        return np.sqrt(rn * rn + re * re)  # not np.hypot: 3x slower, and this is the batch hot path
 
     def wind_at_point(self, pos_ne_m) -> np.ndarray | None:
         """The wind (m/s, NE, the way it blows) at one point, as an anemometer there reads it;

@@ -15,11 +15,11 @@ torch = pytest.importorskip("torch")
 
 
 def test_numpy_forward_matches_torch():
-    from gasswarm.controllers.reinforce import TrainArgs, export, make_network, obs_scale
+    from gasswarm.controllers.policy_net import export, make_network, obs_scale
 
     world = WorldConfig()
     torch.manual_seed(0)
-    net = make_network(TrainArgs(hidden=[16, 16]), world)
+    net = make_network([16, 16], world)
     policy = export(net, world, {})
     x = np.random.default_rng(0).normal(size=(500, 7)) * [1, 1, 1, 1, 1, 3, 2]
     with torch.no_grad():
@@ -33,10 +33,10 @@ def test_numpy_forward_matches_torch():
 
 
 def test_save_and_load_round_trip(tmp_path):
-    from gasswarm.controllers.reinforce import TrainArgs, export, make_network
+    from gasswarm.controllers.policy_net import export, make_network
 
     world = WorldConfig()
-    policy = export(make_network(TrainArgs(hidden=[8]), world), world, {"note": "x"})
+    policy = export(make_network([8], world), world, {"note": "x"})
     policy.save(tmp_path / "p.npz")
     again = NumpyPolicy.load(tmp_path / "p.npz")
     x = np.random.default_rng(1).normal(size=(20, 7))
@@ -47,7 +47,8 @@ def test_save_and_load_round_trip(tmp_path):
 def test_the_shipped_policy_says_how_it_was_made():
     policy = NumpyPolicy.load(DEFAULT_POLICY)
     trained = policy.meta["trained"]
-    assert trained["algorithm"] == "reinforce" and "seed" in trained and "command" in policy.meta
+    assert trained["algorithm"] == "ppo" and "seed" in trained and "command" in policy.meta
+    assert policy.meta["shield"] is True and trained["config"]["world"]["shield"] is True
     hidden = trained["config"]["hidden"]
     assert [w.shape for w, _ in policy.weights] == list(zip([7, *hidden], [*hidden, 36]))
 
@@ -116,7 +117,7 @@ def test_train_cli_reports_config_errors(tmp_path):
 
 def test_reinforce_learns_on_a_small_budget():
     """Random actions almost never reach the source in 100 steps; 3,000 episodes do."""
-    from gasswarm.controllers.reinforce import TrainArgs, train
+    from gasswarm.controllers.training import TrainArgs, train
     from gasswarm.experiments.evaluate import evaluate
     import tempfile
 
@@ -124,3 +125,67 @@ def test_reinforce_learns_on_a_small_budget():
         summary = train(TrainArgs(seed=2, total_episodes=3000, out_dir=tmp), progress=False)
         ev = evaluate(f"policy:{summary['policy']}", WorldConfig(), episodes=200, seed=9)
     assert ev.success_rate > 0.6
+
+
+def test_masked_actions_are_never_chosen_and_none_allowed_means_stay():
+    policy = NumpyPolicy.load(DEFAULT_POLICY)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(400, 7))
+    mask = rng.random((400, 36)) < 0.1
+    mask[:50] = False
+    none = ~mask.any(axis=-1)
+    for sampler in (rng, None):
+        a = policy.act(obs, sampler, mask)
+        assert none[:50].all() and (a[none] == 36).all()
+        assert mask[np.flatnonzero(~none), a[~none]].all()
+
+
+def test_ppo_learns_on_a_small_budget():
+    """The same budget check as REINFORCE's: random actions almost never reach the source."""
+    import tempfile
+
+    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.experiments.evaluate import evaluate
+
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = train(TrainArgs(algorithm="ppo", seed=2, total_episodes=1500, out_dir=tmp), progress=False)
+        assert summary["run_dir"].split("/")[-1].startswith("ppo__2__")
+        ev = evaluate(f"policy:{summary['policy']}", WorldConfig(), episodes=200, seed=9)
+    assert ev.success_rate > 0.8  # seen: 0.99 (REINFORCE needs 3,000 episodes for > 0.6)
+
+
+def test_a_policy_with_a_scan_trains_with_the_shield_and_flies_live(tmp_path):
+    """Its file records the observation and the shield; evaluate rebuilds that world; the live
+    controller feeds it 'nothing in range' for the scan and the neighbours."""
+    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.experiments.evaluate import evaluate
+
+    world = WorldConfig(n_robots=3, n_obstacles=5, shield=True, ranging_beams=8, neighbours=2)
+    summary = train(TrainArgs(algorithm="ppo", total_episodes=64, batch_episodes=32, out_dir=str(tmp_path), world=world),
+                    progress=False)
+    policy = NumpyPolicy.load(summary["policy"])
+    assert policy.meta["shield"] is True and policy.meta["observation"]["ranging_beams"] == 8
+    assert policy.weights[0][0].shape == (7 + 8 + 4, 16)
+    ev = evaluate(f"policy:{summary['policy']}", WorldConfig(n_robots=3, shield=True), episodes=10, seed=1)
+    assert ev.episodes_with_collision == 0.0
+    ctl = PolicyController(policy, eq2_fit(), speed_mps=1.0)
+    g = SensorGeometry.ring(6, 0.5)
+    cmd = ctl.decide(frame_for(g, np.array([30.0, 30.0]), (10.0, 10.0), 0.0, eq2_fit()), state_at(10.0, 10.0))
+    assert not cmd.hold and abs(np.hypot(*cmd.vel_ne_mps) - 1.0) < 1e-9
+
+
+@pytest.mark.parametrize("algorithm", ["reinforce", "ppo"])
+def test_a_run_is_reproduced_by_its_arguments(tmp_path, algorithm):
+    """The same arguments give the same weights, whatever the output directory and the
+    checkpoints (the shipped policy is reproduced by its config)."""
+    from gasswarm.controllers.training import TrainArgs, train
+
+    world = WorldConfig(n_robots=2, n_obstacles=5, shield=True)
+    policies = []
+    for k, every in ((0, 1), (1, 50)):
+        args = TrainArgs(algorithm=algorithm, seed=4, total_episodes=96, batch_episodes=32, world=world,
+                         extra_worlds=[WorldConfig(shield=True)], out_dir=str(tmp_path / str(k)), checkpoint_every=every)
+        policies.append(NumpyPolicy.load(train(args, progress=False)["policy"]))
+    for (w0, b0), (w1, b1) in zip(policies[0].weights, policies[1].weights):
+        np.testing.assert_array_equal(w0, w1)
+        np.testing.assert_array_equal(b0, b1)

@@ -221,3 +221,21 @@ def test_looking_ahead_flies_straight_where_eq1_weaves_behind_a_lagging_autopilo
     path_ahead, final = _fly_lagging(ahead, start)
     assert straight / path_eq1 < 0.75  # the weave (0.53-0.70 on SITL)
     assert straight / path_ahead > 0.85 and final < 2.0
+
+
+def test_all_valid_fast_path_equals_the_least_squares_fit():
+    """masked_vector_sum's shortcut for a fully valid array is the fit it replaces, collinear
+    arrays (M = 0) included, for shared and per-robot bases."""
+    from gasswarm.controllers.vector_sum import _fitted_vector_sum, masked_vector_sum
+
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=(40, 3, 6))
+    line = np.stack([np.linspace(-1, 1, 6), np.zeros(6)], -1)
+    shared = rng.normal(size=(6, 2))
+    for basis in (rng.normal(size=(40, 3, 6, 2)), shared, np.broadcast_to(shared, (40, 3, 6, 2)), line):
+        valid = np.ones(values.shape, bool)
+        fast, count = masked_vector_sum(values, valid, basis)
+        fitted, count_fit = _fitted_vector_sum(values, valid, np.asarray(basis, float))
+        np.testing.assert_allclose(fast, fitted, atol=1e-9)
+        np.testing.assert_array_equal(count, count_fit)
+    assert not masked_vector_sum(values, np.ones(values.shape, bool), line)[0].any()

@@ -1,7 +1,6 @@
 import json
 
 import numpy as np
-import pytest
 
 from gasswarm.cli import main
 from gasswarm.experiments import turbulent as tb

@@ -105,3 +105,29 @@ def test_random_layouts_per_robot_are_supported_by_both():
     a = BatchSimulator(SqrtDistancePlume(), start, layout, rng=np.random.default_rng(1), noise_sigma=1.0)
     b = LoopSimulator(SqrtDistancePlume(), start, layout, rng=np.random.default_rng(1), noise_sigma=1.0)
     np.testing.assert_allclose(a.sense(), b.sense())
+
+
+def test_blocks_of_episodes_give_what_one_pass_gives(monkeypatch):
+    """Ranging and the collision checks run in blocks of episodes (for the cache): any block
+    size gives the same results, the last block short included."""
+    import gasswarm.sim.batch_sim as batch_sim
+
+    layout = uniform_layout(6, 0.3)
+    results = []
+    for block in (10_000, 3):
+        monkeypatch.setattr(batch_sim, "BLOCK_ENVS", block)
+        rng = np.random.default_rng(8)
+        start = rng.uniform(0, 20, (10, 5, 2))
+        obstacles = np.concatenate([rng.uniform(0, 20, (10, 4, 2)), rng.uniform(0.0, 1.5, (10, 4, 1))], axis=-1)
+        sim = BatchSimulator(SqrtDistancePlume(), start, layout, obstacles, robot_radius_m=0.3,
+                             map_bounds_m=(0.0, 20.0, 0.0, 20.0), rng=np.random.default_rng(1), ranging_walls=True)
+        sim.present[2, 1] = False
+        out = []
+        for _ in range(15):
+            out += list(sim.ranging())
+            res = sim.step(rng.uniform(-1.5, 1.5, start.shape))
+            out += [res.hit_obstacle, res.hit_robot, sim.pos.copy()]
+        results.append(out)
+    assert any(r.any() for r in results[0][3::5]) and any(r.any() for r in results[0][2::5])  # hits happened
+    for a, b in zip(*results):
+        np.testing.assert_array_equal(a, b)

@@ -110,3 +110,24 @@ def test_gymnasium_and_pettingzoo_checkers():
     obs, _ = env.reset(seed=3)
     assert obs.shape == (7,) and env.action_space.n == 36
     parallel_api_test(GasSwarmEnv(n_robots=5, n_obstacles=10), num_cycles=150)
+    rich = gymnasium.make("gasswarm/GasSeek-v0", n_obstacles=20, shield=True, ranging_beams=8, neighbours=2)
+    check_env(rich.unwrapped)
+    obs, info = rich.reset(seed=3)
+    assert obs.shape == (7 + 8 + 4,) and info["action_mask"].shape == (36,)
+    parallel_api_test(GasSwarmEnv(n_robots=5, n_obstacles=10, shield=True, ranging_beams=8, neighbours=2),
+                      num_cycles=150)
+
+
+def test_a_fixed_formation_is_the_same_on_every_robot_and_episode():
+    from pydantic import ValidationError
+
+    angles = (0.0, 10.0, 100.0, 170.0, 250.0, 300.0)
+    cfg = WorldConfig(n_robots=3, formation="fixed", sensor_angles_deg=angles)
+    world = GasWorld(cfg, 4, np.random.default_rng(0))
+    world.reset()
+    expected = 0.5 * np.stack([np.cos(np.radians(angles)), np.sin(np.radians(angles))], -1)
+    np.testing.assert_allclose(world.sim.basis_ned()[2, 1], expected)
+    with pytest.raises(ValidationError, match="needs sensor_angles_deg with n_sensors = 6 angles"):
+        WorldConfig(formation="fixed", sensor_angles_deg=(0.0, 90.0))
+    with pytest.raises(ValidationError, match="only for formation 'fixed'"):
+        WorldConfig(sensor_angles_deg=angles)
