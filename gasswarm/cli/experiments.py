@@ -123,11 +123,13 @@ def _experiment_rl(args) -> int:
 
     try:
         seeds = tuple(int(x) for x in args.seeds.split(",")) if args.seeds else None
-        if min(args.episodes, args.eval_episodes, args.jobs) < 1:
-            raise ValueError(f"--episodes, --eval-episodes and --jobs must be >= 1, got {args.episodes}, "
-                             f"{args.eval_episodes} and {args.jobs}")
-    except ValueError as e:
-        print(f"gasswarm experiment {args.experiment}: {e} (--seeds is comma-separated integers)", file=sys.stderr)
+    except ValueError:
+        print(f"gasswarm experiment {args.experiment}: --seeds must be comma-separated integers, got {args.seeds!r}",
+              file=sys.stderr)
+        return 2
+    if min(args.episodes, args.eval_episodes, args.jobs) < 1:
+        print(f"gasswarm experiment {args.experiment}: --episodes, --eval-episodes and --jobs must be >= 1, got "
+              f"{args.episodes}, {args.eval_episodes} and {args.jobs}", file=sys.stderr)
         return 2
     result = rl.run(args.experiment, args.episodes, args.eval_episodes, seeds, Path(args.out) if args.out else None,
                     log=lambda m: print(m, file=sys.stderr, flush=True), jobs=args.jobs)

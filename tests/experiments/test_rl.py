@@ -51,7 +51,7 @@ def test_convergence_reads_a_curve_that_rises_then_levels():
 
 def test_rl_experiment_bad_arguments_are_named(capsys):
     assert main(["experiment", "rl-ppo", "--seeds", "one"]) == 2
-    assert "--seeds is comma-separated integers" in capsys.readouterr().err
+    assert "--seeds must be comma-separated integers, got 'one'" in capsys.readouterr().err
     assert main(["experiment", "rl-ppo", "--jobs", "0"]) == 2
     err = capsys.readouterr().err
     assert "--jobs must be >= 1" in err and "and 0" in err
