@@ -226,3 +226,24 @@ def test_a_search_area_out_of_order_or_too_fine_is_named(tmp_path):
     assert "controller.search_area" in msg and "min < max" in msg and "[10.0, -10.0]" in msg
     msg = errors_for(edit({"north_m": [-500.0, 500.0], "east_m": [-500.0, 500.0], "cell_m": 0.5}), tmp_path)
     assert "4000000 cells" in msg and "cell_m larger" in msg
+
+
+def test_a_policy_of_one_fixed_formation_flies_only_that_formation(tmp_path):
+    """Its state carries no sensor positions: on another layout it would steer wrong, silently."""
+    import numpy as np
+
+    from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
+
+    angles = [0.0, 10.0, 100.0, 170.0, 250.0, 300.0]
+    policy = NumpyPolicy.load(DEFAULT_POLICY)
+    policy.meta["observation"] = {"ranging_beams": 0, "neighbours": 0, "formation": "fixed", "sensor_angles_deg": angles}
+    policy.save(tmp_path / "fixed.npz")
+    data = yaml.safe_load((CONFIGS / "policy_demo.yaml").read_text())
+    data["controller"]["path"] = str(tmp_path / "fixed.npz")
+    with pytest.raises(ConfigError, match=r"trained with sensors at \[0.0, 10.0, 100.0, 170.0, 250.0, 300.0\] deg .*"
+                                          r"puts them at \[0.0, 60.0, 120.0, 180.0, 240.0, 300.0\] deg"):
+        parse_scenario(data)
+    radians = np.radians(angles)
+    data["sensors"]["geometry"] = {"kind": "custom",
+                                   "positions_body_m": [[0.5 * np.cos(a), 0.5 * np.sin(a)] for a in radians]}
+    parse_scenario(data)

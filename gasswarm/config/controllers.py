@@ -81,7 +81,8 @@ class SourceEstimatorConfig(Strict):
 
 
 class PolicyConfig(Strict):
-    """The REINFORCE policy (numpy inference): `path` to an exported .npz, default the shipped one."""
+    """The learned policy (PPO or REINFORCE, numpy inference): `path` to an exported .npz,
+    default the shipped one."""
 
     kind: Literal["policy"]
     path: str | None = None

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
@@ -58,9 +59,11 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
         except ValueError as e:
             raise ConfigError(f"{path}: controller.path: {e}") from None
         n = policy.meta.get("n_sensors")
-        if n != len(cfg.sensors.build_geometry().positions_body_m):
+        body = cfg.sensors.build_geometry().positions_body_m
+        if n != len(body):
             raise ConfigError(f"{path}: controller: the policy was trained with {n} sensors, the array has "
-                              f"{len(cfg.sensors.build_geometry().positions_body_m)}")
+                              f"{len(body)}")
+        _check_formation(path, policy.meta.get("observation") or {}, body)
     try:
         geometry = cfg.sensors.build_geometry()
         if cfg.controller.kind == "vector_sum":
@@ -68,6 +71,20 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
     except (GeometryError, ValueError) as e:
         raise ConfigError(f"{path}: sensors.geometry: {e}") from None
     return cfg
+
+
+def _check_formation(path: Path, seen: dict, body_m: np.ndarray) -> None:
+    """A policy trained on one fixed formation flies only that one: its state carries no sensor
+    positions, so another layout would give it wrong headings without a word."""
+    if seen.get("formation") != "fixed":
+        return
+    want = [float(a) for a in seen["sensor_angles_deg"]]
+    have = [float(a) for a in np.degrees(np.arctan2(body_m[:, 1], body_m[:, 0])) % 360.0]
+    off = np.abs((np.subtract(have, want) + 180.0) % 360.0 - 180.0)
+    if off.max() > 1.0:
+        raise ConfigError(f"{path}: controller: the policy was trained with sensors at "
+                          f"{[round(a, 1) for a in want]} deg (body frame, in this order); sensors.geometry puts "
+                          f"them at {[round(a, 1) for a in have]} deg")
 
 
 def _find_dbc(name: str, config_path: Path) -> Path:
