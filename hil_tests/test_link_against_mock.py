@@ -183,34 +183,43 @@ def test_an_autopilot_whose_time_stands_still_still_times_out():
 
 @pytest.mark.parametrize("corrected", [True, False])
 def test_a_biased_velocity_estimate_is_taken_out_of_the_setpoints(mock_factory, corrected):
-    """PX4 SIH's velocity estimate is off its own position track by 0.2-0.4 m/s: told to hold
-    still, it crept 0.22 m/s. Corrected, the vehicle holds; the state reports ground velocity."""
+    """PX4 SIH's velocity estimate is off its own position track by 0.2-0.4 m/s: a vehicle told
+    to fly north drifted east at the bias. Corrected, it flies the ground velocity asked; the
+    state reports ground velocity. A stop stays a stop (the autopilot's own hold), whatever the
+    estimate: corrected, a GPS walking at 0.95 m/s sent a stop out as [0.95, 0] (issue 23)."""
     from gasswarm.sim.mock_types import MockVehicleParams
 
     mock = mock_factory("px4", params=MockVehicleParams(ekf_ready_s=1.0, velocity_estimate_error_ne_mps=(0.0, 0.3)))
     port = mock.ports[0]
     link = MavlinkVehicle("v0", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
-                          LinkSettings(velocity_bias_tau_s=2.0 if corrected else None), log=lambda m: None)
+                          LinkSettings(velocity_bias_tau_s=2.0 if corrected else None, max_speed_mps=1.0),
+                          log=lambda m: None)
+    north = np.array([1.0, 0.0, 0.0])
     try:
         link.connect()
         link.prepare_flight(5.0)
         clock = link.clock
         end = clock.now() + 10.0  # the estimate settles
         while clock.now() < end:
-            link.command_velocity(np.zeros(3))
+            link.command_velocity(north)
             clock.sleep(0.1)
         p0 = link.state().pos_ne_m
         end = clock.now() + 10.0
         while clock.now() < end:
-            link.command_velocity(np.zeros(3))
+            link.command_velocity(north)
             clock.sleep(0.1)
-        crept_m = float(np.linalg.norm(link.state().pos_ne_m - p0))
+        drift_m = abs(float(link.state().pos_ne_m[1] - p0[1]))
+        sent = mock.vehicles[0].setpoint.vel_ned_mps
+        assert np.hypot(*sent[:2]) <= 1.0 + 1e-6  # the bound holds after the correction too
         if corrected:
-            assert crept_m < 0.3, crept_m
+            assert drift_m < 0.5, drift_m
             assert link.counters.velocity_bias_max_mps == pytest.approx(0.3, abs=0.05)
             assert abs(link.state().vel_ned_mps[1]) < 0.05  # over the ground, not the estimate
         else:
-            assert crept_m > 2.5, crept_m  # 0.3 m/s for 10 s: the bias flies the vehicle
+            assert drift_m > 2.5, drift_m  # 0.3 m/s for 10 s: the bias flies the vehicle
+        link.command_velocity(np.zeros(3), send_now=True)
+        clock.sleep(0.5)
+        np.testing.assert_array_equal(mock.vehicles[0].setpoint.vel_ned_mps[:2], [0.0, 0.0])
     finally:
         link.close()
 

@@ -30,10 +30,10 @@ import numpy as np
 
 from gasswarm.bridge.sensors.can_array import CanSensorArray
 from gasswarm.bridge.outputs.flight_log import FlightLog
-from gasswarm.bridge.gcs_relay import GcsRelay
+from gasswarm.bridge.gcs.relay import GcsRelay, RelaySettings
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
-from gasswarm.bridge.link.settings import LinkSettings
+from gasswarm.bridge.link.settings import LinkSettings, PeerPolicy
 from gasswarm.bridge.link.vehicle_link import LinkError
 from gasswarm.bridge.link_supervision import LinkSupervisor
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
@@ -123,17 +123,21 @@ class SwarmRunner:
         geometry = cfg.sensors.build_geometry()
         seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
         limits = cfg.safety.build()
+        peers = PeerPolicy(frozenset(p.sysid for p in cfg.peers),
+                           {p.sysid: p.signing.key() for p in cfg.peers if p.signing is not None},
+                           speed_bound_mps=cfg.safety.max_speed_mps)
         self.io = LoopThread(f"{cfg.name}-io", log=self.log)
         self.control = LoopThread(f"{cfg.name}-control", log=self.log)
         self._control_alive_s = self.clock.now()
         self.control.call_soon(self._control_beat)
         if cfg.gcs.outputs:
-            self.gcs = GcsRelay(cfg.gcs.outputs, self.io, log=self.log)
+            self.gcs = GcsRelay(self._relay_settings(), log=self.log)
             self.gcs.open()
         for vcfg, (conn, sysid), seed in zip(cfg.vehicles, connections, seeds):
             settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                     velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
-                                    signing_key=vcfg.signing.key() if vcfg.signing else None)
+                                    signing_key=vcfg.signing.key() if vcfg.signing else None, peers=peers,
+                                    max_speed_mps=cfg.safety.max_speed_mps, max_climb_mps=cfg.safety.max_climb_mps)
             tlog = TlogWriter(self.run_dir / f"{vcfg.name}.tlog") if cfg.output.tlog else None
             if tlog is not None:
                 self.tlogs[vcfg.name] = str(tlog.path)
@@ -143,6 +147,13 @@ class SwarmRunner:
                 self.gcs.attach(sysid, link)
             self.runs.append(VehicleRun(vcfg.name, link, self._sensor_array(vcfg, geometry, seed),
                                         cfg.controller.build(geometry), envelope=SafetyEnvelope(limits, sysid)))
+
+    def _relay_settings(self) -> RelaySettings:
+        g, cfg = self.cfg.gcs, self.cfg
+        signed = g.resolved_auth(any(v.signing is not None for v in cfg.vehicles)) == "signed"
+        return RelaySettings(tuple(g.outputs), g.signing.key() if signed else None, tuple(g.allow_from),
+                             tuple(g.forward), g.max_clients, g.client_timeout_s, g.rate_hz,
+                             frozenset(v.sysid for v in cfg.vehicles) | frozenset(p.sysid for p in cfg.peers))
 
     def _sensor_array(self, vcfg, geometry, seed) -> SensorArray:
         sens = self.cfg.sensors
@@ -221,7 +232,7 @@ class SwarmRunner:
             r.link.connect()
             if not self.abort.is_set():
                 r.phase = "take-off"
-                r.link.prepare_flight(self.cfg.flight.altitude_m)
+                r.link.prepare_flight(self.cfg.flight.altitude_m, ready=lambda: self._peers_heard(r))
                 climbed = r.link.state()  # straight up from the launch spot
                 r.launch_ne_m = None if climbed is None else climbed.pos_ne_m.copy()
             if not self.abort.is_set():
@@ -271,6 +282,34 @@ class SwarmRunner:
             r.phase = "failed"
             self.log(f"{r.name}: internal error: {r.error}")
             self._safe_state(r)
+
+    def _peers_heard(self, r: VehicleRun) -> None:
+        """Before arming: every peer the scenario names (one bridge per drone) heard on the link,
+        bounded by flight.peer_wait_s; else LinkError. A bridge that hears none of them (a router
+        that does not join the links, keys that differ) would fly without separation from them."""
+        peers = {p.sysid: p.name for p in self.cfg.peers}
+        if not peers:
+            return
+        wait_s = self.cfg.flight.peer_wait_s
+        start = next_log = self.clock.now()
+        while not self.abort.is_set():
+            missing = sorted(set(peers) - set(r.link.peers()))
+            if not missing:
+                self.log(f"{r.name}: every peer heard ({', '.join(peers.values())}): arming")
+                return
+            now = self.clock.now()
+            c = r.link.counters
+            refused = (f"refused so far: {c.unsigned_rejected} unsigned, {c.bad_signature} badly signed, "
+                       f"{c.unknown_peer} from vehicles the scenario does not name")
+            names = ", ".join(f"{peers[s]} (sysid {s})" for s in missing)
+            if now - start > wait_s:
+                raise LinkError(f"{r.name}: no telemetry from {names} within flight.peer_wait_s = {wait_s:g} s "
+                                f"({refused}): refusing to take off without separation from them. Does the router "
+                                "join every drone's link, and does every bridge have every vehicle's key?")
+            if now >= next_log:
+                self.log(f"{r.name}: NOT ARMING until every peer is heard: waiting for {names}; {refused}")
+                next_log = now + 10.0
+            self.clock.sleep(0.2)
 
     def _report_source(self, r: VehicleRun) -> None:
         """The vehicle's estimate of the source (where its reading peaked) to the operator: the
@@ -438,7 +477,7 @@ class SwarmRunner:
             if when <= r.heard_s.get(sysid, -math.inf):
                 continue
             r.heard_s[sysid] = when
-            pos = peers[sysid][0].pos_ne_m if sysid in peers else next(
+            pos = peers[sysid].state.pos_ne_m if sysid in peers else next(
                 (o.last_state.pos_ne_m for o in self.runs if o.link.sysid == sysid and o.last_state is not None), None)
             if pos is not None:
                 r.controller.hear(sysid, pos[:2], value)
@@ -532,16 +571,17 @@ class SwarmRunner:
         return event
 
     def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
-        neighbours, give_way, ids = self.picture.neighbours(r, now)
-        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids)
+        neighbours, give_way, ids, radii = self.picture.neighbours(r, now)
+        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids, radii)
         for layer in result.acted:
             r.interventions[layer] = r.interventions.get(layer, 0) + 1
         if "separation" in result.acted:
             r.separation_acted_s = now
-        if len(neighbours):  # as the envelope saw it: the log shows what the layer worked from
-            r.nearest_m = float(np.min(np.hypot(*(neighbours[:, :2] - state.pos_ned_m[:2]).T)))
+        known = neighbours[radii == 0]  # where they are, not a silent peer's disc of where it may be
+        if len(known):  # as the envelope saw it: the log shows what the layer worked from
+            r.nearest_m = float(np.min(np.hypot(*(known[:, :2] - state.pos_ned_m[:2]).T)))
             r.closest_m = min(r.closest_m, r.nearest_m)
-        breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, neighbours)
+        breaches = r.envelope.violations(state.pos_ned_m, state.alt_rel_m, known)
         now_breaching = set()
         for kind, text in breaches:
             now_breaching.add(kind)
@@ -564,6 +604,7 @@ class SwarmRunner:
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
                    "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
                    "final_separation_m": self.picture.final_separation(),
+                   "gcs": self.gcs.stats() if self.gcs is not None else None,
                    "autopilot": self.mock_stats}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary

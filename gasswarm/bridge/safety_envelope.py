@@ -6,20 +6,23 @@ Whatever the controller asks, the setpoint that leaves the bridge respects, in t
 2. minimum horizontal separation from every other swarm member, in the air or on the ground
    (from their shared telemetry): the speed closing on a neighbour is limited to
    `min(separation_gain_per_s * g, stop(g)) / 2` at a gap g = d - keep (keep =
-   min_separation_m + separation_buffer_m), each vehicle taking half: past a peer by sliding,
-   behind one that is landing or taking off by waiting; one already too close is pushed apart.
-   Horizontal, because each vehicle's altitude carries its own GPS bias (2-5 m is common) while
-   all fly at one height above their homes: a 3-D distance let that bias switch the layer off;
-3. the geofence (circle or polygon, in the shared NE frame): the speed towards the fence is
-   limited to `min(fence_gain_per_s * b, stop(b))` at distance b inside it, where stop(x) is
-   the speed that stops within x after the vehicle's response time at its braking deceleration
-   (less `fence_standoff_m`), so the vehicle slows down near the fence and stops before it;
-   outside, it is sent back in;
-4. the altitude band, the same way in the vertical.
+   min_separation_m + separation_buffer_m, plus the radius of a neighbour known only as a
+   disc), each vehicle taking half: past a peer by sliding, behind one that is landing or
+   taking off by waiting; one already too close is pushed apart, at most RETURN_SPEED_MPS
+   however many push. Horizontal, because each vehicle's altitude carries its own GPS bias
+   (2-5 m is common) while all fly at one height above their homes: a 3-D distance let that
+   bias switch the layer off;
+3. the geofence (circle or polygon, convex or not, in the shared NE frame): every edge at
+   once (core/halfplanes.py), the speed towards each limited to `min(fence_gain_per_s * b,
+   b / (T + s / 2a))` at distance b inside its stand-off, flying at speed s: the straight
+   stop from s (T of response, then braking at a along the velocity) ends short of every edge.
+   Outside, the way back is straight in, towards the nearest point of the fence;
+4. the altitude band, the same way in the vertical;
+5. the hard bounds: whatever the layers added, |v_h| <= max_speed_mps and |v_z| <= max_climb_mps.
 A command that is not finite (NaN, inf) becomes a stop before any layer ("nonfinite"). The
-barrier layers (2-4) come last so that no comfort limit can undo them. Each returns which
-layers changed the command; `violations()` checks the state itself (a breach, not a
-correction) so the runner can log the first tick of every breach.
+barrier layers (2-4) come after the comfort ones so that no comfort limit can undo them. Each
+returns which layers changed the command; `violations()` checks the state itself (a breach,
+not a correction) so the runner can log the first tick of every breach.
 """
 
 from __future__ import annotations
@@ -30,8 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from gasswarm.core.envelope_limits import EnvelopeLimits
+from gasswarm.core.halfplanes import closest_in_halfplanes
 
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
+# |h| <= s as half-planes for the fence's solver: a 32-gon inside the circle of radius s
+SPEED_POLYGON = np.stack([np.cos(np.arange(32) * np.pi / 16), np.sin(np.arange(32) * np.pi / 16)], axis=-1)
+SPEED_POLYGON_CAP = math.cos(math.pi / 32)
+MAX_INPUT_MPS = 1e6  # commands beyond this are clipped first (their squares would overflow)
 RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
 ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
 
@@ -97,20 +105,23 @@ class SafetyEnvelope:
 
     def apply(self, vel_ned_mps: np.ndarray, pos_ned_m: np.ndarray, alt_rel_m: float,
               neighbours_ned_m: np.ndarray, dt_s: float, give_way: np.ndarray | None = None,
-              neighbour_ids: np.ndarray | None = None) -> EnvelopeResult:
+              neighbour_ids: np.ndarray | None = None, neighbour_radii_m: np.ndarray | None = None) -> EnvelopeResult:
         """`give_way` (bool per neighbour): wait for those (landing, taking off: they will clear
         the space) rather than slide past them as past peers. `neighbour_ids`: their sysids,
-        for the tie-break. `dt_s`: vehicle seconds since the last command."""
+        for the tie-break. `neighbour_radii_m`: how far from its position each may be (a peer
+        gone silent is a growing disc), kept clear of on top. `dt_s`: vehicle seconds since the
+        last command."""
         L = self.limits
         v = np.asarray(vel_ned_mps, dtype=float).copy()
         acted = []
         if not np.all(np.isfinite(v)):  # a controller's NaN must not reach the vehicle
             v = np.zeros(3)
             acted.append("nonfinite")
+        v = np.clip(v, -MAX_INPUT_MPS, MAX_INPUT_MPS)  # so that no square overflows; the speed layer bounds it
 
         def step(name: str, new: np.ndarray) -> np.ndarray:
             d = new - v
-            if math.sqrt(float(d @ d)) > CHANGED_MPS:
+            if math.sqrt(float(d @ d)) > CHANGED_MPS and name not in acted:
                 acted.append(name)
             return new
 
@@ -119,11 +130,12 @@ class SafetyEnvelope:
         pos = np.asarray(pos_ned_m, dtype=float)
         if L.min_separation_m and len(neighbours_ned_m):
             v = step("separation", self._separation(v, pos, np.asarray(neighbours_ned_m, dtype=float), give_way,
-                                                    neighbour_ids))
+                                                    neighbour_ids, neighbour_radii_m))
         if L.fence is not None:
             v = step("fence", self._fence(v, pos[:2]))
         if L.alt_min_m is not None or L.alt_max_m is not None:
             v = step("altitude", self._altitude(v, alt_rel_m))
+        v = step("speed", self._speed(v))  # the hard bounds, whatever the barriers added
         self._prev = v.copy()
         return EnvelopeResult(v, tuple(acted))
 
@@ -146,7 +158,7 @@ class SafetyEnvelope:
         return self._prev + dv * (max_dv / n) if n > max_dv else v
 
     def _separation_constraints(self, pos: np.ndarray, others: np.ndarray, give_way: np.ndarray | None = None,
-                                ids: np.ndarray | None = None
+                                ids: np.ndarray | None = None, radii: np.ndarray | None = None
                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per neighbour in range (arrays, one row each): the horizontal unit vector to it, the
         most this vehicle may close on it horizontally (to keep min_separation_m + the buffer),
@@ -161,8 +173,9 @@ class SafetyEnvelope:
         keep = L.min_separation_m + L.separation_buffer_m  # aim outside the limit: telemetry lags
         rel = others[:, :2] - pos[:2]
         d = np.hypot(rel[:, 0], rel[:, 1])
-        near = d <= self.separation_range_m  # a 50-vehicle swarm: skip the far ones fast
-        rel, d = rel[near], d[near]
+        r = np.zeros(len(d)) if radii is None else np.asarray(radii, dtype=float)
+        near = d - r <= self.separation_range_m  # a 50-vehicle swarm: skip the far ones fast
+        rel, d, r = rel[near], d[near], r[near]
         flat = d > 1e-3
         normals = np.zeros((len(d), 3))
         if ids is None:
@@ -173,7 +186,7 @@ class SafetyEnvelope:
         normals[flat, 0] = 0.0
         normals[flat, :2] = rel[flat] / d[flat, None]
         wait = np.zeros(len(d), dtype=bool) if give_way is None else np.asarray(give_way, dtype=bool)[near]
-        return normals, self._caps(d - keep), self._caps(d - L.min_separation_m), wait
+        return normals, self._caps(d - r - keep), self._caps(d - r - L.min_separation_m), wait
 
     def _caps(self, gap: np.ndarray) -> np.ndarray:
         """The closing speed allowed at a gap (this vehicle's half); negative: move apart."""
@@ -184,7 +197,8 @@ class SafetyEnvelope:
         return np.where(gap >= 0, closing, apart)
 
     def _separation(self, v: np.ndarray, pos: np.ndarray, others: np.ndarray,
-                    give_way: np.ndarray | None = None, ids: np.ndarray | None = None) -> np.ndarray:
+                    give_way: np.ndarray | None = None, ids: np.ndarray | None = None,
+                    radii: np.ndarray | None = None) -> np.ndarray:
         """Past a peer the command slides: the part closing on it too fast is removed, the rest
         kept (two vehicles crossing would otherwise both stop and wait for ever). For a vehicle
         given way to, the command keeps its direction and is scaled down: waiting behind one
@@ -195,7 +209,7 @@ class SafetyEnvelope:
         one then sees it inside its buffer and backs off itself. (Held to the buffer, a vehicle
         queued between a landed one and a peer was pushed by neither and drifted inside
         min_separation_m of the landed one on PX4, whose velocity hold lets it creep.)"""
-        normals, caps, hard, wait = self._separation_constraints(pos, others, give_way, ids)
+        normals, caps, hard, wait = self._separation_constraints(pos, others, give_way, ids, radii)
         if not len(caps):
             return v
         along = normals @ v
@@ -211,7 +225,15 @@ class SafetyEnvelope:
         boxed_in = bool(np.any(normals @ v > caps + CHANGED_MPS))
         urgent = (caps < 0) & (wait | (boxed_in & (hard < 0)))
         pushing = urgent if urgent.any() else (caps < 0) & boxed_in
-        push = caps[pushing] @ normals[pushing] if pushing.any() else np.zeros(3)
+        push = np.zeros(3)
+        if pushing.any():
+            # one push, not one per neighbour: its direction the sum of theirs, its speed the
+            # strongest of theirs (summed, 20 neighbours to give way to pushed at 10 m/s)
+            push = caps[pushing] @ normals[pushing]
+            most = float(np.max(-caps[pushing]))
+            size = float(np.linalg.norm(push))
+            if size > most:
+                push *= most / size
         if boxed_in:
             v = np.zeros(3)
         # a push apart must not drive it into a third vehicle: scale it to the others' limits,
@@ -222,20 +244,63 @@ class SafetyEnvelope:
         scale = float(np.min(limits[limiting] / along[limiting])) if limiting.any() else 1.0
         return v + push * min(scale, 1.0)
 
-    def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> np.ndarray:
+    def fence_caps(self, distance_m: np.ndarray, speed_mps: float) -> np.ndarray:
+        """The most the vehicle, flying at `speed_mps`, may move towards an edge `distance_m`
+        inside the fence (one per edge; negative: it must move away, within the stand-off):
+        min(gain b, b / (T + s / 2a)) at b = distance - stand-off. A stop from s takes it
+        s T + s^2 / 2a along its path, of which v_n (T + s / 2a) towards the edge. Taken at the
+        flying speed, not the speed towards the edge: a vehicle braking along a path that
+        grazes an edge closes on it for the whole stop (at a 30-degree corner, the per-edge
+        law at the speed towards each edge let ArduCopter out by 2-4 m)."""
         L = self.limits
-        h = v[:2].copy()
-        pieces = L.fence.boundary(pos_ne)
-        if L.fence.inside(pos_ne):
-            for b, normal in pieces:
-                b -= L.fence_standoff_m  # stop short of the fence, not on it
-                cap = (min(L.fence_gain_per_s * b, float(stopping_speed(L, b))) if b >= 0
-                       else max(L.fence_gain_per_s * b, -RETURN_SPEED_MPS))
-                h = _cap_along(h, normal, cap)
-        else:  # the nearest edge decides the way back in
-            _, normal = min(pieces, key=lambda x: abs(x[0]))
-            h = _cap_along(h, normal, -RETURN_SPEED_MPS)
-        return np.array([h[0], h[1], v[2]])
+        room = np.asarray(distance_m, dtype=float) - L.fence_standoff_m
+        tau = max(L.response_time_s + speed_mps / (2.0 * braking_decel(L)), 1e-6)  # 0: no braking distance
+        stop = room / tau
+        return np.where(room >= 0, np.minimum(L.fence_gain_per_s * room, stop),
+                        np.maximum(L.fence_gain_per_s * room, -RETURN_SPEED_MPS))
+
+    def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> np.ndarray:
+        """Every edge's law at once: the closest command that keeps them all. Outside, straight
+        back in towards the nearest point of the fence (the nearest edge's normal alone kept the
+        speed along the edge: at an acute corner a vehicle spent 99.5 s of 120 outside)."""
+        L = self.limits
+        edges = L.fence.edges(pos_ne)
+        wanted = v[:2].copy()
+        nearest = int(np.argmin(edges.distance_m))
+        if not L.fence.inside(pos_ne) and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside
+            inward = edges.towards[nearest]
+            speed = min(max(RETURN_SPEED_MPS, float(wanted @ inward)), L.max_speed_mps)
+            return np.array([*(inward * speed), v[2]])
+        wanted_speed = min(float(np.hypot(*wanted)), L.max_speed_mps)
+        if np.all(self.fence_caps(edges.distance_m, wanted_speed) >= wanted_speed):
+            return v  # no edge's law can bind (most ticks: far from the fence)
+        # the law depends on the speed flown, so try a few: the wanted one, the one that left
+        # (its stops are shorter), and the top speed (a push out of a stand-off needs speed).
+        # Each with |h| <= that speed as constraints too (a polygon inside the disc): then every
+        # edge's law holds at the speed that leaves
+        best, best_d, fallback = None, math.inf, None
+        first = None
+        for speed in (wanted_speed, None, L.max_speed_mps):
+            if speed is None:
+                if first is None:
+                    continue
+                speed = float(np.hypot(*first))
+            caps = self.fence_caps(edges.distance_m, speed)
+            binding = caps < speed + CHANGED_MPS  # an edge whose law allows the whole speed cannot bind
+            normals = np.concatenate([edges.towards[binding], SPEED_POLYGON])
+            h, feasible = closest_in_halfplanes(wanted, normals, np.concatenate([caps[binding], SPEED_POLYGON_CAP * speed *
+                                                                                 np.ones(len(SPEED_POLYGON))]))
+            if first is None:
+                first = h
+            if feasible:
+                d = float(np.sum((h - wanted) ** 2))
+                if d < best_d:
+                    best, best_d = h, d
+            elif fallback is None:
+                fallback = h
+        if best is None:  # no command keeps every edge (a corner too tight for the stand-off): the least bad
+            best = fallback
+        return np.array([best[0], best[1], v[2]])
 
     def _altitude(self, v: np.ndarray, alt_m: float) -> np.ndarray:
         L = self.limits

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gasswarm.bridge.link.peers import PeerView
 from gasswarm.bridge.link_supervision import HEARTBEAT_LOST_S
 from gasswarm.bridge.vehicle_run import AT_SOURCE, VehicleRun, level
 from gasswarm.core.vehicle_state import VehicleState
@@ -17,7 +18,6 @@ POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 
 # the last HELD_OFF_RECENT_S (a weaving approach under link latency)
 HELD_OFF_MARGIN_M = 1.0
 HELD_OFF_RECENT_S = 10.0
-PEER_DRIFT_S = 3.0  # s: a vehicle flown by another bridge, its reports stale, flies on this long (GUID_TIMEOUT)
 
 
 def peer_name(sysid: int) -> str:
@@ -29,25 +29,26 @@ class SwarmPicture:
         self.runs = runs  # the runner's list: vehicles added later are seen
         self._cache: tuple | None = None
 
-    def neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every other vehicle's shared position now (local NED), in whatever phase it is,
-        whether to give way to it (it is not seeking: landing, taking off, handed over), and its
-        sysid."""
-        names, positions, settled, ids = self.positions(now)
+        whether to give way to it (it is not seeking: landing, taking off, handed over), its
+        sysid, and how far from that position it may be (a silent peer's disc, m)."""
+        names, positions, settled, ids, radii = self.positions(now)
         others = [k for k, name in enumerate(names) if name != r.name]
-        return positions[others], settled[others], ids[others]
+        return positions[others], settled[others], ids[others], radii[others]
 
-    def positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray]:
+    def positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Each vehicle's last report dead-reckoned by its age and link latency, in the air or on
         the ground (landed, disarmed, fallen: an obstacle to land beside, not on). One whose
         link is lost is not forgotten: it flies its last setpoint until its autopilot's setpoint
-        timeout, so it is placed where that leaves it. Shared by all control loops for
+        timeout, so it is placed where that leaves it. A peer another bridge flies is a disc
+        once its reports stop (link/peers.py). Shared by all control loops for
         POSITIONS_REUSE_S: recomputing it per loop per tick is O(N^2) and, at 50 vehicles, most
         of the bridge's CPU."""
         cached = self._cache
         if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
             return cached[1:]
-        names, out, settled, ids = [], [], [], []
+        names, out, settled, ids, radii = [], [], [], [], []
         for other in self.runs:
             link = other.link
             s = link.state()
@@ -59,26 +60,26 @@ class SwarmPicture:
                            s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
                 settled.append(other.phase not in ("seeking", "returning"))  # flown by us: a peer
                 ids.append(link.sysid)
-        for sysid, (s, flown) in self.heard_peers(set(ids)).items():
+                radii.append(0.0)
+        for sysid, peer in self.heard_peers(set(ids)).items():
             names.append(peer_name(sysid))
-            # like a vehicle whose link is lost: it flies its last velocity until its setpoint
-            # timeout, then stays where that left it (never forgotten)
-            out.append(s.pos_ned_m if not s.armed else s.extrapolated(now, 0.0, max_s=PEER_DRIFT_S).pos_ned_m)
-            settled.append(not flown)  # a bridge flies it: a peer that keeps clear too
+            out.append(peer.state.pos_ned_m)
+            settled.append(not peer.flown)  # a bridge flies it: a peer that keeps clear too
             ids.append(sysid)
+            radii.append(peer.radius_m)
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
-        ids = np.array(ids, dtype=int)
-        self._cache = (now, names, positions, settled, ids)
-        return names, positions, settled, ids
+        ids, radii = np.array(ids, dtype=int), np.array(radii, dtype=float)
+        self._cache = (now, names, positions, settled, ids, radii)
+        return names, positions, settled, ids, radii
 
-    def heard_peers(self, flown_here: set[int]) -> dict[int, tuple[VehicleState, bool]]:
+    def heard_peers(self, flown_here: set[int]) -> dict[int, PeerView]:
         """Vehicles this bridge does not fly, heard on its links (one bridge per drone): the
-        freshest report of each."""
-        heard: dict[int, tuple[VehicleState, bool]] = {}
+        freshest report of each (the smallest disc)."""
+        heard: dict[int, PeerView] = {}
         for other in self.runs:
-            for sysid, (s, flown) in other.link.peers().items():
-                if sysid not in flown_here and (sysid not in heard or s.time_s > heard[sysid][0].time_s):
-                    heard[sysid] = (s, flown)
+            for sysid, peer in other.link.peers().items():
+                if sysid not in flown_here and (sysid not in heard or peer.radius_m < heard[sysid].radius_m):
+                    heard[sysid] = peer
         return dict(sorted(heard.items()))
 
     def held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
@@ -104,8 +105,8 @@ class SwarmPicture:
                 return other.name
         # a vehicle another bridge flies: ahead if no bridge flies it any more (landed at the
         # source, hovering after a hand-over); its readings are not heard
-        for sysid, (s, flown) in self.heard_peers({o.link.sysid for o in self.runs}).items():
-            if not flown and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
+        for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
+            if not peer.flown and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + peer.radius_m:
                 return peer_name(sysid)
         return None
 

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from gasswarm.cli.args import interrupt
-from gasswarm.config import ConfigError, ScenarioConfig, load_scenario
+from gasswarm.config import ConfigError, ScenarioConfig, load_scenario, parse_scenario
 
 
 def add_parsers(sub) -> None:
@@ -64,11 +64,17 @@ def fly_scenario(config_path: Path, args: argparse.Namespace) -> int:
 
 def one_vehicle(cfg: ScenarioConfig, name: str, config_path: Path) -> ScenarioConfig:
     """The scenario for one vehicle of its swarm, its run directory named for it (bridges of one
-    swarm started in the same second write apart)."""
+    swarm started in the same second write apart); the others become its peers, with their keys."""
+    from gasswarm.config.vehicle import PeerConfig
+
     names = [v.name for v in cfg.vehicles]
     if name not in names:
         raise ConfigError(f"--vehicle {name!r}: {config_path} has no such vehicle (its vehicles: {', '.join(names)})")
-    return cfg.model_copy(update={"name": f"{cfg.name}-{name}", "vehicles": [v for v in cfg.vehicles if v.name == name]})
+    others = [PeerConfig(name=v.name, sysid=v.sysid, signing=v.signing) for v in cfg.vehicles if v.name != name]
+    data = cfg.model_dump()
+    data.update(name=f"{cfg.name}-{name}", vehicles=[v.model_dump() for v in cfg.vehicles if v.name == name],
+                peers=[p.model_dump() for p in (*cfg.peers, *others)])
+    return parse_scenario(data, f"{config_path} --vehicle {name}")  # checked again: its peers' keys too
 
 
 def _demo(args: argparse.Namespace) -> int:

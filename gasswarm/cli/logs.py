@@ -20,8 +20,11 @@ def add_parsers(sub) -> None:
     rp.add_argument("--to", default="udpout:127.0.0.1:14550",
                     help="pymavlink connection string of the GCS (default %(default)s)")
     rp.add_argument("--speed", type=float, default=1.0, help="times the logged pace (default 1)")
-    rp.add_argument("--with-bridge", action="store_true",
-                    help="also send what the bridge itself sent (its setpoints, commands, heartbeats)")
+    rp.add_argument("--with-commands", action="store_true",
+                    help="also send what is not telemetry: the bridge's and the ground stations' messages, and "
+                         "anything addressed to a vehicle (setpoints, commands); never towards live vehicles")
+    rp.add_argument("--check-s", type=float, default=2.0,
+                    help="seconds to listen first for a live vehicle among those replayed (default %(default)s)")
     rp.set_defaults(run=_replay)
 
 
@@ -39,7 +42,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from gasswarm.mavlink.tlog import replay
+    from gasswarm.mavlink.tlog import ReplayRefused, replay
 
     path = Path(args.run_dir)
     tlogs = [path] if path.suffix == ".tlog" and path.is_file() else sorted(path.glob("*.tlog"))
@@ -48,11 +51,15 @@ def _replay(args: argparse.Namespace) -> int:
                           f"output.tlog is true)")
     if not args.speed > 0:
         raise ConfigError(f"replay --speed {args.speed!r}: must be greater than 0")
+    if not args.check_s >= 0:
+        raise ConfigError(f"replay --check-s {args.check_s!r}: must be 0 or more seconds")
     from gasswarm.bridge.link.settings import LinkSettings
 
-    skip = () if args.with_bridge else (LinkSettings().gcs_sysid,)  # the bridge flew as this sysid
     try:
-        replay(tlogs, args.to, args.speed, skip_sysids=skip)
+        replay(tlogs, args.to, args.speed, skip_sysids=(LinkSettings().gcs_sysid,),  # the bridge flew as this sysid
+               with_commands=args.with_commands, check_s=args.check_s)
+    except ReplayRefused as e:
+        raise ConfigError(str(e)) from None
     except OSError as e:  # pymavlink read a --to it could not open as a serial port or socket
         raise ConfigError(f"replay --to {args.to!r}: cannot open it ({e}); a GCS listening on UDP is "
                           f"udpout:HOST:PORT") from None

@@ -40,3 +40,6 @@ class FlightConfig(Strict):
     # it out of every setpoint, low-passed over this long (PX4 SIH: 0.29 m/s rms, set 1.0 in
     # sitl_px4.yaml); None: off, the default: on a real GPS a position glitch becomes setpoint error
     velocity_bias_tau_s: PositiveFloat | None = None
+    # with peers (one bridge per drone): vehicle seconds to hear every one of them before arming;
+    # a peer not heard by then is a refusal to take off (no separation from what it cannot hear)
+    peer_wait_s: PositiveFloat = 60.0

@@ -15,7 +15,7 @@ from gasswarm.config.gcs import GcsConfig
 from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlumeConfig
 from gasswarm.config.safety import SafetyConfig
 from gasswarm.config.sensors import CanSensorsConfig, SimulatedSensorsConfig
-from gasswarm.config.vehicle import VehicleConfig
+from gasswarm.config.vehicle import PeerConfig, VehicleConfig
 from gasswarm.core.local_frame import LocalFrame
 
 
@@ -49,6 +49,8 @@ class ScenarioConfig(Strict):
     autopilot: Annotated[Union[MockAutopilotConfig, SitlAutopilotConfig, ExternalAutopilotConfig],
                          Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)
+    # the swarm's vehicles other bridges fly (`gasswarm fly --vehicle` lists the others here)
+    peers: list[PeerConfig] = Field(default_factory=list)
     flight: FlightConfig = FlightConfig()
     safety: SafetyConfig = SafetyConfig()
     output: OutputConfig = OutputConfig()
@@ -63,10 +65,21 @@ class ScenarioConfig(Strict):
 
     @model_validator(mode="after")
     def _vehicles_fit_autopilot(self) -> "ScenarioConfig":
-        names = [v.name for v in self.vehicles]
+        names = [v.name for v in self.vehicles] + [p.name for p in self.peers]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
-            raise ValueError(f"vehicle names must be unique, repeated: {dupes}")
+            raise ValueError(f"vehicle names must be unique (vehicles and peers), repeated: {dupes}")
+        flown = {v.sysid for v in self.vehicles}
+        for i, p in enumerate(self.peers):
+            if p.sysid in flown or [q.sysid for q in self.peers].count(p.sysid) > 1:
+                raise ValueError(f"peers[{i}] ({p.name}): sysid {p.sysid} is taken by another vehicle or peer; "
+                                 "every vehicle of the swarm needs its own")
+        signed = [v.name for v in self.vehicles if v.signing is not None]
+        unsigned_peers = [p.name for p in self.peers if p.signing is None]
+        if signed and unsigned_peers:
+            raise ValueError(f"peers {unsigned_peers}: no signing key, while {signed} fly signed: a signed link "
+                             "hears only signed peers, so these would never be heard (no separation from them); "
+                             "give each its key (its vehicles[].signing)")
         for i, v in enumerate(self.vehicles):
             if self.autopilot.kind == "external" and not v.connection:
                 raise ValueError(f"vehicles[{i}] ({v.name}): 'connection' is required with an external "
@@ -85,6 +98,7 @@ class ScenarioConfig(Strict):
             sysids = [v.sysid for v in self.vehicles]
             if len(set(sysids)) != len(sysids):
                 raise ValueError(f"vehicles: sysids must be unique with SITL, got {sysids}")
+        self.gcs.check(links_signed=any(v.signing is not None for v in self.vehicles))
         if self.safety.alt_max_m is not None and self.flight.altitude_m > self.safety.alt_max_m:
             raise ValueError(f"flight.altitude_m ({self.flight.altitude_m:g}) is above safety.alt_max_m "
                              f"({self.safety.alt_max_m:g})")

@@ -33,3 +33,13 @@ class VehicleConfig(Strict):
     can_node_id: int | None = Field(None, ge=0, le=127)  # this vehicle's sensor board, if not sensors.node_id
     can_channel: str | int | None = None  # this vehicle's CAN channel, if not sensors.bus.channel
     signing: SigningConfig | None = None
+
+
+class PeerConfig(Strict):
+    """A vehicle of the swarm that another bridge flies (one bridge per drone): heard on this
+    bridge's links through the router that joins the drones' links, kept clear of, its shared
+    readings used. Only the peers named here are heard; with signing, each by its own key."""
+
+    name: str = Field(min_length=1, max_length=32)
+    sysid: int = Field(ge=1, le=254)
+    signing: SigningConfig | None = None

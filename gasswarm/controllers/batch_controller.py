@@ -34,8 +34,13 @@ class BatchController(Controller):
         self._heard = {}
 
     def hear(self, peer_id: int, pos_ne_m, value: float) -> None:
-        """A reading another vehicle shared (its position, its level), evidence at the next tick."""
-        self._heard[int(peer_id)] = (np.asarray(pos_ne_m, dtype=float), float(value), True)
+        """A reading another vehicle shared (its position, its level), evidence at the next tick;
+        one that is not a finite level at a finite place is no evidence (a NaN from 200 spoofed
+        peers once sent a target 190 m outside the search area)."""
+        pos = np.asarray(pos_ne_m, dtype=float)
+        if pos.shape != (2,) or not (np.all(np.isfinite(pos)) and np.isfinite(value) and value >= 0):
+            return
+        self._heard[int(peer_id)] = (pos, float(value), True)
 
     def _shared(self) -> SharedReadings | None:
         if not self._heard:

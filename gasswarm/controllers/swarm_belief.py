@@ -96,6 +96,8 @@ class SwarmBeliefController(InfotaxisController):
         wait = place + self.standoff_m * (0.8 * u + 0.6 * side * cross)
         search = np.where(leader[..., None], place + circle, wait)
         target = np.where(committed[..., None], search, mean + offset[..., None] * cross)
+        n0, n1, e0, e1 = self.belief.bounds_m  # never outside the search area, however many are heard
+        target = np.stack([np.clip(target[..., 0], n0, n1), np.clip(target[..., 1], e0, e1)], axis=-1)
         self.target_ne_m = target
         to = target - obs.pos_ne_m
         dist = np.linalg.norm(to, axis=-1)

@@ -1,5 +1,10 @@
-"""Geofences: regions of the shared NE plane (metres), with the signed distance to their
-boundary that the safety envelope's fence layer steers on."""
+"""Geofences: regions of the shared NE plane (metres), and the distance and direction from a
+position to each of their edges that the safety envelope's fence layer steers on.
+
+Every fence is a closed chain of straight edges: a polygon's own, and for a circle the
+circumscribed regular polygon of CIRCLE_EDGES sides (it leaves the circle by at most
+R (1 / cos(pi / N) - 1): 5 cm at 40 m, inside the 1 m stand-off), so that one rule, one edge at a time and all edges at
+once, holds for both."""
 
 from __future__ import annotations
 
@@ -8,17 +13,71 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.path import Path as PolygonPath
 
+CIRCLE_EDGES = 64
+
+
+@dataclass(frozen=True)
+class EdgeDistances:
+    """From one position to every edge of a fence (one row per edge)."""
+
+    distance_m: np.ndarray  # to the nearest point of the edge (segment), >= 0
+    towards: np.ndarray  # (k, 2) unit vector from the position to that point (on an edge: the outward normal)
+    nearest_ne_m: np.ndarray  # (k, 2) that point
+
 
 class Geofence:
-    """A region of the shared NE plane (metres)."""
+    """A region of the shared NE plane (metres), bounded by straight edges."""
 
     def inside(self, pos_ne_m: np.ndarray) -> bool:
         raise NotImplementedError
 
-    def boundary(self, pos_ne_m: np.ndarray) -> list[tuple[float, np.ndarray]]:
-        """(signed distance inside the fence, outward unit normal) for each nearby piece of
-        boundary: positive inside, negative outside."""
+    def vertices(self) -> np.ndarray:
+        """(k, 2) the corners of the edges, in order (the last edge closes back to the first)."""
         raise NotImplementedError
+
+    def edges(self, pos_ne_m: np.ndarray) -> EdgeDistances:
+        """Distance and direction to every edge: the nearest point of each segment, so that a
+        straight move whose component towards it stays below the distance cannot cross it,
+        whatever the polygon's shape (the nearest point of a segment q has (x - p).(q - p) >=
+        |q - p|^2 for every point x of it)."""
+        p = np.asarray(pos_ne_m, dtype=float)[:2]
+        a = self._starts
+        ab = self._spans
+        t = np.clip(((p - a) * ab).sum(-1) / self._span_sq, 0.0, 1.0)
+        nearest = a + t[:, None] * ab
+        gap = nearest - p
+        d = np.hypot(gap[:, 0], gap[:, 1])
+        towards = self._outward.copy()
+        far = d > 1e-9
+        towards[far] = gap[far] / d[far, None]
+        return EdgeDistances(d, towards, nearest)
+
+    def distance_outside(self, pos_ne_m: np.ndarray) -> float:
+        """How far outside the fence the position is (0 inside)."""
+        return 0.0 if self.inside(pos_ne_m) else float(np.min(self.edges(pos_ne_m).distance_m))
+
+    def boundary(self, pos_ne_m: np.ndarray) -> list[tuple[float, np.ndarray]]:
+        """(signed distance, outward unit normal at the nearest point: the way out) per edge;
+        positive inside, negative outside."""
+        e = self.edges(pos_ne_m)
+        sign = 1.0 if self.inside(pos_ne_m) else -1.0
+        # on an edge, `towards` is already its outward normal, whichever side inside() puts it
+        return [(sign * float(d), n if d <= 1e-9 else sign * n) for d, n in zip(e.distance_m, e.towards)]
+
+    def _set_edges(self, v: np.ndarray) -> None:
+        starts, ends = v, np.roll(v, -1, axis=0)
+        spans = ends - starts
+        span_sq = np.maximum((spans ** 2).sum(-1), 1e-12)
+        # sign of the shoelace area in (north, east): +1 when the right-hand normal of each edge
+        # points out of the polygon
+        area2 = float(np.sum(v[:, 0] * ends[:, 1] - ends[:, 0] * v[:, 1]))
+        if abs(area2) < 1e-12:
+            raise ValueError("a polygon fence needs a non-zero area; its vertices are collinear")
+        winding = 1.0 if area2 > 0 else -1.0
+        outward = winding * np.stack([spans[:, 1], -spans[:, 0]], axis=-1) / np.sqrt(span_sq)[:, None]
+        for name, value in (("_starts", starts), ("_spans", spans), ("_span_sq", span_sq), ("_outward", outward),
+                            ("_path", PolygonPath(v))):
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -26,51 +85,34 @@ class CircleFence(Geofence):
     centre_ne_m: tuple[float, float]
     radius_m: float
 
-    def inside(self, pos_ne_m):
-        return float(np.linalg.norm(np.asarray(pos_ne_m) - self.centre_ne_m)) <= self.radius_m
+    def __post_init__(self):
+        if not self.radius_m > 0:
+            raise ValueError(f"a circle fence needs a radius > 0, got {self.radius_m!r}")
+        k = np.arange(CIRCLE_EDGES) * 2 * np.pi / CIRCLE_EDGES
+        r = self.radius_m / np.cos(np.pi / CIRCLE_EDGES)  # circumscribed: the circle touches each edge
+        object.__setattr__(self, "_corners", np.asarray(self.centre_ne_m, dtype=float) +
+                           r * np.stack([np.cos(k), np.sin(k)], axis=-1))
+        self._set_edges(self._corners)
 
-    def boundary(self, pos_ne_m):
-        r = np.asarray(pos_ne_m, dtype=float) - self.centre_ne_m
-        d = float(np.linalg.norm(r))
-        normal = r / d if d > 1e-9 else np.array([1.0, 0.0])
-        return [(self.radius_m - d, normal)]
+    def inside(self, pos_ne_m):
+        return float(np.linalg.norm(np.asarray(pos_ne_m, dtype=float)[:2] - self.centre_ne_m)) <= self.radius_m
+
+    def vertices(self):
+        return self._corners.copy()
 
 
 @dataclass(frozen=True)
 class PolygonFence(Geofence):
     vertices_ne_m: tuple[tuple[float, float], ...]
     _path: PolygonPath = field(init=False, repr=False, compare=False)
-    _winding: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if len(self.vertices_ne_m) < 3:
             raise ValueError(f"a polygon fence needs at least 3 vertices, got {len(self.vertices_ne_m)}")
-        v = np.asarray(self.vertices_ne_m, dtype=float)
-        object.__setattr__(self, "_path", PolygonPath(v))
-        # sign of the shoelace area in (north, east): +1 when the right-hand normal of each edge
-        # points out of the polygon
-        area2 = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
-        if abs(area2) < 1e-12:
-            raise ValueError("a polygon fence needs a non-zero area; its vertices are collinear")
-        object.__setattr__(self, "_winding", 1.0 if area2 > 0 else -1.0)
+        self._set_edges(np.asarray(self.vertices_ne_m, dtype=float))
 
     def inside(self, pos_ne_m):
-        return bool(self._path.contains_point(tuple(pos_ne_m)))
+        return bool(self._path.contains_point(tuple(np.asarray(pos_ne_m, dtype=float)[:2])))
 
-    def boundary(self, pos_ne_m):
-        p = np.asarray(pos_ne_m, dtype=float)
-        sign = 1.0 if self.inside(p) else -1.0
-        v = np.asarray(self.vertices_ne_m, dtype=float)
-        out = []
-        for a, b in zip(v, np.roll(v, -1, axis=0)):
-            ab = b - a
-            t = float(np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
-            nearest = a + t * ab
-            gap = p - nearest
-            d = float(np.linalg.norm(gap))
-            if d > 1e-9:
-                normal = -sign * gap / d  # from the vehicle towards the edge when inside
-            else:  # on the edge: the outward normal, whichever way the vertices wind
-                normal = self._winding * np.array([ab[1], -ab[0]]) / max(float(np.linalg.norm(ab)), 1e-12)
-            out.append((sign * d, normal))
-        return out
+    def vertices(self):
+        return np.asarray(self.vertices_ne_m, dtype=float)

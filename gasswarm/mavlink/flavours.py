@@ -43,6 +43,13 @@ class Flavour:
     # 5 s; PX4 multicopter airframes NAV_DLL_ACT 2 (RTL) and COM_DL_LOSS_T 10 s
     gcs_failsafe_default: str
     gcs_timeout_default_s: float
+    # a peer whose reports have stopped: the speed its autopilot may fly on at when left alone
+    # (ArduPilot: its last setpoint for GUID_TIMEOUT, then it brakes and holds in GUIDED; PX4
+    # without RC takes its offboard-loss RTL at MPC_XY_CRUISE, 5 m/s), and how long its disc of
+    # where it may be is kept before it is dropped (ArduPilot: it holds where it stopped, within
+    # the disc; PX4: an RTL course the disc cannot follow for long)
+    silent_speed_mps: float
+    silent_horizon_s: float
 
     def mode_name(self, custom_mode: int) -> str:
         for name, value in self.modes.items():
@@ -95,6 +102,8 @@ ARDUPILOT = Flavour(
     faces_along_track=True,
     gcs_failsafe_default="off",
     gcs_timeout_default_s=5.0,
+    silent_speed_mps=0.0,
+    silent_horizon_s=10.0,
 )
 
 PX4 = Flavour(
@@ -116,6 +125,8 @@ PX4 = Flavour(
     faces_along_track=False,
     gcs_failsafe_default="rtl",
     gcs_timeout_default_s=10.0,
+    silent_speed_mps=5.0,
+    silent_horizon_s=5.0,
 )
 
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}

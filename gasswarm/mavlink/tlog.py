@@ -13,9 +13,11 @@ import time
 from pathlib import Path
 from typing import Callable, Iterator
 
-from gasswarm.mavlink.dialect import mavutil
+from gasswarm.mavlink.dialect import mavlink, mavutil
+from gasswarm.mavlink.gcs_messages import target_of
 
 FLUSH_EVERY_S = 1.0  # a crash of the bridge loses at most this much of the log
+REPLAY_SYSID = 254  # a replay announces itself as a GCS of this sysid (not the bridge's 255)
 
 
 class TlogWriter:
@@ -69,26 +71,66 @@ def read_tlogs(paths: list[Path]) -> list:
     return msgs
 
 
+class ReplayRefused(RuntimeError):
+    """The endpoint already hears one of the vehicles a replay would play: it would be there twice."""
+
+
+def is_telemetry(msg, ground_stations: set[int]) -> bool:
+    """A vehicle's own report: not from a ground station, not addressed to anyone (a command,
+    a setpoint, a parameter or mission transfer, an ACK)."""
+    return msg.get_srcSystem() not in ground_stations and target_of(msg) is None
+
+
 def replay(paths: list[Path], to: str, speed: float = 1.0, skip_sysids: tuple[int, ...] = (),
+           with_commands: bool = False, check_s: float = 2.0,
            sleep: Callable[[float], None] = time.sleep, clock: Callable[[], float] = time.monotonic,
            log: Callable[[str], None] = print) -> int:
     """Send the logged messages to `to` (a pymavlink connection string, e.g.
-    udpout:127.0.0.1:14550) at `speed` times their logged pace; messages from `skip_sysids`
-    (the bridge's own, as a GCS) are left out, so a GCS sees the vehicles. Returns the count sent."""
+    udpout:127.0.0.1:14550) at `speed` times their logged pace. Telemetry only (is_telemetry:
+    the ground stations' messages, `skip_sysids` (the bridge's own) and anything addressed are
+    left out) unless `with_commands`: a replay must not fly anything. First it announces itself
+    as a GCS (one HEARTBEAT) and listens `check_s` seconds, and it goes on listening while it
+    plays: a HEARTBEAT from a sysid it plays means that vehicle is alive there (ReplayRefused).
+    Returns the count sent."""
     if not speed > 0:
         raise ValueError(f"speed {speed!r}: must be > 0")
-    msgs = [m for m in read_tlogs(paths) if m.get_srcSystem() not in skip_sysids]
+    logged = read_tlogs(paths)
+    if with_commands:
+        msgs = logged
+    else:
+        stations = {m.get_srcSystem() for m in logged if m.get_type() == "HEARTBEAT" and m.type == mavlink.MAV_TYPE_GCS}
+        stations |= set(skip_sysids)
+        msgs = [m for m in logged if is_telemetry(m, stations)]
     if not msgs:
         return 0
-    out = mavutil.mavlink_connection(to)
+    played = {m.get_srcSystem() for m in msgs}
+    out = mavutil.mavlink_connection(to, source_system=REPLAY_SYSID)
     try:
+        out.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        end = clock() + check_s
+        while clock() < end:
+            _check_alive(out, played, to)
+            sleep(0.05)
         t0_log, t0 = msgs[0]._timestamp, clock()
         for m in msgs:
             wait = (m._timestamp - t0_log) / speed - (clock() - t0)
             if wait > 0:
                 sleep(wait)
+            _check_alive(out, played, to)
             out.write(m.get_msgbuf())
     finally:
         out.close()
     log(f"replayed {len(msgs)} messages from {len(paths)} log(s) to {to}")
     return len(msgs)
+
+
+def _check_alive(out, played: set[int], to: str) -> None:
+    """Read what the endpoint sent (without waiting): a HEARTBEAT of a played sysid ends it."""
+    while True:
+        m = out.recv_match(blocking=False)
+        if m is None:
+            return
+        if m.get_type() == "HEARTBEAT" and m.get_srcSystem() in played and m.type != mavlink.MAV_TYPE_GCS:
+            raise ReplayRefused(f"replay --to {to}: sysid {m.get_srcSystem()} is alive there (its HEARTBEAT was "
+                                f"heard): replaying its log would put a second vehicle {m.get_srcSystem()} on that "
+                                "network. Replay to a ground station of its own")

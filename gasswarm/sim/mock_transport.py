@@ -21,6 +21,7 @@ class InputGuard:
         self.parsers: list = []
         self.unsigned_rejected = 0
         self.bad_data = 0
+        self.accepted: dict[str, int] = {}  # messages handed to the vehicle, by type (fuzz campaign)
 
     def parser(self) -> "mavlink.MAVLink":
         p = mavlink.MAVLink(None)
@@ -40,14 +41,16 @@ class InputGuard:
 
     def dispatch(self, parser, data: bytes, handler: Handler) -> None:
         for msg in parser.parse_buffer(data) or ():
-            if msg.get_type() == "BAD_DATA":
+            kind = msg.get_type()
+            if kind == "BAD_DATA":
                 self.bad_data += 1
             else:
+                self.accepted[kind] = self.accepted.get(kind, 0) + 1
                 handler(msg)
 
     def stats(self) -> dict:
         return {"unsigned_rejected": self.unsigned_rejected, "bad_signature": self.bad_signature,
-                "bad_data": self.bad_data}
+                "bad_data": self.bad_data, "accepted": dict(sorted(self.accepted.items()))}
 
 
 class TcpServerEndpoint:

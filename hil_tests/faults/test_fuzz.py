@@ -15,6 +15,7 @@ from gasswarm.can.validation import SensorValidator
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.peers import PLAUSIBLE_SPEED_MPS
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, load_scenario
 from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
@@ -188,8 +189,10 @@ def test_adapter_keeps_a_sane_state_whatever_position_arrives(lat, lon, alt, rel
             link._on_message(m)
     s = link.state()
     impossible = (lat == 0 and lon == 0) or abs(lat) > 900_000_000 or abs(lon) > 1_800_000_000
-    assert (s is None) == impossible  # no fix, or not on Earth: dropped and counted
+    too_fast = not impossible and math.hypot(vx, vy) / 100.0 > PLAUSIBLE_SPEED_MPS
+    assert (s is None) == (impossible or too_fast)  # no fix, not on Earth, faster than it flies: dropped
     assert link.counters.bad_position == int(impossible)
+    assert link.counters.implausible_position == int(too_fast)
     if s is not None:
         assert np.all(np.isfinite(s.pos_ned_m)) and math.isfinite(s.alt_rel_m)
 

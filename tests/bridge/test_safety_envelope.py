@@ -254,14 +254,51 @@ def test_a_vehicle_queued_between_a_landed_one_and_a_peer_is_pushed_clear_despit
     assert min(closest.values()) >= 2.0, closest
 
 
-@pytest.mark.parametrize("response_time_s,inside", [(0.0, False), (1.4, True)])
-def test_the_stopping_distance_counts_the_vehicle_s_response_time(response_time_s, inside):
+def test_the_stopping_distance_counts_the_vehicle_s_response_time():
     """PX4 SIH answers a velocity step with a 1.4 s time constant: braked on sqrt(2 a b) alone
     it overshot a fence by 0.01 m; counting v T on top, it stops inside."""
     limits = EnvelopeLimits(max_speed_mps=3.0, max_accel_mps2=6.0, braking_decel_mps2=0.5,
-                            response_time_s=response_time_s, fence_standoff_m=1.0,
+                            response_time_s=1.4, fence_standoff_m=1.0,
                             fence=CircleFence(np.array([0.0, 0.0]), 12.0))
     # at 3 m/s from the centre, the position seen 0.3 s late
     track = fly(SafetyEnvelope(limits), lambda p: [3.0, 0.0, 0.0], [0.0, 0.0, -5.0], steps=300, lag_s=1.4,
                 delay_ticks=3)
-    assert (float(np.max(np.hypot(track[:, 0], track[:, 1]))) < 12.0) == inside
+    assert float(np.max(np.hypot(track[:, 0], track[:, 1]))) < 12.0
+    # v (T + s / 2a) <= b at the flying speed s
+    caps = SafetyEnvelope(EnvelopeLimits(braking_decel_mps2=0.5, response_time_s=1.0, fence_gain_per_s=100.0,
+                                         fence=limits.fence)).fence_caps(np.array([4.0]), 1.0)
+    assert caps[0] == pytest.approx(1.5)  # 3 m of room (4 m less the stand-off) / (1 s + 1 m/s / (2 * 0.5 m/s^2))
+
+
+# --- review findings (issue 23) ------------------------------------------------------------
+
+@pytest.mark.parametrize("crowd", [1, 3, 20])
+def test_a_crowd_to_give_way_to_pushes_no_faster_than_one_neighbour(crowd):
+    """Finding 5: each neighbour given way to added its push after the speed and acceleration
+    limits: with max_speed 2, 3 of them gave [0, -1.5, 0] in one tick and 20 gave 10 m/s."""
+    limits = EnvelopeLimits(max_speed_mps=2.0, max_accel_mps2=1.0, min_separation_m=2.0,
+                            fence=CircleFence((0.0, 0.0), 50.0))
+    env = SafetyEnvelope(limits, own_id=1)
+    env.reset(np.zeros(3))
+    others = np.array([[0.0, 1.5 + 0.01 * j, -5.0] for j in range(crowd)])
+    v = env.apply(np.zeros(3), np.array([0.0, 0.0, -5.0]), 5.0, others, DT, give_way=np.ones(crowd, bool),
+                  neighbour_ids=np.arange(2, 2 + crowd)).vel_ned_mps
+    one = SafetyEnvelope(limits, own_id=1)
+    one.reset(np.zeros(3))
+    single = one.apply(np.zeros(3), np.array([0.0, 0.0, -5.0]), 5.0, others[:1], DT, give_way=np.ones(1, bool),
+                       neighbour_ids=np.array([2])).vel_ned_mps
+    assert np.hypot(*v[:2]) <= np.hypot(*single[:2]) + 1e-9 <= limits.max_speed_mps
+    assert v[1] < 0  # still away from them
+
+
+def test_outside_the_fence_the_way_back_is_straight_in_not_along_the_edge():
+    """Finding 6: outside, the nearest edge's normal alone capped the speed outward and kept the
+    speed along the edge."""
+    fence = PolygonFence(((0.0, 0.0), (-100.0, -26.8), (-100.0, 26.8)))  # a 30-degree corner at the origin
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=3.0, fence=fence))
+    pos = np.array([-10.0, 3.5, -5.0])  # 0.8 m outside the east edge
+    assert not fence.inside(pos[:2])
+    v = env.apply(np.array([3.0, 0.0, 0.0]), pos, 5.0, np.empty((0, 3)), DT).vel_ned_mps
+    e = fence.edges(pos[:2])
+    inward = e.towards[int(np.argmin(e.distance_m))]
+    assert v[:2] @ inward == pytest.approx(np.hypot(*v[:2])) and np.hypot(*v[:2]) >= 1.0  # straight in

@@ -141,3 +141,29 @@ def test_a_lagged_reading_is_put_where_the_robot_was():
         where = ctl._where_read(obs(0.0, pos=(0.0, 30.0 - k)))
     assert where[0, 0] == pytest.approx([0.0, 30.0 - 7 + 4])  # four ticks back
     assert InfotaxisController(belief(), 5.0)._where_read(obs(0.0, pos=(1.0, 2.0)))[0, 0] == pytest.approx([1.0, 2.0])
+
+
+def test_the_swarm_method_takes_no_nan_or_inf_and_its_target_stays_in_the_search_area():
+    """Finding 8: 20 spoofed hits, some inf, put the posterior mean at [8, 0]; 200 spoofed peers
+    sending NaN sent the target to [201.7, 25.9], 190 m outside the search area."""
+    ctl = SwarmBeliefController(belief(), 5.0)
+    frame = lambda t: SensorFrame(t, np.zeros(4), np.zeros(4), np.ones(4, bool), GEOM,  # noqa: E731
+                                  wind_ne_mps=np.array([0.0, 1.0]))
+    for k in range(40):
+        for peer in range(20, 220):
+            ctl.hear(peer, (-9.0, 30.0), float("nan"))
+            ctl.hear(peer + 1000, (8.0, 20.0), float("inf"))
+            ctl.hear(peer + 2000, (float("nan"), 20.0), 99.0)
+        ctl.decide(frame(0.2 * k), state_at(0.0, 30.0))
+    assert ctl._heard == {}  # none of it was evidence
+    mean, _ = ctl.belief.mean_and_spread()
+    assert np.all(np.isfinite(mean))
+    # many heard, far off to one side: the rank offset cannot take the target out of the area
+    crowd = SwarmBeliefController(belief(), 5.0)
+    for k in range(5):
+        for peer in range(20, 220):
+            crowd.hear(peer, (-9.0 - 0.01 * peer, 30.0), 0.0)
+        crowd.decide(frame(0.2 * k), state_at(0.0, 30.0))
+    n0, n1, e0, e1 = crowd.belief.bounds_m
+    t = crowd.target_ne_m[0, 0]
+    assert n0 <= t[0] <= n1 and e0 <= t[1] <= e1, t

@@ -122,9 +122,11 @@ def test_replay_sends_the_vehicles_messages_at_their_pace_to_a_gcs(tmp_path):
 
     try:
         sent = replay([tmp_path / "v.tlog"], f"udpout:127.0.0.1:{port}", speed=4.0, skip_sysids=(255,),
-                      sleep=sleep, clock=clock, log=lambda m: None)
+                      check_s=0.0, sleep=sleep, clock=clock, log=lambda m: None)
         parser = M.MAVLink(None)
-        got = [m for _ in range(sent) for m in parser.parse_buffer(sock.recv(4096)) or ()]
+        got = [m for _ in range(sent + 1) for m in parser.parse_buffer(sock.recv(4096)) or ()]
+        assert got[0].get_type() == "HEARTBEAT" and got[0].type == M.MAV_TYPE_GCS  # it announces itself first
+        got = got[1:]
     finally:
         sock.close()
     assert sent == 5
@@ -137,3 +139,82 @@ def test_replay_sends_the_vehicles_messages_at_their_pace_to_a_gcs(tmp_path):
 def test_replay_refuses_a_speed_that_is_not_positive(tmp_path):
     with pytest.raises(ValueError, match=r"speed 0: must be > 0"):
         replay([tmp_path / "none.tlog"], "udpout:127.0.0.1:9", speed=0)
+
+
+def frame(sysid: int, compid: int, build) -> bytes:
+    mav = M.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    mav.WIRE_PROTOCOL_VERSION = "2.0"
+    return bytes(build(mav).pack(mav))
+
+
+def log_of_a_flight_with_commands(path):
+    """The review's log (replay1.py): a vehicle, the bridge's setpoint, a second GCS's force
+    disarm through the relay, another bridge's setpoint on the router, the shared reading."""
+    w = TlogWriter(path, wall_clock=FakeWall())
+    w.write(frame(1, 1, lambda m: m.heartbeat_encode(2, 3, 129, 4, 4)))
+    w.write(frame(255, 190, lambda m: m.set_position_target_local_ned_encode(0, 1, 1, 1, 0x0DC7, 0, 0, 0, 3, 0, 0, 0, 0, 0, 0, 0)))
+    w.write(frame(254, 190, lambda m: m.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 21196, 0, 0, 0, 0, 0)))
+    w.write(frame(253, 190, lambda m: m.set_position_target_local_ned_encode(0, 1, 1, 1, 0x0DC7, 0, 0, 0, 9, 0, 0, 0, 0, 0, 0, 0)))
+    w.write(frame(1, 191, lambda m: m.named_value_float_encode(0, b"GAS", 80.0)))
+    w.close()
+
+
+def received(sock) -> list:
+    parser, got = M.MAVLink(None), []
+    sock.settimeout(0.5)
+    try:
+        while True:
+            got += [(m.get_type(), m.get_srcSystem()) for m in parser.parse_buffer(sock.recv(4096)) or ()]
+    except socket.timeout:
+        return got
+
+
+def test_replay_sends_telemetry_only_unless_asked_for_commands(tmp_path):
+    """Finding 10: only sysid 255 was left out: a force-disarm COMMAND_LONG from 254 and a
+    SET_POSITION_TARGET from 253 both reached --to."""
+    log_of_a_flight_with_commands(tmp_path / "alpha.tlog")
+    sock, port = listener()
+    try:
+        replay([tmp_path / "alpha.tlog"], f"udpout:127.0.0.1:{port}", speed=100.0, skip_sysids=(255,), check_s=0.0,
+               log=lambda m: None)
+        got = received(sock)
+        assert got == [("HEARTBEAT", 254), ("HEARTBEAT", 1), ("NAMED_VALUE_FLOAT", 1)], got
+        replay([tmp_path / "alpha.tlog"], f"udpout:127.0.0.1:{port}", speed=100.0, skip_sysids=(255,), check_s=0.0,
+               with_commands=True, log=lambda m: None)
+        kinds = [k for k, _ in received(sock)]
+        assert kinds.count("SET_POSITION_TARGET_LOCAL_NED") == 2 and "COMMAND_LONG" in kinds
+    finally:
+        sock.close()
+
+
+def test_replay_refuses_an_endpoint_where_a_replayed_vehicle_is_alive(tmp_path):
+    """A live vehicle 1 (or a router that hears it) answers the replay's GCS heartbeat with its
+    own: a second vehicle 1 would join that network."""
+    import threading
+
+    from gasswarm.mavlink.tlog import ReplayRefused
+
+    log_of_a_flight_with_commands(tmp_path / "alpha.tlog")
+    live, port = listener()
+    stop = threading.Event()
+
+    def vehicle_1():
+        live.settimeout(0.1)
+        beat = frame(1, 1, lambda m: m.heartbeat_encode(2, 3, 129, 4, 4))
+        while not stop.is_set():
+            try:
+                _, addr = live.recvfrom(4096)
+            except socket.timeout:
+                continue
+            live.sendto(beat, addr)
+
+    t = threading.Thread(target=vehicle_1, daemon=True)
+    t.start()
+    try:
+        with pytest.raises(ReplayRefused, match=r"sysid 1 is alive there"):
+            replay([tmp_path / "alpha.tlog"], f"udpout:127.0.0.1:{port}", speed=100.0, skip_sysids=(255,),
+                   check_s=1.0, log=lambda m: None)
+    finally:
+        stop.set()
+        t.join(timeout=5)
+        live.close()

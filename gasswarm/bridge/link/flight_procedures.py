@@ -7,6 +7,7 @@ every part shares."""
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -90,9 +91,11 @@ class FlightProcedures:
                 self.clock.sleep(0.1)
             self.set_mode("OFFBOARD")
 
-    def prepare_flight(self, altitude_m: float) -> None:
+    def prepare_flight(self, altitude_m: float, ready: Callable[[], None] | None = None) -> None:
         self.request_streams()
         self.wait_position()
+        if ready is not None:  # the caller's last check before arming (every peer heard); raises to stop
+            ready()
         if self.flavour is ARDUPILOT:
             self.set_mode("GUIDED")
         self.arm()

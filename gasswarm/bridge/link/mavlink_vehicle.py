@@ -8,11 +8,13 @@ the controller's last command is older than `command_max_age_s`, so a stalled co
 stops the vehicle instead of flying it blind. Every wait is bounded and measured on the shared
 (speed-up) clock. A link made without an I/O loop runs its own.
 
-Only messages from the configured sysid/compid count; the rest are counted and named once in
-the log. With a signing key (MAVLink 2 signing, pymavlink's implementation) every outgoing
-message is signed and unsigned or wrongly signed telemetry is rejected and counted. With a
+Only messages from the configured sysid/compid count, and from the peers the scenario names
+(link/peers.py); the rest are counted and named once in the log. A UDP link hears only the
+vehicle's address once it has been heard. With a signing key (MAVLink 2) every outgoing message
+is signed, and every message heard must be signed by its sender's own key (its vehicle's, or
+each peer's: mavlink/signing.py); the rest is rejected and counted. With a
 TlogWriter every message heard and sent goes to a .tlog as well (mavlink/tlog.py); with
-`forward`, each message of its vehicle's system goes on, as it came, to a GCS (bridge/gcs_relay.py).
+`forward`, each message of its vehicle's system goes on to a GCS (bridge/gcs/relay.py).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import numpy as np
 from gasswarm.bridge.link.command_protocol import CommandProtocol
 from gasswarm.bridge.link.flight_procedures import FlightProcedures
 from gasswarm.bridge.link.loop_thread import LoopThread
+from gasswarm.bridge.link.peers import PeerTable, PlausibleTrack
 from gasswarm.bridge.link.setpoint_stream import SetpointStream
 from gasswarm.bridge.link.settings import M, LinkCounters, LinkSettings
 from gasswarm.bridge.link.telemetry import GROUND_ALT_MEDIAN_OF, HOME_MEDIAN_OF, TelemetryDecoder
@@ -35,7 +38,9 @@ from gasswarm.bridge.link.vehicle_link import VehicleLink
 from gasswarm.bridge.link.velocity_bias import VelocityBias
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.dialect import mavlink
 from gasswarm.mavlink.flavours import Flavour
+from gasswarm.mavlink.signing import SignatureCheck
 from gasswarm.mavlink.tlog import TlogWriter
 
 
@@ -46,16 +51,24 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
     def __init__(self, name: str, connection: str, sysid: int, frame: LocalFrame, clock: ScaledClock,
                  settings: LinkSettings | None = None, compid: int = M.MAV_COMP_ID_AUTOPILOT1,
                  log: Callable[[str], None] = print, io_loop: LoopThread | None = None,
-                 tlog: TlogWriter | None = None, forward: Callable[[bytes], None] | None = None) -> None:
+                 tlog: TlogWriter | None = None, forward: Callable[[object], None] | None = None) -> None:
         self.name, self.connection, self.sysid, self.compid = name, connection, sysid, compid
         self._tlog = tlog  # every message in and out, closed with the link
-        self._forward = forward  # gets each message of its vehicle's system (raw): the GCS relay
+        self._forward = forward  # gets each message of its vehicle's system, as heard: the GCS relay
         self.frame, self.clock = frame, clock
         self.settings = settings or LinkSettings()
         self.log = log
         self.counters = LinkCounters()
         self.flavour: Flavour | None = None
         self._conn = None
+        self._parser = mavlink.MAVLink(None)  # what it hears: signatures are SignatureCheck's, per sender
+        self._parser.robust_parsing = True  # garbage on the wire becomes BAD_DATA, not an exception
+        keys = dict(self.settings.peers.keys)
+        self._signatures = None if self.settings.signing_key is None else SignatureCheck(
+            lambda sysid: self.settings.signing_key if sysid == self.sysid else keys.get(sysid))
+        self._refusals_logged: dict[tuple[int, str], float] = {}  # (sysid, why) -> when last logged
+        self._udp_from: tuple[str, int] | None = None  # a UDP link hears only this address, once known
+        self._vehicle_heard = False  # its HEARTBEAT was in the datagram just parsed
         self._lock = threading.Lock()  # guards the telemetry fields below
         self._send_lock = threading.Lock()  # pymavlink's encoder is not thread-safe
         self._ack_cond = threading.Condition()
@@ -94,9 +107,9 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._cmd_wall_s: float | None = None  # a decision's input time, cleared when sent
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()
-        self._peers: dict[int, tuple] = {}  # other vehicles heard on this link: sysid -> (state, flown)
-        self._peer_readings: dict[int, tuple[float, float]] = {}  # sysid -> (shared gas level, when heard)
-        self._peer_status: dict[int, tuple] = {}  # sysid -> (armed, mode, flown) from its last HEARTBEAT
+        self._own_track = PlausibleTrack()  # its own positions: a spoofed jump is refused
+        self.peer_table = PeerTable(self.settings.peers.sysids, self.settings.peers.speed_bound_mps, clock.now,
+                                    self.counters, log, name)
         self._rtts_s: deque = deque(maxlen=9)
         self._latency_s = 0.0
         self.last_setpoint_wall_s = 0.0

@@ -68,7 +68,7 @@ class SetpointStream:
             self.counters.stale_commands += 1
         else:
             self._stale = False
-        vel[:2] -= self._bias.bias_ne_mps  # flown against the autopilot's own (biased) estimate
+        vel = self._outgoing(vel)
         boot_ms = int(self._boot_s * 1000) & 0xFFFFFFFF
         # yaw rate 0: hold the heading (the sensor ring keeps its bearing on both autopilots)
         self._send("set_position_target_local_ned_send", boot_ms, self.sysid, self.compid,
@@ -85,6 +85,23 @@ class SetpointStream:
         self.last_setpoint_wall_s = time.perf_counter()  # for latency measurements
         if cmd_wall is not None:
             self.counters.command_to_setpoint_s.append(self.last_setpoint_wall_s - cmd_wall)
+
+    def _outgoing(self, vel: np.ndarray) -> np.ndarray:
+        """The setpoint as it leaves: a stop is a stop; anything else is flown against the
+        autopilot's own (biased) velocity estimate, then held to the envelope's hard bounds
+        (a GPS walking at 0.95 m/s passed as bias, and a 5 m/s command left at 5.95)."""
+        if not np.any(vel):
+            return vel
+        vel = vel.copy()
+        vel[:2] -= self._bias.bias_ne_mps
+        s = self.settings
+        if s.max_speed_mps is not None:
+            h = float(np.hypot(vel[0], vel[1]))
+            if h > s.max_speed_mps:
+                vel[:2] *= s.max_speed_mps / h
+        if s.max_climb_mps is not None:
+            vel[2] = float(np.clip(vel[2], -s.max_climb_mps, s.max_climb_mps))
+        return vel
 
     def command_velocity(self, vel_ned_mps: np.ndarray, send_now: bool = False,
                          input_wall_s: float | None = None) -> None:

@@ -4,12 +4,26 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Mapping
 
 
 from gasswarm.mavlink.dialect import mavlink
 
 M = mavlink
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
+
+
+@dataclass(frozen=True)
+class PeerPolicy:
+    """The swarm's other vehicles that this link may hear (one bridge per drone: through the
+    router that joins the drones' links). Any other sysid is ignored, and counted."""
+
+    sysids: frozenset[int] = frozenset()
+    # their MAVLink 2 keys: with signing on this link, a peer's frames must carry its own signature
+    keys: Mapping[int, bytes] = field(default_factory=dict)
+    # how fast a peer may still be moving once its reports stop: the swarm's max_speed_mps (its
+    # own bridge flies it within the same envelope)
+    speed_bound_mps: float = 5.0
 
 
 @dataclass
@@ -42,6 +56,11 @@ class LinkSettings:
     # failed round the link waits RECONNECT_PAUSE_S and tries again until it is closed
     connect_tries: int = 10
     connect_retry_wall_s: float = 0.5
+    peers: PeerPolicy = field(default_factory=PeerPolicy)
+    # the hard bounds of the setpoint as it leaves (after the velocity-bias correction): the
+    # envelope's max_speed_mps and max_climb_mps; None: not bounded here
+    max_speed_mps: float | None = None
+    max_climb_mps: float | None = None
 
 
 @dataclass
@@ -58,6 +77,12 @@ class LinkCounters:
     bad_attitude: int = 0  # ATTITUDE with a yaw that is not a finite number, dropped
     stream_gaps: int = 0  # setpoint stream silent longer than the autopilot's setpoint timeout
     velocity_bias_max_mps: float = 0.0  # the largest velocity-estimate bias taken out of the setpoints
+    replayed: int = 0  # signed, but with a timestamp already seen (a recording played back)
+    foreign_address: int = 0  # UDP datagrams from another address than the vehicle's (udpin links)
+    implausible_position: int = 0  # its own or a peer's position refused: faster than a multicopter, or a jump
+    unknown_peer: int = 0  # telemetry from a vehicle the scenario does not name
+    readings_refused: int = 0  # shared readings refused: not a number, too often, or from no known peer
+    peers_dropped: int = 0  # peers silent past their autopilot's horizon, taken out of the picture
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
     # wall seconds from a decision's sensor read (command_velocity's input_wall_s) to its setpoint
     # leaving the socket; commands without inputs (the zero of a hold or a stop) are not counted
@@ -67,4 +92,6 @@ class LinkCounters:
         return {k: getattr(self, k) for k in ("messages", "foreign", "setpoints_sent", "stale_commands",
                                                "unsigned_rejected", "bad_signature", "reboots", "command_retries",
                                                "bad_position", "bad_attitude", "stream_gaps",
-                                               "velocity_bias_max_mps")}
+                                               "velocity_bias_max_mps", "replayed", "foreign_address",
+                                               "implausible_position", "unknown_peer", "readings_refused",
+                                               "peers_dropped")}

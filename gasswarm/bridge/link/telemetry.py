@@ -1,6 +1,8 @@
 """TelemetryDecoder: what the autopilot reports, decoded and kept: heartbeat (flavour, mode, armed), position in
 the swarm's shared frame, attitude, boot time (reboots), ACKs, TIMESYNC latency, STATUSTEXT.
-Only the configured sysid/compid counts; the rest is counted and named once in the log.
+Only the configured sysid/compid counts, and the peers the scenario names (link/peers.py); the
+rest is counted and named once in the log. With signing, each sender's frames must carry its
+own key's signature; a position no multicopter could have flown to is refused, its own too.
 
 A part of MavlinkVehicle (bridge/link/mavlink_vehicle.py), whose __init__ holds the state
 every part shares."""
@@ -11,13 +13,16 @@ import math
 
 import numpy as np
 
+from gasswarm.bridge.link.peers import PeerView
 from gasswarm.bridge.link.settings import M
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, flavour_for_autopilot
-from gasswarm.mavlink.shared_reading import decode, encode_gas_reading, is_gas_reading
+from gasswarm.mavlink.shared_reading import COMPANION_COMPID, GAS_NAME, decode, is_gas_reading
+from gasswarm.mavlink.signing import BAD_SIGNATURE, NO_KEY, REPLAYED, UNSIGNED
 
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
 GROUND_ALT_MEDIAN_OF = 5  # altitude reports on the ground that home at arming is the median of
+REFUSAL_LOG_S = 60.0  # a sender's refused frames are named in the log once per this long, per reason
 
 
 def has_fix(msg) -> bool:
@@ -43,22 +48,31 @@ class TelemetryDecoder:
     def _on_message(self, msg) -> None:
         kind = msg.get_type()
         if kind == "BAD_DATA":
-            if self.settings.signing_key is not None:
-                self.counters.bad_signature = self._conn.mav.signing.badsig_count
             return
-        if self._tlog is not None:  # all it hears, foreign systems too, as a GCS's log would
-            self._tlog.write(msg.get_msgbuf())
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if self._forward is not None and src[0] == self.sysid:  # its vehicle's, every component: to the GCS
-            self._forward(msg.get_msgbuf())
+        own = src[0] == self.sysid
+        if not own and src[0] not in self.peer_table.sysids:
+            self.counters.foreign += 1  # another bridge's heartbeat (its GCS sysid), a stranger
+            if src[0] != self.settings.gcs_sysid:
+                if kind == "HEARTBEAT" and msg.type != M.MAV_TYPE_GCS:
+                    self.counters.unknown_peer += 1  # a vehicle the scenario does not name
+                self._name_foreign(src, kind, "nor a peer the scenario names")
+            return
+        if self._signatures is not None:
+            why = self._signatures.check(msg)
+            if why is not None:
+                self._refused(src[0], why)
+                return
+        if self._tlog is not None:  # all it heard of its vehicle and its peers, as a GCS's log would
+            self._tlog.write(msg.get_msgbuf())
+        if own and self._forward is not None:  # its vehicle's, every component: to the GCS
+            self._forward(msg)
         if src != (self.sysid, self.compid):
             self.counters.foreign += 1
-            if src[0] not in (self.sysid, self.settings.gcs_sysid):
+            if not own:
                 self._peer_message(src[0], kind, msg)
-            if src not in self._foreign_seen and src[0] != self.settings.gcs_sysid:
-                self._foreign_seen.add(src)
-                self.log(f"{self.name}: ignoring {kind} and everything else from sysid {src[0]} compid {src[1]} "
-                         f"(this link expects sysid {self.sysid} compid {self.compid})")
+            else:
+                self._name_foreign(src, kind, "")
             return
         self.counters.messages += 1
         now = self.clock.now()
@@ -74,6 +88,7 @@ class TelemetryDecoder:
                 self._armed = armed
                 self._mode = (self.flavour or ARDUPILOT).mode_name(msg.custom_mode)
                 self._last_heartbeat_s = now
+            self._vehicle_heard = True
             self._heartbeat_seen.set()
         elif kind == "GLOBAL_POSITION_INT":
             if not has_fix(msg):
@@ -94,6 +109,9 @@ class TelemetryDecoder:
             else:
                 home = self._home_fixed_amsl_m
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
+            if not self._own_track.accept(pos, vel, now):  # faster than it flies, or a jump: not its own
+                self.counters.implausible_position += 1
+                return
             if self.settings.velocity_bias_tau_s is not None:
                 self._bias.update(msg.time_boot_ms / 1000.0, pos, vel)
                 self.counters.velocity_bias_max_mps = round(max(self.counters.velocity_bias_max_mps,
@@ -133,48 +151,76 @@ class TelemetryDecoder:
             self.counters.statustexts.append((now, msg.severity, text))
             self.log(f"{self.name}: autopilot says: {text}")
 
+    def _name_foreign(self, src: tuple[int, int], kind: str, also: str) -> None:
+        """Once per sender (at most 64 named): what this link ignores."""
+        if src not in self._foreign_seen and len(self._foreign_seen) < 64:
+            self._foreign_seen.add(src)
+            self.log(f"{self.name}: ignoring {kind} and everything else from sysid {src[0]} compid {src[1]} "
+                     f"(this link expects sysid {self.sysid} compid {self.compid}{', ' + also if also else ''})")
+
+    def _refused(self, sysid: int, why: str) -> None:
+        """A frame whose signature did not hold: counted, and named in the log once per sender
+        and reason per REFUSAL_LOG_S (a swarm whose bridges do not share each other's keys
+        used to fly without separation, and without a word)."""
+        c = self.counters
+        if why == UNSIGNED:
+            c.unsigned_rejected += 1
+        elif why in (BAD_SIGNATURE, NO_KEY):
+            c.bad_signature += 1
+        elif why == REPLAYED:
+            c.replayed += 1
+        now = self.clock.now()
+        key = (sysid, why)
+        if now - self._refusals_logged.get(key, -math.inf) >= REFUSAL_LOG_S and len(self._refusals_logged) < 256:
+            self._refusals_logged[key] = now
+            whose = "its vehicle" if sysid == self.sysid else f"peer sysid {sysid}"
+            hint = {UNSIGNED: "it is not signed", BAD_SIGNATURE: "it is signed with another key than the config gives it",
+                    NO_KEY: "the config gives no key for it", REPLAYED: "its timestamp is old (played back?)"}[why]
+            self.log(f"{self.name}: refusing frames from {whose}: {hint}")
+
     def _peer_message(self, sysid: int, kind: str, msg) -> None:
-        """Another vehicle's telemetry heard on this link (one bridge per drone, the drones'
-        links joined by a router): its position and whether a bridge flies it, for the
-        separation layer. GCSs and anything that is not ArduPilot or PX4 are left out."""
+        """A peer's telemetry heard on this link (one bridge per drone, the drones' links joined
+        by a router): its position and whether a bridge flies it, for the separation layer, and
+        its shared reading. GCSs and anything that is not ArduPilot or PX4 are left out."""
+        table = self.peer_table
         if kind == "HEARTBEAT":
             flavour = flavour_for_autopilot(msg.autopilot)
             if msg.type != M.MAV_TYPE_GCS and flavour is not None:
                 armed = bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
-                mode = flavour.mode_name(msg.custom_mode)
-                self._peer_status[sysid] = (armed, mode, armed and mode == flavour.velocity_mode)
+                with self._lock:
+                    table.heartbeat(sysid, flavour, armed, flavour.mode_name(msg.custom_mode))
         elif kind == "NAMED_VALUE_FLOAT" and is_gas_reading(msg):
             with self._lock:
-                self._peer_readings[sysid] = (float(msg.value), self.clock.now())
-        elif kind == "GLOBAL_POSITION_INT" and sysid in self._peer_status and has_fix(msg):
+                table.reading(sysid, float(msg.value))
+        elif kind == "GLOBAL_POSITION_INT" and has_fix(msg):
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
-            armed, mode, flown = self._peer_status[sysid]
-            state = VehicleState(self.clock.now(), pos, vel, msg.relative_alt / 1000.0, math.nan, armed, mode)
             with self._lock:
-                self._peers[sysid] = (state, flown)
+                table.position(sysid, pos, vel, msg.relative_alt / 1000.0)
 
-    def peers(self) -> dict[int, tuple[VehicleState, bool]]:
+    def peers(self) -> dict[int, PeerView]:
         with self._lock:
-            return dict(self._peers)
+            return self.peer_table.peers()
 
     def peer_readings(self) -> dict[int, tuple[float, float]]:
-        """The other vehicles' shared gas readings heard: sysid -> (level, when heard, vehicle s)."""
+        """The other vehicles' fresh shared gas readings: sysid -> (level, when heard, vehicle s)."""
         with self._lock:
-            return dict(self._peer_readings)
+            return self.peer_table.readings()
 
     def share_reading(self, level: float) -> bytes:
         """Send this vehicle's level to the others (NAMED_VALUE_FLOAT "GAS" from its companion
-        computer); returns the frame, for a one-process bridge to hand to its other vehicles."""
-        buf = encode_gas_reading(self.sysid, level, int(self.clock.now() * 1000))
-        self.write_raw(buf)
-        return buf
+        computer, signed like the link); returns the frame, for a one-process bridge to hand to
+        its other vehicles."""
+        msg = M.MAVLink_named_value_float_message(int(self.clock.now() * 1000) & 0xFFFFFFFF, GAS_NAME.encode(),
+                                                  float(level))
+        return self.send_as(msg, self.sysid, COMPANION_COMPID)
 
     def hear_shared(self, buf: bytes) -> None:
         """A frame another vehicle shared, delivered in-process (one bridge flying them all)."""
         msg = decode(buf)
-        if msg is not None and msg.get_srcSystem() != self.sysid:
-            self._peer_message(msg.get_srcSystem(), msg.get_type(), msg)
+        if msg is not None and msg.get_srcSystem() != self.sysid and is_gas_reading(msg):
+            with self._lock:
+                self.peer_table.reading(msg.get_srcSystem(), float(msg.value), trusted=True)
 
     def _home_at_arming(self, armed: bool) -> None:
         """Both autopilots set home again where they arm (PX4: where its EKF's altitude has got

@@ -6,13 +6,16 @@ every part shares."""
 
 from __future__ import annotations
 
+import socket
 import threading
-
+import time
 
 from gasswarm.bridge.link.loop_thread import LoopError, LoopThread
 from gasswarm.bridge.link.settings import GCS_COMPONENT
 from gasswarm.bridge.link.vehicle_link import LinkError, LinkTimeout
 from gasswarm.mavlink.dialect import mavutil
+
+REPIN_AFTER_S = 5.0  # a UDP vehicle silent this long may be heard again from another address
 
 READ_WAIT_S = 0.05  # a serial reader thread's longest wait, so it notices close()
 UDP_BATCH = 64  # datagrams read per wake-up at most: one busy link must not starve the others
@@ -30,11 +33,17 @@ class LinkTransport:
                                                     reconnect_delay=s.connect_retry_wall_s, autoreconnect=False)
         except (OSError, ValueError) as e:
             raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None
-        self._conn.mav.robust_parsing = True
         if self._tlog is not None:  # pymavlink calls it with each message it has packed and sent
             self._conn.mav.set_send_callback(self._logged_sent)
-        if s.signing_key is not None:
-            self._conn.setup_signing(s.signing_key, sign_outgoing=True, allow_unsigned_callback=self._unsigned)
+        if s.signing_key is not None:  # what it sends; what it hears, SignatureCheck (link/telemetry.py)
+            self._conn.setup_signing(s.signing_key, sign_outgoing=True)
+        if isinstance(self._conn, mavutil.mavudp):
+            # pymavlink's udpin sends to every address that ever wrote to it, and reads from
+            # any: here nothing is sent until the vehicle is heard, and then only to it
+            self._conn.clients.clear()
+            if not self._conn.udp_server:
+                host, port = self._conn.destination_addr
+                self._udp_from = (socket.gethostbyname(host), port)
         if self._io is None:
             self._io, self._own_io = LoopThread(self.name, log=self.log), True
         if not self._on_socket:  # serial: a reader thread
@@ -100,41 +109,55 @@ class LinkTransport:
             self._io.remove_reader(self._reader_fd)
             self._reader_fd = None
 
-    def _unsigned(self, mav, msg_id: int) -> bool:
-        """pymavlink asks whether to accept an unsigned (or badly signed) message: never."""
-        self.counters.unsigned_rejected += 1
-        return False
-
     def _on_readable(self) -> None:
         """The socket has data (I/O loop): read what is there, decode it, keep the state.
         Whole chunks are parsed at once: pymavlink's recv_match reads a TCP stream a few bytes
         at a time, two system calls and a loop per message."""
         conn = self._conn
-        try:
-            if isinstance(conn, mavutil.mavtcp):
-                try:
-                    data = conn.port.recv(65536)
-                except BlockingIOError:
-                    return
-                if not data:  # the autopilot closed the connection
-                    raise ConnectionResetError("connection closed by the autopilot")
-                chunks = [data]
-            else:
-                chunks = []
-                for _ in range(UDP_BATCH):
-                    data = conn.recv()  # one datagram; keeps pymavlink's list of UDP peers
-                    if not data:
-                        break
-                    chunks.append(data)
-        except OSError as e:
-            if isinstance(conn, mavutil.mavtcp):
-                self._lost_tcp(e)
-            else:  # a UDP error (ICMP unreachable) is not the end of the link
-                self.log(f"{self.name}: link read error: {e}")
+        if isinstance(conn, mavutil.mavudp):
+            self._on_datagrams(conn)
             return
-        for data in chunks:
-            for msg in conn.mav.parse_buffer(data) or ():
+        try:
+            data = conn.port.recv(65536)
+        except BlockingIOError:
+            return
+        except OSError as e:
+            self._lost_tcp(e)
+            return
+        if not data:  # the autopilot closed the connection
+            self._lost_tcp(ConnectionResetError("connection closed by the autopilot"))
+            return
+        for msg in self._parser.parse_buffer(data) or ():
+            self._on_message(msg)
+
+    def _on_datagrams(self, conn) -> None:
+        """UDP: from the vehicle's address only, once it is known (udpout: where it was sent;
+        udpin: where its first HEARTBEAT came from). A datagram from elsewhere is dropped unread,
+        so a flood costs a recvfrom each, and no stranger receives the setpoints."""
+        for _ in range(UDP_BATCH):
+            try:
+                data, addr = conn.port.recvfrom(65536)
+            except BlockingIOError:
+                return
+            except OSError as e:  # a UDP error (ICMP unreachable) is not the end of the link
+                self.log(f"{self.name}: link read error: {e}")
+                return
+            pinned = self._udp_from
+            if pinned is not None and addr != pinned and not (
+                    conn.udp_server and self.seconds_since_heartbeat > REPIN_AFTER_S):
+                self.counters.foreign_address += 1
+                continue
+            self._vehicle_heard = False
+            for msg in self._parser.parse_buffer(data) or ():
                 self._on_message(msg)
+            if self._vehicle_heard and addr != pinned and conn.udp_server:
+                if pinned is not None:
+                    self.log(f"{self.name}: the vehicle is now heard from {addr[0]}:{addr[1]} "
+                             f"(was {pinned[0]}:{pinned[1]}, silent for {REPIN_AFTER_S:g} s)")
+                self._udp_from = addr
+                conn.clients.clear()
+                conn.clients.add(addr)
+                conn.clients_last_alive[addr] = time.time()
 
     def _lost_tcp(self, error: OSError) -> None:
         """The TCP connection broke (I/O loop): stop watching it and reconnect on a thread,
@@ -164,25 +187,37 @@ class LinkTransport:
         """Serial and other links that are not sockets: a thread of their own."""
         while not self._closed.is_set():
             try:
-                msg = self._conn.recv_match(blocking=True, timeout=READ_WAIT_S)
+                data = self._conn.recv()
             except (OSError, ValueError) as e:  # a port error must not kill the reader
                 self.log(f"{self.name}: link read error: {e}")
                 self._closed.wait(0.1)
                 continue
-            if msg is not None:
+            if not data:
+                self._closed.wait(READ_WAIT_S / 10)
+                continue
+            for msg in self._parser.parse_buffer(bytes(data)) or ():
                 self._on_message(msg)
 
-    def write_raw(self, buf: bytes) -> None:
-        """A message from elsewhere (a GCS's, through the relay) onto this link as it came,
-        its signature too."""
+    def send_as(self, msg, src_system: int, src_component: int) -> bytes:
+        """A message packed anew under another system's ids and sent on this link, signed with
+        the link's key when it has one (a GCS's command through the relay, the companion
+        computer's shared reading): no frame goes onto a signed link unsigned. Returns its bytes."""
         with self._send_lock:
+            mav = self._conn.mav
+            ids = mav.srcSystem, mav.srcComponent
+            mav.srcSystem, mav.srcComponent = src_system, src_component
+            try:
+                buf = msg.pack(mav)
+            finally:
+                mav.srcSystem, mav.srcComponent = ids
+            mav.seq = (mav.seq + 1) % 256
             try:
                 self._conn.write(buf)
             except OSError as e:
                 self.log(f"{self.name}: link write error: {e}")
-                return
         if self._tlog is not None:
             self._tlog.write(buf)
+        return bytes(buf)
 
     def _send(self, fn_name: str, *args) -> None:
         with self._send_lock:

@@ -11,8 +11,13 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from typing import TYPE_CHECKING, Callable
+
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import Flavour
+
+if TYPE_CHECKING:
+    from gasswarm.bridge.link.peers import PeerView
 
 
 class LinkError(RuntimeError):
@@ -66,10 +71,10 @@ class VehicleLink(ABC):
     def latency_s(self) -> float:
         """One-way link latency (s): the age of a report when it arrives."""
 
-    def peers(self) -> dict[int, tuple[VehicleState, bool]]:
-        """Other vehicles heard on this link (drones sharing one MAVLink network through a
-        router): sysid -> (its last position report, whether a bridge flies it: armed in its
-        velocity-following mode). None here; MavlinkVehicle keeps them."""
+    def peers(self) -> dict[int, "PeerView"]:
+        """The scenario's other vehicles heard on this link (drones sharing one MAVLink network
+        through a router): sysid -> PeerView (where it is, whether a bridge flies it, how far
+        from there it may be once silent). None here; MavlinkVehicle keeps them."""
         return {}
 
     def peer_readings(self) -> dict[int, tuple[float, float]]:
@@ -93,9 +98,10 @@ class VehicleLink(ABC):
         """Ask for the telemetry the bridge needs; wait=False: send and do not wait for ACKs."""
 
     @abstractmethod
-    def prepare_flight(self, altitude_m: float) -> None:
-        """Wait for a position, arm, take off to `altitude_m` above home, and enter the mode that
-        follows velocity setpoints, with the setpoint stream running."""
+    def prepare_flight(self, altitude_m: float, ready: Callable[[], None] | None = None) -> None:
+        """Wait for a position, call `ready` (it raises LinkError to stop before arming), arm,
+        take off to `altitude_m` above home, and enter the mode that follows velocity setpoints,
+        with the setpoint stream running."""
 
     @abstractmethod
     def start_setpoints(self) -> None:

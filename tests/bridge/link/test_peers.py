@@ -1,5 +1,6 @@
 """Other vehicles heard on a link (one bridge per drone, links joined by a router): kept as
-positions for the separation layer, and added to the swarm picture beside the bridge's own."""
+positions for the separation layer, and added to the swarm picture beside the bridge's own;
+what is heard is not taken on trust (issue 23, findings 3 and 7)."""
 
 import math
 from types import SimpleNamespace
@@ -8,14 +9,21 @@ import numpy as np
 import pytest
 
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
-from gasswarm.bridge.swarm_picture import PEER_DRIFT_S, SwarmPicture
+from gasswarm.bridge.link.peers import REPORT_GRACE_S
+from gasswarm.bridge.link.settings import LinkSettings, PeerPolicy
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
+from gasswarm.bridge.swarm_picture import SwarmPicture
 from gasswarm.core.clock import ScaledClock
+from gasswarm.core.envelope_limits import EnvelopeLimits
+from gasswarm.core.geofence import CircleFence
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 
 M = mavlink
 HOME = LocalFrame(-35.363261, 149.165230, 584.0)
 GUIDED = 4  # ArduCopter custom_mode
+OFFBOARD = (6 << 16)  # PX4 custom_mode
 
 
 class FakeClock(ScaledClock):
@@ -27,25 +35,27 @@ class FakeClock(ScaledClock):
         return self.t
 
 
-def link_hearing() -> tuple[MavlinkVehicle, FakeClock]:
+def link_hearing(peers=(2, 3), speed_bound_mps=5.0, **settings) -> tuple[MavlinkVehicle, FakeClock]:
     clock = FakeClock()
-    return MavlinkVehicle("alpha", "udpin:127.0.0.1:0", 1, HOME, clock, log=lambda m: None), clock
+    policy = PeerPolicy(frozenset(peers), speed_bound_mps=speed_bound_mps)
+    return MavlinkVehicle("alpha", "udpin:127.0.0.1:0", 1, HOME, clock, LinkSettings(peers=policy, **settings),
+                          log=lambda m: None), clock
 
 
-def feed(link, sysid: int, msg_fn) -> None:
-    tx, rx = M.MAVLink(None, srcSystem=sysid, srcComponent=1), M.MAVLink(None)
+def feed(link, sysid: int, msg_fn, compid: int = 1) -> None:
+    tx, rx = M.MAVLink(None, srcSystem=sysid, srcComponent=compid), M.MAVLink(None)
     (parsed,) = rx.parse_buffer(msg_fn(tx).pack(tx))
     link._on_message(parsed)
 
 
-def heartbeat(armed: bool, mode: int = GUIDED, kind=M.MAV_TYPE_QUADROTOR):
+def heartbeat(armed: bool, mode: int = GUIDED, kind=M.MAV_TYPE_QUADROTOR, autopilot=M.MAV_AUTOPILOT_ARDUPILOTMEGA):
     base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
-    return lambda tx: tx.heartbeat_encode(kind, M.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, M.MAV_STATE_ACTIVE)
+    return lambda tx: tx.heartbeat_encode(kind, autopilot, base, mode, M.MAV_STATE_ACTIVE)
 
 
-def position(north_m: float, east_m: float, vn_mps: float = 0.0):
+def position(north_m: float, east_m: float, vn_mps: float = 0.0, boot_ms: int = 1000):
     lat, lon, alt = HOME.to_geodetic(north_m, east_m, -5.0)
-    return lambda tx: tx.global_position_int_encode(1000, int(lat * 1e7), int(lon * 1e7), int(alt * 1000), 5000,
+    return lambda tx: tx.global_position_int_encode(boot_ms, int(lat * 1e7), int(lon * 1e7), int(alt * 1000), 5000,
                                                     int(vn_mps * 100), 0, 0, 0)
 
 
@@ -55,37 +65,121 @@ def test_a_vehicle_heard_on_the_link_is_a_peer_with_its_position_and_whether_it_
     assert link.peers() == {}
     feed(link, 2, heartbeat(armed=True))
     feed(link, 2, position(3.0, 4.0))
-    state, flown = link.peers()[2]
-    assert state.pos_ne_m == pytest.approx([3.0, 4.0], abs=0.01) and state.armed and flown
+    peer = link.peers()[2]
+    assert peer.state.pos_ne_m == pytest.approx([3.0, 4.0], abs=0.01) and peer.state.armed and peer.flown
+    assert peer.radius_m == 0.0
     feed(link, 2, heartbeat(armed=True, mode=5))  # LOITER: a pilot has it
     feed(link, 2, position(3.0, 4.0))
-    assert link.peers()[2][1] is False
+    assert link.peers()[2].flown is False
     assert link.state() is None  # its own vehicle's state is untouched
 
 
 def test_gcs_heartbeats_and_the_bridges_own_sysid_are_not_peers():
-    link, _ = link_hearing()
-    feed(link, 250, heartbeat(armed=False, kind=M.MAV_TYPE_GCS))
+    link, _ = link_hearing(peers=(2, 250))
+    feed(link, 250, heartbeat(armed=False, kind=M.MAV_TYPE_GCS))  # a GCS, even with a peer's sysid
     feed(link, 250, position(1.0, 1.0))
-    feed(link, 255, heartbeat(armed=True))
+    feed(link, 255, heartbeat(armed=True))  # another bridge (its GCS identity) through the router
     feed(link, 255, position(1.0, 1.0))
+    assert link.peers() == {} and link.counters.unknown_peer == 0
+
+
+def test_vehicles_the_scenario_does_not_name_are_ignored_and_counted():
+    """Finding 3: any sysid that sent an autopilot HEARTBEAT became a peer; 20 spoofed landed
+    ones 1.5 m away pushed the command to [10, 0, 0] against a 5 m/s limit."""
+    link, clock = link_hearing(peers=(2,))
+    for sysid in range(10, 30):
+        feed(link, sysid, heartbeat(armed=False))
+        feed(link, sysid, position(-1.5, 0.0))
     assert link.peers() == {}
+    assert link.counters.unknown_peer == 20 and link.counters.foreign == 40
 
 
 def run_of(link, phase="seeking"):
     return SimpleNamespace(name=link.name, link=link, phase=phase, outcome="", last_level=None)
 
 
-def test_the_picture_adds_peers_and_dead_reckons_a_stale_one_for_its_setpoint_timeout_only():
+def test_a_report_faster_than_a_multicopter_or_a_jump_is_refused():
+    """Finding 3: a peer reported 980 m away at 327 m/s was dead-reckoned onto the vehicle."""
     link, clock = link_hearing()
-    feed(link, 3, heartbeat(armed=True))
-    feed(link, 3, position(10.0, 0.0, vn_mps=1.0))
+    feed(link, 2, heartbeat(armed=True))
+    feed(link, 2, position(-980.0, 45.0, vn_mps=327.0))
+    assert link.peers() == {} and link.counters.implausible_position == 1
+    feed(link, 2, position(10.0, 0.0))
+    clock.t += 0.1
+    feed(link, 2, position(25.0, 0.0))  # 15 m in 0.1 s
+    assert link.peers()[2].state.pos_ne_m == pytest.approx([10.0, 0.0], abs=0.01)
+    assert link.counters.implausible_position == 2
+    clock.t += 0.1
+    feed(link, 2, position(10.3, 0.0))  # 3 m/s: a multicopter
+    assert link.peers()[2].state.pos_ne_m == pytest.approx([10.3, 0.0], abs=0.01)
+
+
+def test_a_spoofed_report_of_the_vehicle_itself_cannot_move_it():
+    """Finding 3: a GLOBAL_POSITION_INT claiming the vehicle's own sysid and component moved its
+    own position by 15 m; the fence layer then steered it wherever the sender chose."""
+    link, clock = link_hearing()
+    feed(link, 1, heartbeat(armed=True))
+    feed(link, 1, position(0.0, 45.0, boot_ms=1000))
+    clock.t += 0.1
+    feed(link, 1, position(0.0, 60.0, boot_ms=1500))
+    assert link.state().pos_ne_m == pytest.approx([0.0, 45.0], abs=0.05)
+    assert link.counters.implausible_position == 1
+
+
+def test_a_crowd_of_peers_cannot_push_the_vehicle_past_its_limits():
+    """Finding 3 closed: 20 known peers (landed) 1.5 m away: the command stays within max_speed."""
+    link, clock = link_hearing(peers=range(10, 30))
+    for sysid in range(10, 30):
+        feed(link, sysid, heartbeat(armed=False))
+        feed(link, sysid, position(-1.5, 45.0))
     picture = SwarmPicture([run_of(link)])
-    names, pos, settled, ids = picture.positions(clock.now())
-    assert names == ["sysid 3"] and list(ids) == [3] and not settled[0]  # flown by its own bridge
-    clock.t += 10.0  # its reports stopped: it flew on for PEER_DRIFT_S, then it stays there
-    names, pos, _, _ = picture.positions(clock.now())
-    assert pos[0][:2] == pytest.approx([10.0 + PEER_DRIFT_S, 0.0], abs=0.02)
+    nb, gw, ids, radii = picture.neighbours(SimpleNamespace(name="alpha"), clock.now())
+    assert len(nb) == 20
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=5.0, min_separation_m=2.0, fence=CircleFence((0.0, 0.0), 50.0)), 1)
+    env.reset(np.zeros(3))
+    v = env.apply(np.zeros(3), np.array([0.0, 45.0, -5.0]), 5.0, nb, 0.1, gw, ids, radii).vel_ned_mps
+    assert np.hypot(*v[:2]) <= 1.0 + 1e-9  # one push, not twenty (before: [10, 0, 0])
+
+
+@pytest.mark.parametrize("flavour", [ARDUPILOT, PX4])
+def test_a_silent_peer_is_a_growing_disc_and_is_dropped_after_its_autopilot_s_horizon(flavour):
+    """Finding 7: a PX4 peer last heard at 3 m/s was dead-reckoned 3 s, 9 m on, and kept there
+    for ever, while PX4 stops following setpoints after 1 s."""
+    logs = []
+    link, clock = link_hearing(speed_bound_mps=3.0)
+    link.peer_table.log = logs.append
+    mode = GUIDED if flavour is ARDUPILOT else OFFBOARD
+    feed(link, 3, heartbeat(armed=True, mode=mode, autopilot=flavour.autopilot))
+    feed(link, 3, position(10.0, 0.0, vn_mps=2.0))
+    picture = SwarmPicture([run_of(link)])
+    names, pos, settled, ids, radii = picture.positions(clock.now())
+    assert names == ["sysid 3"] and list(ids) == [3] and not settled[0] and radii[0] == 0.0
+    speed = max(3.0, flavour.silent_speed_mps)  # the swarm's max_speed, or its failsafe's
+    for silent_s in (1.0, 3.0, flavour.silent_horizon_s):
+        clock.t = 100.0 + silent_s
+        picture._cache = None
+        _, pos, _, _, radii = picture.positions(clock.now())
+        # where it was heard (dead-reckoned REPORT_GRACE_S), and a disc of where it may have got to
+        assert pos[0][:2] == pytest.approx([10.0 + 2.0 * REPORT_GRACE_S, 0.0], abs=0.02)
+        assert radii[0] == pytest.approx(speed * (silent_s - REPORT_GRACE_S))
+    clock.t = 100.0 + flavour.silent_horizon_s + REPORT_GRACE_S + 0.1
+    picture._cache = None
+    names, *_ = picture.positions(clock.now())
+    assert names == [] and link.counters.peers_dropped == 1
+    assert any("silent" in m and "dropped" in m for m in logs)
+
+
+def test_the_vehicles_around_a_silent_peer_keep_clear_of_its_disc():
+    link, clock = link_hearing(speed_bound_mps=2.0)
+    feed(link, 3, heartbeat(armed=True))
+    feed(link, 3, position(10.0, 0.0))
+    clock.t += 3.0  # 2.5 s silent past the grace: a 5 m disc
+    nb, gw, ids, radii = SwarmPicture([run_of(link)]).neighbours(SimpleNamespace(name="alpha"), clock.now())
+    assert radii[0] == pytest.approx(5.0)
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=2.0, min_separation_m=2.0, separation_buffer_m=1.0), 1)
+    # 7 m from its last position: 2 m from the disc's edge, inside min_separation + buffer: no closing
+    v = env.apply(np.array([2.0, 0.0, 0.0]), np.array([3.0, 0.0, -5.0]), 5.0, nb, 0.1, gw, ids, radii).vel_ned_mps
+    assert v[0] <= 1e-9
 
 
 def test_a_landed_peer_is_given_way_to_and_holds_off_a_vehicle_near_it():
@@ -96,7 +190,7 @@ def test_a_landed_peer_is_given_way_to_and_holds_off_a_vehicle_near_it():
     me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
     me.separation_acted_s = -math.inf
     picture = SwarmPicture([me])
-    _, _, settled, _ = picture.positions(clock.now())
+    _, _, settled, _, _ = picture.positions(clock.now())
     assert settled[0]
     here = SimpleNamespace(pos_ne_m=np.array([0.0, 4.5]))
     assert picture.held_off_by(me, here, clock.now()) == "sysid 3"

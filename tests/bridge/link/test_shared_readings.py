@@ -46,3 +46,24 @@ def test_share_reading_sends_the_frame_on_the_link():
     finally:
         link._conn.close()
         rx.close()
+
+
+def test_shared_readings_are_finite_from_known_peers_not_a_flood_and_aged():
+    """Finding 8: readings were unauthenticated, NaN and inf were taken, nothing aged out."""
+    from gasswarm.bridge.link.peers import READING_MAX_AGE_S, READING_MIN_INTERVAL_S
+
+    link, clock = link_hearing(peers=(2, 3))
+    for value in (float("nan"), float("inf"), -1.0):
+        feed(link, 2, lambda tx, v=value: tx.named_value_float_encode(1, b"GAS", v))
+    for sysid in range(100, 120):  # spoofed sysids: no such peer
+        feed(link, sysid, lambda tx: tx.named_value_float_encode(1, b"GAS", 99.0))
+    assert link.peer_readings() == {}
+    assert link.counters.readings_refused == 3
+    for _ in range(10):  # a flood from one peer: one in each READING_MIN_INTERVAL_S
+        feed(link, 2, lambda tx: tx.named_value_float_encode(1, b"GAS", 42.0))
+    assert link.peer_readings() == {2: (42.0, clock.t)} and link.counters.readings_refused == 12
+    clock.t += READING_MIN_INTERVAL_S
+    feed(link, 2, lambda tx: tx.named_value_float_encode(1, b"GAS", 43.0))
+    assert link.peer_readings() == {2: (43.0, clock.t)}
+    clock.t += READING_MAX_AGE_S + 0.1  # no news: aged out
+    assert link.peer_readings() == {}

@@ -1,0 +1,199 @@
+"""The envelope's bounds, proven by property-based tests (hypothesis): whatever the command
+(NaN and inf too), the neighbours (0-30, anywhere, given way to or not, discs of any size) and
+the fence (convex or concave, corners of 15-170 degrees), what leaves is finite, within
+max_speed_mps and max_climb_mps, within every edge's stopping law at once, and from outside the
+fence it points back in. Then closed loop: the mock's fitted PX4 SIH and ArduCopter responses,
+flown into random corners at full speed, never leave the fence."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from gasswarm.bridge.safety_envelope import RETURN_SPEED_MPS, SafetyEnvelope
+from gasswarm.core.envelope_limits import EnvelopeLimits
+from gasswarm.core.geofence import CircleFence, PolygonFence
+from gasswarm.core.halfplanes import closest_in_halfplanes
+from gasswarm.sim.vehicle_dynamics import ARDUCOPTER_SITL, PX4_SIH, MultirotorDynamics
+
+PROPERTY = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+CLOSED_LOOP = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+DT = 0.1
+
+anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
+moderate = st.floats(-40.0, 40.0)
+
+
+def interior_angles_deg(v: np.ndarray) -> np.ndarray:
+    """Each vertex's interior angle (degrees) of a simple polygon, either winding."""
+    prev, nxt = np.roll(v, 1, axis=0) - v, np.roll(v, -1, axis=0) - v
+    cross = prev[:, 0] * nxt[:, 1] - prev[:, 1] * nxt[:, 0]
+    ang = np.degrees(np.arctan2(np.abs(cross), (prev * nxt).sum(-1)))
+    area2 = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+    reflex = np.sign(cross) == np.sign(area2)  # turning the other way from the winding
+    return np.where(reflex, 360.0 - ang, ang)
+
+
+@st.composite
+def wedges(draw):
+    """A corner of 15-170 degrees at the origin, opening in any direction, 150 m deep."""
+    angle = math.radians(draw(st.floats(15.0, 170.0)))
+    turn = draw(st.floats(0.0, 2 * math.pi))
+    half = angle / 2
+    pts = [(0.0, 0.0)] + [(150.0 * math.cos(turn + s * half), 150.0 * math.sin(turn + s * half)) for s in (-1, 1)]
+    return PolygonFence(tuple(pts))
+
+
+@st.composite
+def star_polygons(draw):
+    """Random simple polygons, convex or concave (star-shaped about the origin), every corner
+    between 15 and 345 degrees inside."""
+    k = draw(st.integers(3, 9))
+    gaps = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=k, max_size=k)))
+    angles = np.cumsum(gaps) / gaps.sum() * 2 * np.pi
+    radii = np.array(draw(st.lists(st.floats(15.0, 60.0), min_size=k, max_size=k)))
+    v = np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=-1)
+    if draw(st.booleans()):
+        v = v[::-1]  # the other winding
+    inner = interior_angles_deg(v)
+    assume(np.all(inner >= 15.0) and np.all(inner <= 345.0))
+    return PolygonFence(tuple(map(tuple, v)))
+
+
+fences = st.one_of(wedges(), star_polygons(), st.builds(lambda r: CircleFence((0.0, 0.0), r), st.floats(5.0, 80.0)))
+
+
+@st.composite
+def limits(draw, fence=None):
+    return EnvelopeLimits(
+        max_speed_mps=draw(st.floats(0.5, 10.0)), max_climb_mps=draw(st.floats(0.2, 3.0)),
+        max_accel_mps2=draw(st.floats(0.5, 10.0)), min_separation_m=draw(st.floats(0.5, 5.0)),
+        separation_buffer_m=draw(st.floats(0.0, 3.0)), braking_decel_mps2=draw(st.floats(0.3, 6.0)),
+        response_time_s=draw(st.floats(0.0, 2.0)), fence=fence, alt_min_m=draw(st.one_of(st.none(), st.floats(0.5, 3))),
+        alt_max_m=draw(st.one_of(st.none(), st.floats(5.0, 30.0))))
+
+
+@st.composite
+def neighbourhoods(draw):
+    k = draw(st.integers(0, 30))
+    pos = np.array(draw(st.lists(st.tuples(moderate, moderate, st.floats(-20.0, 0.0)), min_size=k, max_size=k))).reshape(-1, 3)
+    give_way = np.array(draw(st.lists(st.booleans(), min_size=k, max_size=k)), dtype=bool)
+    ids = np.array(draw(st.lists(st.integers(1, 254), min_size=k, max_size=k)), dtype=int)
+    radii = np.array(draw(st.lists(st.floats(0.0, 10.0), min_size=k, max_size=k)))
+    return pos, give_way, ids, radii
+
+
+def _assert_bounds(v, L):
+    assert np.all(np.isfinite(v)), v
+    assert math.hypot(v[0], v[1]) <= L.max_speed_mps + 1e-9, (v, L.max_speed_mps)
+    assert abs(v[2]) <= L.max_climb_mps + 1e-9, (v, L.max_climb_mps)
+
+
+@PROPERTY
+@given(fences.flatmap(lambda f: st.tuples(st.just(f), limits(f))), neighbourhoods(),
+       st.tuples(anything, anything, anything), st.tuples(moderate, moderate), st.floats(0.0, 20.0),
+       st.one_of(st.none(), st.tuples(st.floats(-10, 10), st.floats(-10, 10), st.floats(-3, 3))),
+       st.floats(0.0, 1.0))
+def test_what_leaves_is_finite_and_within_speed_climb_and_every_edge_s_law(fence_and_limits, hood, wanted, pos_ne,
+                                                                           alt_m, previous, dt_s):
+    fence, L = fence_and_limits
+    others, give_way, ids, radii = hood
+    env = SafetyEnvelope(L, own_id=100)
+    env.reset(None if previous is None else np.array(previous))
+    pos = np.array([pos_ne[0], pos_ne[1], -alt_m])
+    v = env.apply(np.array(wanted, dtype=float), pos, alt_m, others, dt_s, give_way, ids, radii).vel_ned_mps
+    _assert_bounds(v, L)
+    h = v[:2]
+    edges = fence.edges(pos[:2])
+    if fence.inside(pos[:2]) or np.min(edges.distance_m) <= 1e-9:  # on an edge counts as inside
+        caps = env.fence_caps(edges.distance_m, float(np.hypot(*h)))
+        # some command within max_speed keeps every edge's law (not in a gap narrower than two
+        # stand-offs, or at a vertex too sharp to leave at max_speed)
+        some, feasible = closest_in_halfplanes(np.zeros(2), edges.towards, env.fence_caps(edges.distance_m, L.max_speed_mps))
+        if feasible and np.hypot(*some) <= L.max_speed_mps:
+            assert np.all(edges.towards @ h <= caps + 1e-6), (edges.towards @ h - caps).max()
+    else:
+        nearest = edges.nearest_ne_m[int(np.argmin(edges.distance_m))]
+        inward = nearest - pos[:2]
+        assert h @ inward > 0  # back in, straight towards the fence
+        assert np.hypot(*h) >= min(RETURN_SPEED_MPS, L.max_speed_mps) - 1e-9
+        # no speed along the edge: parallel to the way in
+        assert abs(h[0] * inward[1] - h[1] * inward[0]) <= 1e-6 * np.linalg.norm(inward) * max(np.hypot(*h), 1.0)
+
+
+@PROPERTY
+@given(limits(), neighbourhoods(), st.tuples(anything, anything, anything))
+def test_however_many_neighbours_push_the_command_stays_within_the_limits(L, hood, wanted):
+    """Before: each neighbour to give way to added its push after the speed limit (20 gave 10 m/s
+    against a 2 m/s limit)."""
+    others, give_way, ids, radii = hood
+    env = SafetyEnvelope(L, own_id=7)
+    env.reset(np.zeros(3))
+    v = env.apply(np.array(wanted, dtype=float), np.array([0.0, 0.0, -5.0]), 5.0, others, DT, give_way, ids,
+                  radii).vel_ned_mps
+    _assert_bounds(v, L)
+
+
+# ------------------------------------------------------------------ closed loop
+SHIPPED = {  # the shipped SITL scenarios' limits (configs/sitl_px4.yaml, sitl_ardupilot.yaml)
+    "px4": (PX4_SIH, dict(max_speed_mps=3.0, max_accel_mps2=6.0, braking_decel_mps2=0.5, response_time_s=1.4)),
+    "ardupilot": (ARDUCOPTER_SITL, dict(max_speed_mps=3.0, max_accel_mps2=6.0, braking_decel_mps2=2.0,
+                                        response_time_s=0.6)),
+}
+
+
+def fly_into(fence, flavour: str, start_ne, heading_rad: float, seconds: float = 40.0, delay_ticks: int = 1):
+    """The mock's fitted response of `flavour` flown at full speed along a heading, the envelope
+    deciding at 10 Hz on positions `delay_ticks` old: the farthest it got outside the fence (m)."""
+    model, kw = SHIPPED[flavour]
+    L = EnvelopeLimits(**kw, fence=fence)
+    dyn = MultirotorDynamics.responding_like(model)
+    dyn.pos_ned_m = np.array([start_ne[0], start_ne[1], -5.0])
+    env = SafetyEnvelope(L)
+    env.reset(np.zeros(3))
+    wanted = np.array([math.cos(heading_rad), math.sin(heading_rad), 0.0]) * L.max_speed_mps
+    seen = [dyn.pos_ned_m.copy()] * (delay_ticks + 1)
+    cmd, worst = np.zeros(3), 0.0
+    for k in range(int(seconds / 0.01)):
+        if k % 10 == 0:
+            cmd = env.apply(wanted, seen[-(delay_ticks + 1)], 5.0, np.empty((0, 3)), DT).vel_ned_mps
+            seen.append(dyn.pos_ned_m.copy())
+        dyn.step(cmd, 0.01)
+        worst = max(worst, fence.distance_outside(dyn.pos_ned_m[:2]))
+    return worst
+
+
+@CLOSED_LOOP
+@given(st.sampled_from(["px4", "ardupilot"]), st.floats(15.0, 170.0), st.floats(0.0, 2 * math.pi),
+       st.floats(-0.9, 0.9), st.floats(20.0, 60.0))
+def test_the_fitted_responses_flown_into_any_corner_never_leave_the_fence(flavour, angle_deg, turn, aim, depth_m):
+    """A corner of 15-170 degrees; the vehicle starts `depth_m` inside along its bisector and
+    flies at the shipped max_speed towards the corner (aim: off the bisector, as a fraction of
+    the half angle). Before: 1.9 m out at 60 degrees (PX4), 2.2-3.6 m at 30 (ArduCopter)."""
+    half = math.radians(angle_deg) / 2
+    reach = 300.0 / math.cos(half)  # the far edge 300 m from the corner, whatever its angle
+    pts = [(0.0, 0.0)] + [(reach * math.cos(turn + s * half), reach * math.sin(turn + s * half)) for s in (-1, 1)]
+    fence = PolygonFence(tuple(pts))
+    start = (depth_m * math.cos(turn), depth_m * math.sin(turn))
+    heading = turn + math.pi + aim * half
+    assert fly_into(fence, flavour, start, heading) <= 0.01
+
+
+@CLOSED_LOOP
+@given(st.sampled_from(["px4", "ardupilot"]), star_polygons(), st.floats(0.0, 2 * math.pi))
+def test_the_fitted_responses_never_leave_a_random_polygon(flavour, fence, heading):
+    start = np.zeros(2)  # star-shaped about the origin: inside
+    assume(fence.inside(start) and np.min(fence.edges(start).distance_m) > 3.0)
+    assert fly_into(fence, flavour, start, heading, seconds=60.0) <= 0.01
+
+
+@pytest.mark.parametrize("flavour,angle_deg", [("px4", 60.0), ("px4", 30.0), ("ardupilot", 30.0)])
+def test_the_review_s_corners_hold(flavour, angle_deg):
+    """Finding 6, the review's closed loop: 3 m/s into a corner with the shipped SITL limits and
+    the fitted responses. Before: PX4 1.9 m out at 60 degrees and 2.5-3.0 m at 30, ArduCopter
+    2.2-3.6 m at 30 (99.5 s of 120 outside)."""
+    t = math.radians(angle_deg) / 2
+    fence = PolygonFence(((0.0, 0.0), (-200.0, -200.0 * math.tan(t)), (-200.0, 200.0 * math.tan(t))))
+    assert fly_into(fence, flavour, (-60.0, 0.0), 0.0, seconds=120.0) <= 0.01
