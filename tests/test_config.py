@@ -247,3 +247,35 @@ def test_a_policy_of_one_fixed_formation_flies_only_that_formation(tmp_path):
     data["sensors"]["geometry"] = {"kind": "custom",
                                    "positions_body_m": [[0.5 * np.cos(a), 0.5 * np.sin(a)] for a in radians]}
     parse_scenario(data)
+
+
+def _signed(d):
+    for v in d["vehicles"]:
+        v["signing"] = {"passphrase": f"the key of {v['name']}"}
+
+
+def test_who_may_command_through_a_gcs_output_is_written_out(tmp_path):
+    udpin = {"outputs": ["udpin:127.0.0.1:14550"]}
+    msg = errors_for(lambda d: d.update(gcs=udpin), tmp_path)
+    assert "gcs.allow_from: required with a udpin output on unsigned links" in msg
+    assert "not an IPv4 address" in errors_for(lambda d: d.update(gcs={**udpin, "allow_from": ["anywhere"]}), tmp_path)
+    assert "'telemetry'" in errors_for(lambda d: d.update(gcs={**udpin, "allow_from": ["127.0.0.1"],
+                                                              "forward": ["mode", "telemetry"]}), tmp_path)
+    # signed links: a GCS key, and no address auth
+    msg = errors_for(lambda d: (_signed(d), d.update(gcs={"outputs": ["udpout:127.0.0.1:14550"]})), tmp_path)
+    assert "gcs.signing: required with signed auth" in msg
+    msg = errors_for(lambda d: (_signed(d), d.update(gcs={"outputs": ["udpout:127.0.0.1:14550"], "auth": "address"})),
+                     tmp_path)
+    assert "would put unsigned commands onto signed links" in msg
+    data = demo_dict()
+    _signed(data)
+    data["gcs"] = {"outputs": ["udpin:127.0.0.1:14550"], "signing": {"passphrase": "ground station"}}
+    assert parse_scenario(data).gcs.resolved_auth(links_signed=True) == "signed"
+
+
+def test_a_signed_vehicle_s_peers_need_their_keys_and_their_own_sysids(tmp_path):
+    msg = errors_for(lambda d: (_signed(d), d.update(peers=[{"name": "delta", "sysid": 9}])), tmp_path)
+    assert "peers ['delta']: no signing key" in msg
+    msg = errors_for(lambda d: d.update(peers=[{"name": "delta", "sysid": 2}]), tmp_path)
+    assert "peers[0] (delta): sysid 2 is taken" in msg
+    assert "repeated: ['alpha']" in errors_for(lambda d: d.update(peers=[{"name": "alpha", "sysid": 9}]), tmp_path)

@@ -7,44 +7,43 @@ import selectors
 import socket
 from typing import Callable
 
-from gasswarm.mavlink.dialect import enable_signing, mavlink
+from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.signing import UNSIGNED, SignatureCheck
 
 Handler = Callable[[object], None]
 
 
 class InputGuard:
     """One endpoint's input checks: with a signing key, unsigned and wrongly signed messages
-    are rejected (and counted) before the vehicle sees them."""
+    are rejected (and counted) before the vehicle sees them. The signature is checked before a
+    stream's timestamp is kept, as ArduPilot's MAVLink library does: pymavlink keeps it first,
+    so through a router one bridge's frames (another key, the same stream) locked out the next."""
 
     def __init__(self, key: bytes | None = None) -> None:
         self.key = key
-        self.parsers: list = []
-        self.unsigned_rejected = 0
+        self.signatures = None if key is None else SignatureCheck(lambda sysid: key)
         self.bad_data = 0
         self.accepted: dict[str, int] = {}  # messages handed to the vehicle, by type (fuzz campaign)
 
     def parser(self) -> "mavlink.MAVLink":
         p = mavlink.MAVLink(None)
         p.robust_parsing = True  # garbage on the wire becomes BAD_DATA, not an exception
-        if self.key is not None:
-            enable_signing(p, self.key, self._unsigned)
-        self.parsers.append(p)
         return p
 
-    def _unsigned(self, mav, msg_id: int) -> bool:
-        self.unsigned_rejected += 1
-        return False
+    @property
+    def unsigned_rejected(self) -> int:
+        return 0 if self.signatures is None else self.signatures.refused[UNSIGNED]
 
     @property
     def bad_signature(self) -> int:
-        return sum(p.signing.badsig_count for p in self.parsers)
+        return 0 if self.signatures is None else sum(n for why, n in self.signatures.refused.items() if why != UNSIGNED)
 
     def dispatch(self, parser, data: bytes, handler: Handler) -> None:
         for msg in parser.parse_buffer(data) or ():
             kind = msg.get_type()
             if kind == "BAD_DATA":
                 self.bad_data += 1
-            else:
+            elif self.signatures is None or self.signatures.check(msg) is None:
                 self.accepted[kind] = self.accepted.get(kind, 0) + 1
                 handler(msg)
 

@@ -237,6 +237,10 @@ class GcsRelay:
             self.to_vehicles += 1
 
     # ------------------------------------------------------------------ results
+    def local_addresses(self) -> dict[str, tuple[str, int]]:
+        """Each output's own socket address (a udpout's is ephemeral)."""
+        return {out.spec: out.sock.getsockname() for out in self._outputs}
+
     def stats(self) -> dict:
         return {"to_gcs": self.to_gcs, "to_vehicles": self.to_vehicles, "datagrams": self.datagrams,
                 "clients": {out.spec: len(out.clients) for out in self._outputs},

@@ -36,7 +36,9 @@ class LinkTransport:
         if self._tlog is not None:  # pymavlink calls it with each message it has packed and sent
             self._conn.mav.set_send_callback(self._logged_sent)
         if s.signing_key is not None:  # what it sends; what it hears, SignatureCheck (link/telemetry.py)
-            self._conn.setup_signing(s.signing_key, sign_outgoing=True)
+            # its own link id: bridges of one swarm share the GCS sysid, and a router hands each
+            # vehicle all their heartbeats, so their streams (link id, sysid, compid) must differ
+            self._conn.setup_signing(s.signing_key, sign_outgoing=True, link_id=self.sysid & 0xFF)
         if isinstance(self._conn, mavutil.mavudp):
             # pymavlink's udpin sends to every address that ever wrote to it, and reads from
             # any: here nothing is sent until the vehicle is heard, and then only to it

@@ -1,0 +1,41 @@
+"""The fuzz campaign (hil_tests/faults/fuzz.py) at a small size: random and mutated MAVLink from an
+unlisted address into every inbound socket while the swarm flies, and a flood. No frame of it
+reaches a vehicle, the bridge raises nothing, and the setpoint stream never stalls."""
+
+import pytest
+
+from gasswarm.bridge.vehicle_run import AT_SOURCE
+from hil_tests.faults.fuzz import ROUTER, per_drone_flight, relay_flight
+
+SPEEDUP = 5.0
+FUZZ = {"rate_hz": 500.0, "seconds": 6.0, "seed": 7}
+
+
+def check(row: dict) -> None:
+    assert row["frames_tried"] > 1000, row
+    assert row["reached_a_vehicle"] == 0, row
+    assert row["bridge_exceptions"] == 0, row
+    assert row["stream_gaps"] == 0, row  # no silence anywhere near the autopilot's setpoint timeout
+    # the first there finds it, the others stop at its stand-off (or, one bridge per drone, behind one still flown)
+    assert all(o in AT_SOURCE or o == "no_progress" for o in row["outcomes"]), row
+
+
+def test_fuzz_into_both_gcs_outputs_reaches_no_vehicle(tmp_path):
+    row = relay_flight(tmp_path, FUZZ, speedup=SPEEDUP)
+    check(row)
+    assert row["gcs_refused"].get("not_allowed", 0) > 0  # the udpin port heard it, and refused it
+
+
+@pytest.mark.skipif(not ROUTER.exists(), reason=f"mavlink-router is not at {ROUTER}")
+def test_fuzz_into_a_mavlink_router_network_of_signed_bridges_reaches_no_vehicle(tmp_path):
+    row = per_drone_flight(tmp_path, dict(FUZZ, after_s=20.0), speedup=SPEEDUP)
+    check(row)
+    assert len(row["outcomes"]) == 3 and row["link_refused"]["foreign_address"] > 0
+    assert row["vehicle_rejected"]["unsigned_rejected"] > 0  # the router passed it on; the vehicles refused it
+
+
+def test_a_flood_into_the_gcs_port_and_the_links_stalls_nothing(tmp_path):
+    row = relay_flight(tmp_path, None, flavour="px4", speedup=SPEEDUP,
+                       flood={"rate_hz": 3000.0, "seconds": 6.0, "ports": 300})
+    check(row)
+    assert row["link_foreign_address"] > 1000  # the links' own ports were flooded, and dropped it unread
