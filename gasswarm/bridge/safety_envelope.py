@@ -36,9 +36,10 @@ from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.halfplanes import closest_in_halfplanes
 
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
-# |h| <= s as half-planes for the fence's solver: a 32-gon inside the circle of radius s
-SPEED_POLYGON = np.stack([np.cos(np.arange(32) * np.pi / 16), np.sin(np.arange(32) * np.pi / 16)], axis=-1)
-SPEED_POLYGON_CAP = math.cos(math.pi / 32)
+# |h| <= s as half-planes for the fence's solver: a 16-gon inside the circle of radius s (up to
+# 2 % slower, only where the fence binds)
+SPEED_POLYGON = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], axis=-1)
+SPEED_POLYGON_CAP = math.cos(math.pi / 16)
 MAX_INPUT_MPS = 1e6  # commands beyond this are clipped first (their squares would overflow)
 RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
 ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
@@ -264,43 +265,48 @@ class SafetyEnvelope:
         back in towards the nearest point of the fence (the nearest edge's normal alone kept the
         speed along the edge: at an acute corner a vehicle spent 99.5 s of 120 outside)."""
         L = self.limits
-        edges = L.fence.edges(pos_ne)
+        fence = L.fence
         wanted = v[:2].copy()
+        wanted_speed = min(float(np.hypot(*wanted)), L.max_speed_mps)
+        inside = fence.inside(pos_ne)
+        if inside and self.fence_caps(np.array([fence.clearance_m(pos_ne)]), wanted_speed)[0] >= wanted_speed:
+            return v  # no edge's law can bind (most ticks: far from the fence)
+        edges = fence.edges(pos_ne)
         nearest = int(np.argmin(edges.distance_m))
-        if not L.fence.inside(pos_ne) and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside
+        if not inside and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside
             inward = edges.towards[nearest]
             speed = min(max(RETURN_SPEED_MPS, float(wanted @ inward)), L.max_speed_mps)
             return np.array([*(inward * speed), v[2]])
-        wanted_speed = min(float(np.hypot(*wanted)), L.max_speed_mps)
-        if np.all(self.fence_caps(edges.distance_m, wanted_speed) >= wanted_speed):
-            return v  # no edge's law can bind (most ticks: far from the fence)
-        # the law depends on the speed flown, so try a few: the wanted one, the one that left
-        # (its stops are shorter), and the top speed (a push out of a stand-off needs speed).
-        # Each with |h| <= that speed as constraints too (a polygon inside the disc): then every
-        # edge's law holds at the speed that leaves
-        best, best_d, fallback = None, math.inf, None
-        first = None
-        for speed in (wanted_speed, None, L.max_speed_mps):
-            if speed is None:
-                if first is None:
-                    continue
-                speed = float(np.hypot(*first))
-            caps = self.fence_caps(edges.distance_m, speed)
-            binding = caps < speed + CHANGED_MPS  # an edge whose law allows the whole speed cannot bind
-            normals = np.concatenate([edges.towards[binding], SPEED_POLYGON])
-            h, feasible = closest_in_halfplanes(wanted, normals, np.concatenate([caps[binding], SPEED_POLYGON_CAP * speed *
-                                                                                 np.ones(len(SPEED_POLYGON))]))
-            if first is None:
-                first = h
-            if feasible:
-                d = float(np.sum((h - wanted) ** 2))
-                if d < best_d:
-                    best, best_d = h, d
-            elif fallback is None:
-                fallback = h
-        if best is None:  # no command keeps every edge (a corner too tight for the stand-off): the least bad
-            best = fallback
+        # the law depends on the speed flown: at the wanted speed; then at the speed that left,
+        # whose stops are shorter; without either, at the top speed (out of a stand-off)
+        best, ok = self._within_fence_law(wanted, edges, wanted_speed)
+        if ok:
+            size = float(np.hypot(*best))
+            if size < wanted_speed - CHANGED_MPS:
+                again, ok_again = self._within_fence_law(wanted, edges, size)
+                if ok_again and np.sum((again - wanted) ** 2) < np.sum((best - wanted) ** 2):
+                    best = again
+        else:
+            best, ok = self._within_fence_law(wanted, edges, L.max_speed_mps)
+            size = float(np.hypot(*best))
+            if not ok and size > L.max_speed_mps:  # no command keeps every edge (a corner too tight
+                best = best * (L.max_speed_mps / size)  # for the stand-off): the least bad, bounded
         return np.array([best[0], best[1], v[2]])
+
+    def _within_fence_law(self, wanted: np.ndarray, edges, speed: float) -> tuple[np.ndarray, bool]:
+        """The command nearest `wanted` that keeps every edge's law taken at `speed`, and no
+        faster than that."""
+        caps = self.fence_caps(edges.distance_m, speed)
+        binding = caps < speed + CHANGED_MPS  # an edge whose law allows the whole speed cannot bind
+        normals, bounds = edges.towards[binding], caps[binding]
+        if np.all(bounds >= 0):  # scaled down, the command keeps every such law: no need to bound it first
+            h, ok = closest_in_halfplanes(wanted, normals, bounds)
+            size = float(np.hypot(*h))
+            return (h * (speed / size) if size > speed else h), ok
+        # a push out of a stand-off: no faster than `speed` as half-planes too (a polygon inside the disc)
+        normals = np.concatenate([normals, SPEED_POLYGON])
+        bounds = np.concatenate([bounds, np.full(len(SPEED_POLYGON), SPEED_POLYGON_CAP * speed)])
+        return closest_in_halfplanes(wanted, normals, bounds)
 
     def _altitude(self, v: np.ndarray, alt_m: float) -> np.ndarray:
         L = self.limits

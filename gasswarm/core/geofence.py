@@ -52,6 +52,11 @@ class Geofence:
         towards[far] = gap[far] / d[far, None]
         return EdgeDistances(d, towards, nearest)
 
+    def clearance_m(self, pos_ne_m: np.ndarray) -> float:
+        """A lower bound of the distance from a position inside to every edge (cheap where it
+        can be: the envelope asks it every tick to skip the edges far from the fence)."""
+        return float(np.min(self.edges(pos_ne_m).distance_m))
+
     def distance_outside(self, pos_ne_m: np.ndarray) -> float:
         """How far outside the fence the position is (0 inside)."""
         return 0.0 if self.inside(pos_ne_m) else float(np.min(self.edges(pos_ne_m).distance_m))
@@ -96,6 +101,10 @@ class CircleFence(Geofence):
 
     def inside(self, pos_ne_m):
         return float(np.linalg.norm(np.asarray(pos_ne_m, dtype=float)[:2] - self.centre_ne_m)) <= self.radius_m
+
+    def clearance_m(self, pos_ne_m):
+        # to the circle: its circumscribed edges lie outside it, so no nearer than this
+        return self.radius_m - float(np.linalg.norm(np.asarray(pos_ne_m, dtype=float)[:2] - self.centre_ne_m))
 
     def vertices(self):
         return self._corners.copy()

@@ -22,14 +22,17 @@ def closest_in_halfplanes(wanted: np.ndarray, normals: np.ndarray, caps: np.ndar
     w = np.asarray(wanted, dtype=float)
     n = np.asarray(normals, dtype=float).reshape(-1, 2)
     c = np.asarray(caps, dtype=float).reshape(-1)
-    if not len(c) or np.all(n @ w <= c + TOLERANCE):
-        return w.copy(), True
-    candidates = [w[None, :], np.zeros((1, 2))]
-    # onto each line
     over = n @ w - c
-    candidates.append(w - over[:, None] * n)
-    # the crossings of every pair of lines
-    if len(c) > 1:
+    if not len(c) or over.max() <= TOLERANCE:
+        return w.copy(), True
+    # one constraint active: its projection, if that keeps the rest, is the answer (every
+    # feasible point is at least the largest `over` away, and this one is exactly that)
+    k = int(np.argmax(over))
+    h = w - over[k] * n[k]
+    if np.all(n @ h <= c + TOLERANCE):
+        return h, True
+    candidates = [w[None, :], np.zeros((1, 2)), w - over[:, None] * n]  # and onto each line
+    if len(c) > 1:  # the crossings of every pair of lines
         i, j = np.triu_indices(len(c), 1)
         det = n[i, 0] * n[j, 1] - n[j, 0] * n[i, 1]
         ok = np.abs(det) > 1e-12

@@ -6,9 +6,9 @@ Run it: `python -m hil_tests.faults.fuzz [--seconds 20] [--rate 2000] [--flood-r
 small in `make test`. Three flights, each beside the same flight without fuzz:
 
 - **relay**: one bridge flies the demo's three vehicles (ArduPilot flavour, TCP links) with two
-  GCS outputs: udpout to a GCS of the campaign's, udpin with that GCS admitted by address. The
-  fuzzer, at 127.0.0.7 (not on any list), sends into both: the udpin port, and the udpout
-  socket's own address (which its kernel filters);
+  GCS outputs: udpout to a GCS of the campaign's, udpin with that GCS admitted by address (or,
+  signed, by the GCS key). The fuzzer, at 127.0.0.7 (not on any list), sends into both: the
+  udpin port, and the udpout socket's own address (which its kernel filters);
 - **per drone**: three `gasswarm fly --vehicle` bridges, signed, each with its own link on one
   mavlink-router network (../shared/mavlink-router) with the vehicles; the fuzzer sends into the
   router's mesh port (as a stranger on the radio) and straight into each bridge's own port;
@@ -45,7 +45,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from gasswarm.bridge.runner import SwarmRunner  # noqa: E402
 from gasswarm.config import parse_scenario  # noqa: E402
 from gasswarm.experiments.run_report import setpoint_times  # noqa: E402
-from gasswarm.mavlink.dialect import enable_signing, mavlink  # noqa: E402
+from gasswarm.mavlink.dialect import enable_signing, mavlink, signing_key  # noqa: E402
 from gasswarm.mavlink.tlog import read_tlog  # noqa: E402
 from gasswarm.sim.mock_options import MockOptions  # noqa: E402
 from gasswarm.sim.mock_process import MockAutopilotProcess  # noqa: E402
@@ -232,9 +232,10 @@ def demo(out_dir: Path, flavour: str, speedup: float) -> dict:
 
 # ---------------------------------------------------------------- the flights
 def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", speedup: float = 1.0,
-                 flood: dict | None = None) -> dict:
+                 flood: dict | None = None, signed: bool = False) -> dict:
     """One bridge, three vehicles, two GCS outputs; the fuzzer (or the flood) from ATTACKER once
-    every vehicle seeks. Returns the flight's figures."""
+    every vehicle seeks. `signed`: the vehicles' links and the GCS signed (the relay then reads
+    strangers' frames to check them, within its budget). Returns the flight's figures."""
     from hil_tests.conftest import free_base_port
 
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -245,6 +246,12 @@ def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", s
     data["autopilot"]["base_port"] = free_base_port(3, "tcp" if flavour == "ardupilot" else "udp")
     data["gcs"] = {"outputs": [f"udpout:127.0.0.1:{gcs.getsockname()[1]}", f"udpin:127.0.0.1:{udpin}"],
                    "allow_from": [f"127.0.0.1:{gcs.getsockname()[1]}"]}
+    gcs_key = None
+    if signed:
+        for v in data["vehicles"]:
+            v["signing"] = {"passphrase": f"the key of {v['name']}"}
+        data["gcs"] = {"outputs": data["gcs"]["outputs"], "signing": {"passphrase": "the ground station's"}}
+        gcs_key = signing_key(passphrase="the ground station's")
     logs: list[str] = []
     runner = SwarmRunner(parse_scenario(data), live=False, log=logs.append)
     out: dict = {}
@@ -254,9 +261,11 @@ def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", s
 
     def keep_admitted():  # the campaign's GCS: a heartbeat a second into the udpin output
         mav = mavlink.MAVLink(None, srcSystem=CAMPAIGN_GCS_SYSID, srcComponent=190)
-        beat = mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4).pack(mav)
+        if gcs_key is not None:
+            enable_signing(mav, gcs_key)
         while not stop.is_set():
-            gcs.sendto(beat, ("127.0.0.1", udpin))
+            gcs.sendto(mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4).pack(mav),
+                       ("127.0.0.1", udpin))
             try:
                 while True:
                     gcs.recvfrom(65536)
@@ -295,7 +304,7 @@ def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", s
     tlogs = {sysid_of[name]: Path(p) for name, p in summary["tlogs"].items()}
     outcomes = sorted(v["outcome"] for v in summary["vehicles"])
     # over UDP (PX4) a datagram may be lost: the count is then a lower bound
-    return {"flight": f"relay ({flavour})", "frames_tried": sent["frames"],
+    return {"flight": f"relay ({flavour}{', signed' if signed else ''})", "frames_tried": sent["frames"],
             "reached_a_vehicle": reached(summary["autopilot"]["vehicles"], tlogs),
             "bridge_exceptions": exceptions(logs) + sum(v["error"] is not None for v in summary["vehicles"]),
             **gap_figures(list(tlogs.values())),
@@ -381,8 +390,10 @@ def campaign(seconds: float, rate_hz: float, flood_rate_hz: float, flood_ports: 
         tmp = Path(tmp)
         fuzz = {"rate_hz": rate_hz, "seconds": seconds}
         if "relay" in flights:
-            for label, f in (("without fuzz", None), ("fuzzed", fuzz)):
-                rows.append({**relay_flight(tmp / f"relay-{label}", f, speedup=speedup), "case": label})
+            for signed in (False, True):
+                for label, f in (("without fuzz", None), ("fuzzed", fuzz)):
+                    rows.append({**relay_flight(tmp / f"relay-{signed}-{label}", f, speedup=speedup, signed=signed),
+                                 "case": label})
         if "per_drone" in flights and ROUTER.exists():
             for label, f in (("without fuzz", None), ("fuzzed", fuzz)):
                 rows.append({**per_drone_flight(tmp / f"drone-{label}", f, speedup=speedup), "case": label})

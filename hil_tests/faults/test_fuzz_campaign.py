@@ -20,10 +20,15 @@ def check(row: dict) -> None:
     assert all(o in AT_SOURCE or o == "no_progress" for o in row["outcomes"]), row
 
 
-def test_fuzz_into_both_gcs_outputs_reaches_no_vehicle(tmp_path):
-    row = relay_flight(tmp_path, FUZZ, speedup=SPEEDUP)
+@pytest.mark.parametrize("signed", [False, True])
+def test_fuzz_into_both_gcs_outputs_reaches_no_vehicle(tmp_path, signed):
+    row = relay_flight(tmp_path, FUZZ, speedup=SPEEDUP, signed=signed)
     check(row)
-    assert row["gcs_refused"].get("not_allowed", 0) > 0  # the udpin port heard it, and refused it
+    refused = row["gcs_refused"]
+    if signed:  # read (within the strangers' budget) and refused by their signatures
+        assert refused.get("unsigned", 0) + refused.get("bad_signature", 0) > 0 and refused.get("rate", 0) > 0, refused
+    else:  # refused by address, unread
+        assert refused.get("not_allowed", 0) > 0, refused
 
 
 @pytest.mark.skipif(not ROUTER.exists(), reason=f"mavlink-router is not at {ROUTER}")
