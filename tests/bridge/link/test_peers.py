@@ -196,3 +196,19 @@ def test_a_landed_peer_is_given_way_to_and_holds_off_a_vehicle_near_it():
     assert picture.held_off_by(me, here, clock.now()) == "sysid 3"
     far = SimpleNamespace(pos_ne_m=np.array([0.0, 20.0]))
     assert picture.held_off_by(me, far, clock.now()) is None
+
+
+def test_after_a_silence_a_report_starts_a_new_track():
+    """TRACK_RESTART_S: a peer (or the vehicle itself) silent that long may be anywhere its
+    reports say; its next report is taken as a new start, not refused as a jump."""
+    from gasswarm.bridge.link.peers import TRACK_RESTART_S
+
+    link, clock = link_hearing()
+    feed(link, 2, heartbeat(armed=True))
+    feed(link, 2, position(10.0, 0.0))
+    clock.t += TRACK_RESTART_S - 0.1
+    feed(link, 2, position(100.0, 0.0))  # 90 m in 1.9 s: refused
+    assert link.peers()[2].state.pos_ne_m == pytest.approx([10.0, 0.0], abs=0.05)
+    clock.t += 0.2  # past TRACK_RESTART_S since the last accepted report
+    feed(link, 2, position(100.0, 0.0))
+    assert link.peers()[2].state.pos_ne_m == pytest.approx([100.0, 0.0], abs=0.05)
