@@ -279,3 +279,9 @@ def test_a_signed_vehicle_s_peers_need_their_keys_and_their_own_sysids(tmp_path)
     msg = errors_for(lambda d: d.update(peers=[{"name": "delta", "sysid": 2}]), tmp_path)
     assert "peers[0] (delta): sysid 2 is taken" in msg
     assert "repeated: ['alpha']" in errors_for(lambda d: d.update(peers=[{"name": "alpha", "sysid": 9}]), tmp_path)
+
+
+def test_a_polygon_fence_that_crosses_itself_is_named(tmp_path):
+    bow_tie = {"kind": "polygon", "vertices_ne_m": [[0, 0], [10, 0], [0, 10], [10, 10]]}
+    msg = errors_for(lambda d: d["safety"].update(geofence=bow_tie), tmp_path)
+    assert "safety.geofence" in msg and "must not cross itself" in msg and "edge 1" in msg

@@ -129,6 +129,18 @@ class SafetyEnvelope:
         v = step("speed", self._speed(v))
         v = step("accel", self._accel(v, dt_s))
         pos = np.asarray(pos_ned_m, dtype=float)
+        if not (np.all(np.isfinite(pos)) and math.isfinite(alt_rel_m)):  # where it is not known: stop
+            self._prev = np.zeros(3)
+            return EnvelopeResult(np.zeros(3), tuple(acted) + ("nonfinite",))
+        neighbours_ned_m = np.asarray(neighbours_ned_m, dtype=float).reshape(-1, 3)
+        known = np.all(np.isfinite(neighbours_ned_m), axis=1)
+        if not known.all():  # a neighbour that cannot be placed is left out, not a NaN in every layer
+            neighbours_ned_m = neighbours_ned_m[known]
+            give_way = None if give_way is None else np.asarray(give_way)[known]
+            neighbour_ids = None if neighbour_ids is None else np.asarray(neighbour_ids)[known]
+            neighbour_radii_m = None if neighbour_radii_m is None else np.asarray(neighbour_radii_m)[known]
+        if neighbour_radii_m is not None:  # a disc of no size (or NaN) is a point; an infinite one, everywhere
+            neighbour_radii_m = np.nan_to_num(np.maximum(neighbour_radii_m, 0.0), nan=0.0, posinf=1e6)
         if L.min_separation_m and len(neighbours_ned_m):
             v = step("separation", self._separation(v, pos, np.asarray(neighbours_ned_m, dtype=float), give_way,
                                                     neighbour_ids, neighbour_radii_m))
@@ -137,6 +149,9 @@ class SafetyEnvelope:
         if L.alt_min_m is not None or L.alt_max_m is not None:
             v = step("altitude", self._altitude(v, alt_rel_m))
         v = step("speed", self._speed(v))  # the hard bounds, whatever the barriers added
+        if not np.all(np.isfinite(v)):  # a non-finite position or altitude poisoned a layer: stop
+            v = np.zeros(3)
+            acted.append("nonfinite")
         self._prev = v.copy()
         return EnvelopeResult(v, tuple(acted))
 

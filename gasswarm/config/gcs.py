@@ -21,19 +21,21 @@ class GcsConfig(Strict):
         "where a GCS listens or calls in: udpout:HOST:PORT (QGroundControl and MAVProxy listen on "
         "udpin 14550 by default) or udpin:HOST:PORT (the GCS sends first); every vehicle's telemetry "
         "goes to each admitted GCS, and what a GCS may send goes to the vehicle it addresses"))
-    # who may send commands: signed (a MAVLink 2 signature of gcs.signing's key on every frame;
-    # the default when the vehicles' links are signed, and the only choice then) or address
-    # (unsigned setups: the addresses in allow_from, and each udpout output's own GCS)
+    # who may send commands: signed (a MAVLink 2 signature of gcs.signing's key on every frame,
+    # from allow_from's addresses too when it lists any; the default when the vehicles' links
+    # are signed, and the only choice then) or address (unsigned setups: the addresses in
+    # allow_from, and each udpout output's own GCS)
     auth: Literal["signed", "address"] | None = None
     signing: SigningConfig | None = None
     allow_from: list[str] = Field(default_factory=list, description=(
         "address auth: where ground stations send from: ADDRESS, ADDRESS:PORT or a network A.B.C.D/N; "
         "no wildcard unless written (0.0.0.0/0 admits anyone who can reach the port)"))
-    # what a GCS may send: mode changes, LAND, RTL; arm and disarm only when listed
+    # what a GCS may send: a change to a takeover mode (Flavour.takeover_modes), LAND, RTL; arm
+    # and disarm (never forced) only when listed
     forward: list[Literal["mode", "land", "rtl", "arm", "disarm"]] = Field(default_factory=lambda: list(DEFAULT_GROUPS))
     max_clients: int = Field(4, ge=1, le=32)  # per udpin output
     client_timeout_s: PositiveFloat = 10.0  # a udpin GCS silent this long (wall s) is dropped
-    rate_hz: float = Field(20.0, gt=0, le=1000)  # frames a second from one GCS at most
+    rate_hz: float = Field(20.0, gt=0, le=1000)  # frames (not datagrams) a second from one GCS at most
 
     @field_validator("outputs")
     @classmethod

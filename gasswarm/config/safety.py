@@ -24,6 +24,11 @@ class PolygonFenceConfig(Strict):
     kind: Literal["polygon"]
     vertices_ne_m: list[NEPoint] = Field(min_length=3)
 
+    @model_validator(mode="after")
+    def _a_simple_polygon(self) -> "PolygonFenceConfig":
+        self.build()  # ValueError: collinear, crossing itself, not finite
+        return self
+
     def build(self) -> Geofence:
         return PolygonFence(tuple(tuple(v) for v in self.vertices_ne_m))
 

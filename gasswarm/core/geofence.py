@@ -118,10 +118,45 @@ class PolygonFence(Geofence):
     def __post_init__(self):
         if len(self.vertices_ne_m) < 3:
             raise ValueError(f"a polygon fence needs at least 3 vertices, got {len(self.vertices_ne_m)}")
-        self._set_edges(np.asarray(self.vertices_ne_m, dtype=float))
+        v = np.asarray(self.vertices_ne_m, dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise ValueError("a polygon fence's vertices must be finite numbers")
+        crossing = _first_crossing(v)
+        if crossing is not None:  # inside or outside would be ambiguous, and so would each edge's side
+            i, j = crossing
+            raise ValueError(f"a polygon fence must not cross itself: edge {i} ({v[i].tolist()} -> "
+                             f"{v[(i + 1) % len(v)].tolist()}) meets edge {j} ({v[j].tolist()} -> "
+                             f"{v[(j + 1) % len(v)].tolist()})")
+        self._set_edges(v)
 
     def inside(self, pos_ne_m):
         return bool(self._path.contains_point(tuple(np.asarray(pos_ne_m, dtype=float)[:2])))
 
     def vertices(self):
         return np.asarray(self.vertices_ne_m, dtype=float)
+
+
+def _first_crossing(v: np.ndarray) -> tuple[int, int] | None:
+    """The first two edges of a closed polygon that touch or cross, other than neighbours at
+    their shared vertex (a repeated vertex counts), or None."""
+    n = len(v)
+    a, b = v, np.roll(v, -1, axis=0)
+
+    def orient(p, q, r):
+        return np.sign((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
+    def on(p, q, r):  # r on segment pq, given collinear
+        return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+
+    for i in range(n):
+        if np.allclose(a[i], b[i]):
+            return i, (i + 1) % n
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue  # neighbours share a vertex
+            p1, p2, q1, q2 = a[i], b[i], a[j], b[j]
+            o1, o2, o3, o4 = orient(p1, p2, q1), orient(p1, p2, q2), orient(q1, q2, p1), orient(q1, q2, p2)
+            if (o1 != o2 and o3 != o4) or (o1 == 0 and on(p1, p2, q1)) or (o2 == 0 and on(p1, p2, q2)) \
+                    or (o3 == 0 and on(q1, q2, p1)) or (o4 == 0 and on(q1, q2, p2)):
+                return i, j
+    return None

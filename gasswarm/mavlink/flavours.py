@@ -50,6 +50,10 @@ class Flavour:
     # the disc; PX4: an RTL course the disc cannot follow for long)
     silent_speed_mps: float
     silent_horizon_s: float
+    # the modes a ground station may switch a vehicle to through the relay: to take it over
+    # (hover, land, return; PX4's position control for a pilot). Not STABILIZE, ACRO, MANUAL and
+    # the like: without a pilot on the sticks those drop or flip it
+    takeover_modes: tuple[str, ...] = ()
 
     def mode_name(self, custom_mode: int) -> str:
         for name, value in self.modes.items():
@@ -104,6 +108,7 @@ ARDUPILOT = Flavour(
     gcs_timeout_default_s=5.0,
     silent_speed_mps=0.0,
     silent_horizon_s=10.0,
+    takeover_modes=("LOITER", "BRAKE", "LAND", "RTL"),
 )
 
 PX4 = Flavour(
@@ -127,6 +132,7 @@ PX4 = Flavour(
     gcs_timeout_default_s=10.0,
     silent_speed_mps=5.0,
     silent_horizon_s=5.0,
+    takeover_modes=("HOLD", "LAND", "RTL", "POSCTL"),
 )
 
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}

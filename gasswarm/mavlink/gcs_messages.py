@@ -2,13 +2,18 @@
 GCS needs to take a vehicle over from the bridge, in groups the config turns on (`gcs.forward`). Everything else
 is refused: parameters, missions, GPS injection, RC and manual control, setpoints (the bridge
 streams the vehicle's setpoints through its envelope; a GCS takes the vehicle with a mode change
-first), and anything addressed to no vehicle in particular (one datagram to every vehicle)."""
+first), and anything addressed to no vehicle in particular (one datagram to every vehicle).
+A mode change must be a plain custom-mode change (base_mode 1: no safety, arming or HIL flags;
+ArduPilot takes base_mode 128 as its safety switch, which stops the motors) to one of the
+vehicle's takeover modes (Flavour.takeover_modes); arm and disarm are never forced."""
 
 from __future__ import annotations
 
 from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.flavours import Flavour
 
 M = mavlink
+FORCE_ARM_DISARM = (21196.0, 2989.0)  # MAV_CMD_COMPONENT_ARM_DISARM param2: force disarm, force arm
 GROUPS = ("mode", "land", "rtl", "arm", "disarm")
 DEFAULT_GROUPS = ("mode", "land", "rtl")
 COMMAND_GROUPS = {
@@ -23,6 +28,7 @@ SETPOINTS = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT", 
 
 # why a message was not forwarded
 KEEP_ALIVE, NOT_ALLOWED, SETPOINT, BROADCAST = "keepalive", "message_type", "setpoint", "broadcast"
+MODE_NOT_ALLOWED, FORCED = "mode_not_allowed", "forced"
 
 
 def group_of(msg) -> str | None:
@@ -52,15 +58,37 @@ class MessagePolicy:
             raise ValueError(f"unknown forward groups {sorted(unknown)}; allowed: {', '.join(GROUPS)}")
         self.groups = frozenset(groups)
 
-    def refuse(self, msg) -> str | None:
-        """None if the message may go to the vehicle it addresses; else why not."""
+    def refuse(self, msg, flavour: Flavour | None = None) -> str | None:
+        """None if the message may go to the vehicle it addresses (of `flavour`; None: not known
+        yet, and no mode change passes); else why not."""
         kind = msg.get_type()
         if kind in KEEPALIVE:
             return KEEP_ALIVE
         if kind in SETPOINTS:
             return SETPOINT
-        if group_of(msg) not in self.groups:
+        group = group_of(msg)
+        if group not in self.groups:
             return NOT_ALLOWED
         if not target_of(msg):
             return BROADCAST
+        if group == "mode" and not takeover_mode(msg, flavour):
+            return MODE_NOT_ALLOWED
+        if group in ("arm", "disarm") and msg.param2 in FORCE_ARM_DISARM:
+            return FORCED
         return None
+
+
+def takeover_mode(msg, flavour: Flavour | None) -> bool:
+    """A SET_MODE or DO_SET_MODE that asks a plain custom mode, one of the flavour's takeover modes."""
+    if flavour is None:
+        return False
+    flag = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    if msg.get_type() == "SET_MODE":
+        if msg.base_mode != flag:
+            return False
+        mode = flavour.mode_name(msg.custom_mode)
+    else:
+        if msg.param1 != flag:
+            return False
+        mode = flavour.mode_from_params(msg.param2, msg.param3)
+    return mode in flavour.takeover_modes

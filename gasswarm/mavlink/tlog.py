@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from gasswarm.mavlink.dialect import mavlink, mavutil
-from gasswarm.mavlink.gcs_messages import target_of
 
 FLUSH_EVERY_S = 1.0  # a crash of the bridge loses at most this much of the log
 REPLAY_SYSID = 254  # a replay announces itself as a GCS of this sysid (not the bridge's 255)
@@ -75,10 +74,20 @@ class ReplayRefused(RuntimeError):
     """The endpoint already hears one of the vehicles a replay would play: it would be there twice."""
 
 
+# what vehicles report and no autopilot takes as input: a replay sends these and nothing else
+# (an "unaddressed" rule let GPS_INPUT, HIL_GPS, VISION_POSITION_ESTIMATE, ADSB_VEHICLE and
+# LANDING_TARGET through, and SYSTEM_TIME sets ArduPilot's clock)
+TELEMETRY = frozenset({
+    "HEARTBEAT", "SYS_STATUS", "GPS_RAW_INT", "GPS2_RAW", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
+    "ATTITUDE_QUATERNION", "VFR_HUD", "BATTERY_STATUS", "STATUSTEXT", "EXTENDED_SYS_STATE", "HOME_POSITION",
+    "NAMED_VALUE_FLOAT", "NAMED_VALUE_INT", "RC_CHANNELS", "SERVO_OUTPUT_RAW", "NAV_CONTROLLER_OUTPUT",
+    "MISSION_CURRENT", "ALTITUDE", "ESTIMATOR_STATUS", "VIBRATION", "WIND", "EKF_STATUS_REPORT", "POWER_STATUS",
+    "RAW_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_PRESSURE", "AHRS", "AHRS2", "HWSTATUS"})
+
+
 def is_telemetry(msg, ground_stations: set[int]) -> bool:
-    """A vehicle's own report: not from a ground station, not addressed to anyone (a command,
-    a setpoint, a parameter or mission transfer, an ACK)."""
-    return msg.get_srcSystem() not in ground_stations and target_of(msg) is None
+    """A vehicle's own report (TELEMETRY), not from a ground station."""
+    return msg.get_srcSystem() not in ground_stations and msg.get_type() in TELEMETRY
 
 
 def replay(paths: list[Path], to: str, speed: float = 1.0, skip_sysids: tuple[int, ...] = (),
@@ -87,8 +96,9 @@ def replay(paths: list[Path], to: str, speed: float = 1.0, skip_sysids: tuple[in
            log: Callable[[str], None] = print) -> int:
     """Send the logged messages to `to` (a pymavlink connection string, e.g.
     udpout:127.0.0.1:14550) at `speed` times their logged pace. Telemetry only (is_telemetry:
-    the ground stations' messages, `skip_sysids` (the bridge's own) and anything addressed are
-    left out) unless `with_commands`: a replay must not fly anything. First it announces itself
+    the vehicles' reports; the ground stations' messages, `skip_sysids` (the bridge's own), and
+    everything addressed or taken as input are left out) unless `with_commands`: a replay must
+    not fly anything. First it announces itself
     as a GCS (one HEARTBEAT) and listens `check_s` seconds, and it goes on listening while it
     plays: a HEARTBEAT from a sysid it plays means that vehicle is alive there (ReplayRefused).
     Returns the count sent."""

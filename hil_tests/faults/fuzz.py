@@ -185,14 +185,16 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def sent_by_bridge(tlog: Path, vehicle_sysids: set[int]) -> dict[str, int]:
-    """What a bridge put on one vehicle's link, by type, from its .tlog: everything in it that is
-    not a vehicle's autopilot talking (its setpoints, commands, heartbeats, shared readings)."""
+def sent_by_bridge(tlog: Path, sysid: int) -> dict[str, int]:
+    """What the bridge itself put on one vehicle's link, by type, from its .tlog: its own
+    messages (sysid 255) and its companion's shared readings (the vehicle's sysid, compid 191).
+    Not what it relayed for a GCS (sent under the GCS's ids): if the relay let a fuzz frame
+    through, it shows as a surplus."""
     out: dict[str, int] = {}
     for m in read_tlog(tlog):
-        if m.get_srcSystem() in vehicle_sysids and m.get_srcComponent() != 191:
-            continue  # heard from a vehicle's autopilot
-        out[m.get_type()] = out.get(m.get_type(), 0) + 1
+        src = (m.get_srcSystem(), m.get_srcComponent())
+        if src[0] == GCS_SYSID or src == (sysid, 191):
+            out[m.get_type()] = out.get(m.get_type(), 0) + 1
     return out
 
 
@@ -200,9 +202,8 @@ def reached(mock_vehicles: list[dict], tlogs: dict[int, Path]) -> int:
     """Messages each vehicle took in beyond those its own link's bridge sent it, by type (its
     TCP link loses nothing, so any surplus came from elsewhere)."""
     total = 0
-    sysids = {v["sysid"] for v in mock_vehicles}
     for v in mock_vehicles:
-        sent = sent_by_bridge(tlogs[v["sysid"]], sysids) if v["sysid"] in tlogs else {}
+        sent = sent_by_bridge(tlogs[v["sysid"]], v["sysid"]) if v["sysid"] in tlogs else {}
         total += sum(max(0, n - sent.get(kind, 0)) for kind, n in v["input"]["accepted"].items())
     return total
 
@@ -308,7 +309,9 @@ def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", s
             "reached_a_vehicle": reached(summary["autopilot"]["vehicles"], tlogs),
             "bridge_exceptions": exceptions(logs) + sum(v["error"] is not None for v in summary["vehicles"]),
             **gap_figures(list(tlogs.values())),
-            "stream_gaps": sum(v["link_counters"]["stream_gaps"] for v in summary["vehicles"]), "outcomes": outcomes, "gcs_refused": summary["gcs"]["refused"], "gcs_clients": summary["gcs"]["clients"],
+            "stream_gaps": sum(v["link_counters"]["stream_gaps"] for v in summary["vehicles"]), "outcomes": outcomes,
+            "gcs_refused": summary["gcs"]["refused"], "gcs_clients": summary["gcs"]["clients"],
+            "gcs_forwarded": summary["gcs"]["to_vehicles"],
             "link_foreign_address": sum(v["link_counters"]["foreign_address"] for v in summary["vehicles"])}
 
 

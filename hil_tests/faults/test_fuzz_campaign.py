@@ -24,6 +24,7 @@ def check(row: dict) -> None:
 def test_fuzz_into_both_gcs_outputs_reaches_no_vehicle(tmp_path, signed):
     row = relay_flight(tmp_path, FUZZ, speedup=SPEEDUP, signed=signed)
     check(row)
+    assert row["gcs_forwarded"] == 0  # the campaign's own GCS sends nothing to forward
     refused = row["gcs_refused"]
     if signed:  # read (within the strangers' budget) and refused by their signatures
         assert refused.get("unsigned", 0) + refused.get("bad_signature", 0) > 0 and refused.get("rate", 0) > 0, refused
@@ -44,3 +45,19 @@ def test_a_flood_into_the_gcs_port_and_the_links_stalls_nothing(tmp_path):
                        flood={"rate_hz": 3000.0, "seconds": 6.0, "ports": 300})
     check(row)
     assert row["link_foreign_address"] > 1000  # the links' own ports were flooded, and dropped it unread
+
+
+def test_the_measure_sees_a_frame_the_relay_let_through(tmp_path):
+    """What the relay forwards for a GCS is in the link's .tlog too, under the GCS's ids: it must
+    count as reached, not as the bridge's own (before, a forwarded force-disarm counted as sent)."""
+    from gasswarm.mavlink.dialect import mavlink
+    from gasswarm.mavlink.tlog import TlogWriter
+    from hil_tests.faults.fuzz import reached
+
+    w = TlogWriter(tmp_path / "alpha.tlog")
+    bridge, gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190), mavlink.MAVLink(None, srcSystem=250, srcComponent=190)
+    w.write(bridge.heartbeat_encode(6, 8, 0, 0, 4).pack(bridge))
+    w.write(gcs.command_long_encode(1, 1, 400, 0, 0, 21196, 0, 0, 0, 0, 0).pack(gcs))  # relayed
+    w.close()
+    vehicle = {"sysid": 1, "input": {"accepted": {"HEARTBEAT": 1, "COMMAND_LONG": 1}}}
+    assert reached([vehicle], {1: tmp_path / "alpha.tlog"}) == 1

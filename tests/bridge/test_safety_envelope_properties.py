@@ -124,6 +124,20 @@ def test_what_leaves_is_finite_and_within_speed_climb_and_every_edge_s_law(fence
 
 
 @PROPERTY
+@given(fences.flatmap(lambda f: st.tuples(st.just(f), limits(f))), st.tuples(anything, anything, anything),
+       st.tuples(anything, anything, anything), anything,
+       st.lists(st.tuples(anything, anything, anything), max_size=4), st.lists(anything, min_size=4, max_size=4))
+def test_no_input_at_all_takes_the_command_past_its_bounds(fence_and_limits, wanted, pos, alt_m, others, radii):
+    """NaN and inf anywhere: in the command, the position, the altitude, the neighbours and their discs."""
+    _, L = fence_and_limits
+    others = np.array(others, dtype=float).reshape(-1, 3)
+    env = SafetyEnvelope(L, own_id=3)
+    v = env.apply(np.array(wanted, dtype=float), np.array(pos, dtype=float), alt_m, others, DT,
+                  np.zeros(len(others), bool), np.arange(len(others)) + 10, np.array(radii[:len(others)])).vel_ned_mps
+    _assert_bounds(v, L)
+
+
+@PROPERTY
 @given(limits(), neighbourhoods(), st.tuples(anything, anything, anything))
 def test_however_many_neighbours_push_the_command_stays_within_the_limits(L, hood, wanted):
     """Before: each neighbour to give way to added its push after the speed limit (20 gave 10 m/s

@@ -156,6 +156,12 @@ def log_of_a_flight_with_commands(path):
     w.write(frame(254, 190, lambda m: m.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 21196, 0, 0, 0, 0, 0)))
     w.write(frame(253, 190, lambda m: m.set_position_target_local_ned_encode(0, 1, 1, 1, 0x0DC7, 0, 0, 0, 9, 0, 0, 0, 0, 0, 0, 0)))
     w.write(frame(1, 191, lambda m: m.named_value_float_encode(0, b"GAS", 80.0)))
+    # vehicle inputs, unaddressed: a live vehicle of any sysid would act on them
+    w.write(frame(1, 1, lambda m: m.gps_input_encode(0, 0, 0, 0, 0, 3, -353632610, 1491652300, 584, 1, 1, 0, 0, 0, 0, 0,
+                                                     0, 0, 10)))
+    w.write(frame(1, 1, lambda m: m.adsb_vehicle_encode(7, -353632610, 1491652300, 0, 584000, 0, 0, 0, b"X", 0, 0, 0, 0)))
+    w.write(frame(1, 1, lambda m: m.vision_position_estimate_encode(0, 1, 2, 3, 0, 0, 0)))
+    w.write(frame(1, 1, lambda m: m.system_time_encode(1_700_000_000_000_000, 0)))
     w.close()
 
 
@@ -182,7 +188,7 @@ def test_replay_sends_telemetry_only_unless_asked_for_commands(tmp_path):
         replay([tmp_path / "alpha.tlog"], f"udpout:127.0.0.1:{port}", speed=100.0, skip_sysids=(255,), check_s=0.0,
                with_commands=True, log=lambda m: None)
         kinds = [k for k, _ in received(sock)]
-        assert kinds.count("SET_POSITION_TARGET_LOCAL_NED") == 2 and "COMMAND_LONG" in kinds
+        assert kinds.count("SET_POSITION_TARGET_LOCAL_NED") == 2 and "COMMAND_LONG" in kinds and "GPS_INPUT" in kinds
     finally:
         sock.close()
 

@@ -27,6 +27,27 @@ class TokenBucket:
         return False
 
 
+STRANGERS_HZ = 200.0  # frames a second read from sources not admitted, all together
+STRANGER_IP_HZ = 20.0  # and from any one IP address of them: one flooding host starves only itself
+STRANGER_IPS = 1024  # IP addresses remembered for that; the longest quiet is forgotten first
+IDENTITY_HELD_S = 3.0  # a GCS identity heard this recently keeps its address (a GCS beats at 1 Hz)
+
+
+class StrangerBudget:
+    """What may be read from sources not admitted (signed auth reads a frame to check it)."""
+
+    def __init__(self, now_s: float) -> None:
+        self._all = TokenBucket(STRANGERS_HZ, STRANGERS_HZ, now_s)
+        self._by_ip: OrderedDict[str, TokenBucket] = OrderedDict()
+
+    def allow(self, ip: str, now_s: float) -> bool:
+        bucket = self._by_ip.pop(ip, None) or TokenBucket(STRANGER_IP_HZ, STRANGER_IP_HZ, now_s)
+        self._by_ip[ip] = bucket
+        if len(self._by_ip) > STRANGER_IPS:
+            self._by_ip.popitem(last=False)
+        return bucket.allow(now_s) and self._all.allow(now_s)
+
+
 class Client:
     """One admitted ground station: where it sends from, its own parser (a stranger's garbage
     cannot corrupt its stream), its rate cap, and when it was last heard."""
@@ -37,6 +58,7 @@ class Client:
         self.parser.robust_parsing = True
         self.bucket = TokenBucket(rate_hz, burst=max(2.0 * rate_hz, 10.0), now_s=now_s)
         self.heard_s = now_s
+        self.identity: tuple[int, int] | None = None  # (sysid, compid) its first admitted frame came from
 
 
 class Clients:
@@ -66,6 +88,19 @@ class Clients:
             return None
         c = self._clients[addr] = Client(addr, self.rate_hz, self._wall())
         return c
+
+    def claim(self, identity: tuple[int, int], addr: tuple[str, int], now_s: float) -> str | None:
+        """Signed auth: one address per GCS identity while that GCS is heard. A signature proves
+        the key, not the sender: frames the GCS signed for another link, relayed from elsewhere,
+        must not take its place (or its telemetry). One silent for IDENTITY_HELD_S gives it up
+        (a GCS restarted on a new port). None, or why not."""
+        for other, c in list(self._clients.items()):
+            if c.identity == identity and other != addr:
+                if now_s - c.heard_s <= IDENTITY_HELD_S:
+                    return "identity_in_use"
+                if other not in self._fixed:
+                    del self._clients[other]
+        return None
 
     def expire(self) -> None:
         now = self._wall()

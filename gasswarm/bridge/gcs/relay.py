@@ -3,15 +3,18 @@ config names, and what a GCS sends goes to the vehicle it addresses, if it may.
 
 A GCS output is a door, and only the operator's stations come through it:
 - **who**: with `key` (signed auth, the default when the vehicles' links are signed) every frame
-  must carry a MAVLink 2 signature of that key; without (address auth, unsigned setups only)
-  only the addresses the config writes out (`allow_from`; a udpout output's own GCS). A udpout
-  socket is connected to its GCS, so the kernel drops everything else; a udpin output admits
-  at most `max_clients`, each dropped after `client_timeout_s` of silence. Strangers receive
-  nothing, not even telemetry;
-- **what**: only the groups of messages a GCS needs to take a vehicle over (message_policy.py),
-  addressed to one vehicle this bridge flies, never from a sysid of the swarm's vehicles;
-- **how much**: `rate_hz` frames a second per client, STRANGER_RATE_HZ for every unadmitted
-  source together (signed auth must read a frame to check it); a flood costs a recvfrom each.
+  must carry a MAVLink 2 signature of that key (and come from `allow_from` when it lists any);
+  without (address auth, unsigned setups only) only the addresses the config writes out
+  (`allow_from`; a udpout output's own GCS). A udpout socket is connected to its GCS, so the
+  kernel drops everything else; a udpin output admits at most `max_clients`, one address per
+  GCS identity while it is heard, each dropped after `client_timeout_s` of silence. What is not
+  admitted receives nothing, not even telemetry;
+- **what**: only the groups of messages a GCS needs to take a vehicle over
+  (mavlink/gcs_messages.py), addressed to one vehicle this bridge flies, never from a sysid of
+  the swarm's vehicles;
+- **how much**: `rate_hz` frames a second per client; for sources not admitted, a budget per IP
+  address and one for all (admission.py; signed auth must read a frame to check it, and reads
+  nothing that cannot be signed); a flood costs a recvfrom each.
 A frame that passes is packed anew and signed with that vehicle's link key (`send_as`), so no
 unsigned frame goes onto a signed link. With signed auth the telemetry is signed with the GCS
 key too, or a GCS with signing set up would reject the vehicles' own signatures.
@@ -27,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
-from gasswarm.bridge.gcs.admission import Clients, TokenBucket
+from gasswarm.bridge.gcs.admission import Clients, StrangerBudget
 from gasswarm.mavlink.gcs_messages import DEFAULT_GROUPS, KEEP_ALIVE, MessagePolicy, target_of
 from gasswarm.bridge.gcs.refusals import Refusals
 from gasswarm.core.address_list import AddressList
@@ -39,11 +42,14 @@ from gasswarm.mavlink.signing import SignatureCheck
 UDP_BATCH = 64  # datagrams read per wake-up at most
 FLUSH_S = 0.02  # telemetry goes out this often (wall s): the I/O loop never sends for the relay
 QUEUE_LIMIT = 20_000  # vehicle messages waiting at most; beyond, the oldest are dropped (counted)
-STRANGER_RATE_HZ = 200.0  # frames a second read from sources not admitted, all together
+SIGNED_FLAG = mavlink.MAVLINK_IFLAG_SIGNED
 
 
 class VehicleDoor(Protocol):
-    """What the relay needs of a vehicle's link: a message sent on it under the GCS's ids."""
+    """What the relay needs of a vehicle's link: its autopilot's flavour (None until heard), and
+    a message sent on it under the GCS's ids."""
+
+    flavour: object
 
     def send_as(self, msg, src_system: int, src_component: int) -> bytes: ...
 
@@ -77,7 +83,7 @@ class GcsRelay:
         if settings.key is not None:
             self._signer = mavlink.MAVLink(None)
             enable_signing(self._signer, settings.key)
-        self._strangers = TokenBucket(STRANGER_RATE_HZ, STRANGER_RATE_HZ, wall_clock())
+        self._strangers = StrangerBudget(wall_clock())
         self._links: dict[int, VehicleDoor] = {}
         self._outputs: list[_Output] = []
         self._queue: collections.deque = collections.deque()
@@ -178,7 +184,7 @@ class GcsRelay:
     def _on_readable(self, out: _Output) -> None:
         for _ in range(UDP_BATCH):
             try:
-                data, addr = out.sock.recvfrom(4096)
+                data, addr = out.sock.recvfrom(65536)
             except BlockingIOError:
                 return
             except OSError:  # ICMP port unreachable on a udpout socket whose GCS is not up yet
@@ -190,20 +196,23 @@ class GcsRelay:
         now = self._wall()
         client = out.clients.get(addr)
         if client is None:
-            if self._signatures is None and not self.allow.admits(addr):
+            by_address = self._signatures is None or bool(self.allow.entries)  # address auth, or signed with allow_from
+            if by_address and not self.allow.admits(addr):
                 self.refusals.refuse(addr, "not_allowed", "a datagram")
                 return
-            if not self._strangers.allow(now):
-                self.refusals.refuse(addr, "rate", "a datagram")
+            if self._signatures is not None and not (len(data) > 2 and data[0] == 0xFD and data[2] & SIGNED_FLAG):
+                self.refusals.refuse(addr, "unsigned", "a datagram")  # cannot be signed: not worth a budget
                 return
             parser = mavlink.MAVLink(None)  # a stranger's datagram alone: no state kept for it
             parser.robust_parsing = True
         else:
-            if not client.bucket.allow(now):
-                self.refusals.refuse(addr, "rate", "a datagram")
-                return
             parser = client.parser
         for msg in parser.parse_buffer(data) or ():
+            # every frame costs a token: its client's, or its address's and all strangers' (a
+            # datagram holds up to ~70 commands)
+            if not (client.bucket.allow(now) if client is not None else self._strangers.allow(addr[0], now)):
+                self.refusals.refuse(addr, "rate", "a frame")
+                return
             kind = msg.get_type()
             if kind == "BAD_DATA":
                 self.refusals.refuse(addr, "bad_data")
@@ -213,25 +222,27 @@ class GcsRelay:
                 if why is not None:
                     self.refusals.refuse(addr, why, kind)
                     continue
-            if msg.get_srcSystem() in self.settings.swarm_sysids:
-                self.refusals.refuse(addr, "spoofed_vehicle", f"{kind} claiming sysid {msg.get_srcSystem()}")
+            identity = (msg.get_srcSystem(), msg.get_srcComponent())
+            if identity[0] in self.settings.swarm_sysids:
+                self.refusals.refuse(addr, "spoofed_vehicle", f"{kind} claiming sysid {identity[0]}")
                 continue
             if client is None:
-                client = out.clients.admit(addr)
+                why = out.clients.claim(identity, addr, now) if self._signatures is not None else None
+                client = out.clients.admit(addr) if why is None else None
                 if client is None:
-                    self.refusals.refuse(addr, "clients_full", kind)
+                    self.refusals.refuse(addr, why or "clients_full", kind)
                     return
-                self.log(f"GCS relay: {addr[0]}:{addr[1]} admitted on {out.spec}")
+                client.identity = identity
+                self.log(f"GCS relay: {addr[0]}:{addr[1]} admitted on {out.spec} (sysid {identity[0]})")
             client.heard_s = now
-            why = self.policy.refuse(msg)
+            link = self._links.get(target_of(msg))
+            why = self.policy.refuse(msg, getattr(link, "flavour", None))
             if why == KEEP_ALIVE:
                 continue
+            if why is None and link is None:
+                why = "unroutable"
             if why is not None:
-                self.refusals.refuse(addr, why, kind)
-                continue
-            link = self._links.get(target_of(msg))
-            if link is None:
-                self.refusals.refuse(addr, "unroutable", f"{kind} to sysid {target_of(msg)}")
+                self.refusals.refuse(addr, why, f"{kind} to sysid {target_of(msg)}")
                 continue
             link.send_as(msg, msg.get_srcSystem(), msg.get_srcComponent())
             self.to_vehicles += 1

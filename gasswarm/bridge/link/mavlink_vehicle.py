@@ -63,9 +63,12 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._conn = None
         self._parser = mavlink.MAVLink(None)  # what it hears: signatures are SignatureCheck's, per sender
         self._parser.robust_parsing = True  # garbage on the wire becomes BAD_DATA, not an exception
-        keys = dict(self.settings.peers.keys)
-        self._signatures = None if self.settings.signing_key is None else SignatureCheck(
-            lambda sysid: self.settings.signing_key if sysid == self.sysid else keys.get(sysid))
+        # each sender with a key must sign with it: its own vehicle's (when signed), each peer's;
+        # an unsigned vehicle's link still checks the peers whose keys it has
+        self._keys = dict(self.settings.peers.keys)
+        if self.settings.signing_key is not None:
+            self._keys[self.sysid] = self.settings.signing_key
+        self._signatures = SignatureCheck(self._keys.get) if self._keys else None
         self._refusals_logged: dict[tuple[int, str], float] = {}  # (sysid, why) -> when last logged
         self._udp_from: tuple[str, int] | None = None  # a UDP link hears only this address, once known
         self._vehicle_heard = False  # its HEARTBEAT was in the datagram just parsed
@@ -104,6 +107,7 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._cmd_vel = np.zeros(3)
         self._cmd_time_s = -math.inf
         self._stale = False
+        self._nonfinite_said = False
         self._cmd_wall_s: float | None = None  # a decision's input time, cleared when sent
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()

@@ -90,6 +90,11 @@ class SetpointStream:
         """The setpoint as it leaves: a stop is a stop; anything else is flown against the
         autopilot's own (biased) velocity estimate, then held to the envelope's hard bounds
         (a GPS walking at 0.95 m/s passed as bias, and a 5 m/s command left at 5.95)."""
+        if not np.all(np.isfinite(vel)):  # whoever called command_velocity: never NaN on the wire
+            if not self._nonfinite_said:
+                self._nonfinite_said = True
+                self.log(f"{self.name}: a non-finite velocity {vel.tolist()} was asked: sending a stop")
+            return np.zeros(3)
         if not np.any(vel):
             return vel
         vel = vel.copy()

@@ -58,7 +58,7 @@ class TelemetryDecoder:
                     self.counters.unknown_peer += 1  # a vehicle the scenario does not name
                 self._name_foreign(src, kind, "nor a peer the scenario names")
             return
-        if self._signatures is not None:
+        if self._signatures is not None and src[0] in self._keys:
             why = self._signatures.check(msg)
             if why is not None:
                 self._refused(src[0], why)

@@ -153,9 +153,11 @@ class LinkTransport:
             for msg in self._parser.parse_buffer(data) or ():
                 self._on_message(msg)
             if self._vehicle_heard and addr != pinned and conn.udp_server:
-                if pinned is not None:
-                    self.log(f"{self.name}: the vehicle is now heard from {addr[0]}:{addr[1]} "
-                             f"(was {pinned[0]}:{pinned[1]}, silent for {REPIN_AFTER_S:g} s)")
+                # the first to send its HEARTBEAT (signed, with signing) has the link: named in the
+                # log, so an operator sees who that was
+                was = f" (was {pinned[0]}:{pinned[1]}, silent for {REPIN_AFTER_S:g} s)" if pinned else ""
+                self.log(f"{self.name}: the vehicle is now heard from {addr[0]}:{addr[1]}: this link hears and "
+                         f"sends to that address only{was}")
                 self._udp_from = addr
                 conn.clients.clear()
                 conn.clients.add(addr)

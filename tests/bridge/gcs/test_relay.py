@@ -9,6 +9,7 @@ import pytest
 from gasswarm.bridge.gcs.relay import GcsRelay, RelaySettings
 from gasswarm.bridge.link.vehicle_link import LinkError
 from gasswarm.mavlink.dialect import enable_signing, mavlink, signing_key
+from gasswarm.mavlink.flavours import ARDUPILOT
 
 M = mavlink
 GCS_KEY = signing_key(passphrase="ground station key")
@@ -16,6 +17,8 @@ GCS_KEY = signing_key(passphrase="ground station key")
 
 class Door:
     """A vehicle's link as the relay sees it: what it was asked to send, under whose ids."""
+
+    flavour = ARDUPILOT
 
     def __init__(self):
         self.got: list[tuple[str, int, int]] = []
@@ -108,6 +111,31 @@ def test_an_allowed_gcs_sees_the_telemetry_and_takes_a_vehicle_with_a_mode_chang
         assert doors[2].got == [("COMMAND_LONG", 250, 190)] and doors[1].got == [("COMMAND_LONG", 250, 190)]
         refused = relay.stats()["refused"]
         assert refused == {"message_type": 5, "setpoint": 2, "broadcast": 1}, refused
+    finally:
+        relay.close()
+        gcs.close()
+
+
+def test_only_a_plain_change_to_a_takeover_mode_passes_and_nothing_forced():
+    """ArduPilot takes SET_MODE base_mode 128 (custom mode 1) as its safety switch: the motors
+    stop. STABILIZE without a pilot drops the vehicle. A forced disarm mid-air drops it too."""
+    gcs = udp()
+    relay, doors = relay_with(outputs=(f"udpout:127.0.0.1:{gcs.getsockname()[1]}",), forward=("mode", "disarm"))
+    try:
+        relay.from_vehicle(vehicle_message())
+        _, relay_addr = gcs.recvfrom(4096)
+        mav = encoder()
+        for build in (lambda m: m.set_mode_encode(1, 128, 1),  # the safety switch
+                      lambda m: m.set_mode_encode(1, 1 | 128, 5),  # LOITER, with a flag on top
+                      lambda m: m.set_mode_encode(1, 1, 0),  # STABILIZE
+                      lambda m: m.command_long_encode(1, 1, M.MAV_CMD_DO_SET_MODE, 0, 1, 0, 0, 0, 0, 0, 0),  # STABILIZE
+                      lambda m: m.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 21196, 0, 0, 0, 0, 0),
+                      lambda m: m.set_mode_encode(1, 1, 5),  # LOITER: passes
+                      lambda m: m.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0, 0)):
+            gcs.sendto(frame(mav, build), relay_addr)
+        assert wait_until(lambda: relay.to_vehicles == 2 and sum(relay.stats()["refused"].values()) == 5)
+        assert relay.stats()["refused"] == {"mode_not_allowed": 4, "forced": 1}
+        assert doors[1].got == [("SET_MODE", 250, 190), ("COMMAND_LONG", 250, 190)]
     finally:
         relay.close()
         gcs.close()
@@ -248,3 +276,104 @@ def test_an_output_that_cannot_be_opened_is_named():
             relay.open()
     finally:
         taken.close()
+
+
+def test_signed_frames_relayed_from_elsewhere_cannot_take_an_active_gcs_s_place():
+    """A signature proves the key, not the sender: the GCS's frames signed for another link
+    (another link id), relayed from another address, once filled max_clients, took the
+    telemetry and locked the operator out."""
+    gcs, attacker = udp(), udp("127.0.0.9")
+    port = free_port()
+    relay, doors = relay_with(outputs=(f"udpin:127.0.0.1:{port}",), key=GCS_KEY, max_clients=4)
+    beat = lambda m: m.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4)  # noqa: E731
+    try:
+        ours = encoder(key=GCS_KEY)
+        gcs.sendto(frame(ours, beat), ("127.0.0.1", port))
+        assert wait_until(lambda: relay.stats()["clients"][f"udpin:127.0.0.1:{port}"] == 1)
+        elsewhere = encoder(key=GCS_KEY)  # the same GCS, its link to another bridge
+        elsewhere.signing.link_id = 7
+        for k in range(8):
+            attacker.sendto(frame(elsewhere, beat), ("127.0.0.1", port))
+        assert wait_until(lambda: relay.stats()["refused"].get("identity_in_use") == 8), relay.stats()
+        relay.from_vehicle(vehicle_message())
+        gcs.recvfrom(4096)  # the operator still has the telemetry
+        with pytest.raises(socket.timeout):
+            attacker.recvfrom(4096)
+    finally:
+        relay.close()
+        gcs.close()
+        attacker.close()
+
+
+def test_with_allow_from_signed_auth_also_needs_the_address():
+    attacker = udp("127.0.0.9")
+    port = free_port()
+    relay, doors = relay_with(outputs=(f"udpin:127.0.0.1:{port}",), key=GCS_KEY, allow_from=("127.0.0.1",))
+    try:
+        attacker.sendto(frame(encoder(key=GCS_KEY), lambda m: m.command_long_encode(1, 1, M.MAV_CMD_NAV_LAND, 0, 0, 0, 0,
+                                                                                   0, 0, 0, 0)), ("127.0.0.1", port))
+        assert wait_until(lambda: relay.stats()["refused"] == {"not_allowed": 1})
+        assert doors[1].got == []
+    finally:
+        relay.close()
+        attacker.close()
+
+
+def test_a_flood_from_one_host_does_not_starve_a_signed_gcs_calling_in_from_another():
+    """The strangers' budget was one bucket: one flooding address took every token, and a signed
+    GCS trying to join was refused as `rate`. Unsigned junk now costs no budget at all, and
+    signed-looking junk only its own address's share."""
+    import threading
+
+    port = free_port()
+    relay, doors = relay_with(outputs=(f"udpin:127.0.0.1:{port}",), key=GCS_KEY)
+    stop = threading.Event()
+
+    def flood():
+        s = udp("127.0.0.9")
+        junk_signed = frame(encoder(key=signing_key(passphrase="not the key")),
+                            lambda m: m.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+        while not stop.is_set():
+            for data in (b"\xfd" + bytes(40), junk_signed):
+                try:
+                    s.sendto(data, ("127.0.0.1", port))
+                except OSError:
+                    pass
+        s.close()
+
+    flooder = threading.Thread(target=flood, daemon=True)
+    flooder.start()
+    gcs = udp()
+    try:
+        time.sleep(0.5)
+        mav = encoder(key=GCS_KEY)
+        for _ in range(10):  # a GCS calling in at 10 Hz during the flood
+            gcs.sendto(frame(mav, lambda m: m.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4)),
+                       ("127.0.0.1", port))
+            time.sleep(0.1)
+        assert wait_until(lambda: relay.stats()["clients"][f"udpin:127.0.0.1:{port}"] == 1), relay.stats()
+    finally:
+        stop.set()
+        flooder.join(timeout=5)
+        relay.close()
+        gcs.close()
+    assert relay.stats()["refused"]["rate"] > 0  # the flood did hit the cap
+
+
+def test_the_rate_cap_counts_frames_not_datagrams():
+    """One datagram holds about 70 commands: at one token per datagram, rate_hz 1 let 702
+    commands through in 2 s."""
+    gcs = udp()
+    relay, doors = relay_with(outputs=(f"udpout:127.0.0.1:{gcs.getsockname()[1]}",), rate_hz=1.0)
+    try:
+        relay.from_vehicle(vehicle_message())
+        _, relay_addr = gcs.recvfrom(4096)
+        mav = encoder()
+        land = b"".join(frame(mav, lambda m: m.command_long_encode(1, 1, M.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0))
+                        for _ in range(70))
+        gcs.sendto(land, relay_addr)
+        assert wait_until(lambda: relay.stats()["refused"].get("rate") == 1)
+        assert relay.to_vehicles == 10  # the burst (10 frames), then the cap
+    finally:
+        relay.close()
+        gcs.close()

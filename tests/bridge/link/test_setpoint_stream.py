@@ -41,3 +41,11 @@ def test_a_stop_is_sent_as_a_stop():
     link._send_setpoint(clock.now())
     np.testing.assert_array_equal(sent[-1], [0.0, 0.0, 0.0])
     assert LinkSettings().max_speed_mps is None  # a bare link is bounded only by what it is given
+
+
+def test_a_non_finite_velocity_leaves_as_a_stop_whoever_asked():
+    link, clock, sent = walking_gps_link()
+    for bad in ([float("nan"), 0.0, 0.0], [float("inf"), 0.0, 0.0], [0.0, 0.0, float("-inf")]):
+        link.command_velocity(np.array(bad))
+        link._send_setpoint(clock.now())
+        np.testing.assert_array_equal(sent[-1], [0.0, 0.0, 0.0])

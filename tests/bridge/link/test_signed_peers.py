@@ -46,3 +46,17 @@ def test_a_peer_whose_key_is_wrong_or_unsigned_is_refused_and_said_so():
     said = [m for m in logs if "refusing frames" in m]
     assert len(said) == 3, said  # once per sender and reason (a minute apart at most)
     assert any("peer sysid 2" in m and "another key" in m for m in said)
+
+
+def test_an_unsigned_vehicle_s_link_still_checks_the_peers_whose_keys_it_has():
+    """Mixed signing: alpha unsigned, bravo signed. alpha's bridge has bravo's key, so a spoofed
+    unsigned bravo must not be heard."""
+    settings = LinkSettings(peers=PeerPolicy(frozenset({2}), {2: KEYS[2]}))
+    link = MavlinkVehicle("alpha", "udpin:127.0.0.1:0", 1, HOME, FakeClock(), settings, log=lambda m: None)
+    feed_signed(link, 2, None, heartbeat(armed=True))
+    feed_signed(link, 2, None, position(0.0, 1.0))
+    assert link.peers() == {} and link.counters.unsigned_rejected == 2
+    feed_signed(link, 2, KEYS[2], heartbeat(armed=True))
+    feed_signed(link, 2, KEYS[2], position(0.0, 1.0))
+    feed_signed(link, 1, None, heartbeat(armed=True))  # its own, unsigned: taken (it has no key)
+    assert set(link.peers()) == {2} and link.counters.messages == 1
