@@ -112,6 +112,12 @@ class SafetyEnvelope:
         for the tie-break. `neighbour_radii_m`: how far from its position each may be (a peer
         gone silent is a growing disc), kept clear of on top. `dt_s`: vehicle seconds since the
         last command."""
+        with np.errstate(over="ignore", invalid="ignore"):  # absurd inputs end as a stop, not as warnings
+            return self._apply(vel_ned_mps, pos_ned_m, alt_rel_m, neighbours_ned_m, dt_s, give_way, neighbour_ids,
+                               neighbour_radii_m)
+
+    def _apply(self, vel_ned_mps, pos_ned_m, alt_rel_m, neighbours_ned_m, dt_s, give_way, neighbour_ids,
+               neighbour_radii_m) -> EnvelopeResult:
         L = self.limits
         v = np.asarray(vel_ned_mps, dtype=float).copy()
         acted = []
