@@ -30,7 +30,7 @@ $(FULL): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet --no-deps 'mavproxy>=1.8.70,<2'
 	touch $(CORE) $(FULL)
 
-# pompy, the puff-plume model tests/sim/test_puff_plume_vs_pompy.py checks ours against, in its
+# pompy, the puff-plume model tests/fields/test_puff_plume_vs_pompy.py checks ours against, in its
 # own environment: its wind model fails on numpy >= 1.25 (float() of a one-element array)
 pompy-env: $(POMPY)
 

@@ -23,8 +23,8 @@ sys.path.insert(0, str(ROOT))
 
 from gasswarm.bridge.runner import SwarmRunner  # noqa: E402
 from gasswarm.config import parse_scenario  # noqa: E402
-from gasswarm.sim.mock_autopilot import MockAutopilot  # noqa: E402
-from gasswarm.sim.mock_options import MockOptions  # noqa: E402
+from gasswarm.autopilots.mock.autopilot import MockAutopilot  # noqa: E402
+from gasswarm.autopilots.mock.options import MockOptions  # noqa: E402
 from hil_tests.conftest import free_base_port  # noqa: E402
 from hil_tests.test_bridge_per_drone import fly_per_drone  # noqa: E402
 

@@ -28,10 +28,10 @@ from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.sim.can_board import EmulatedGasBoard
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN, MockAutopilot
-from gasswarm.sim.mock_options import MockOptions
-from gasswarm.sim.plumes import GaussianPlume
+from gasswarm.emulators.can_board import EmulatedGasBoard
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN, MockAutopilot
+from gasswarm.autopilots.mock.options import MockOptions
+from gasswarm.fields.plumes import GaussianPlume
 
 RING = [(0.25 * np.cos(a), 0.25 * np.sin(a)) for a in np.arange(6) * np.pi / 3]
 SPECS = [CanSensorSpec(i, p, gain=0.01) for i, p in enumerate(RING)]

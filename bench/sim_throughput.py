@@ -17,10 +17,10 @@ import numpy as np
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.batch import BatchObservation
 from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.sim.batch_sim import BatchSimulator
-from gasswarm.sim.loop_sim import LoopSimulator, loop_rollout
-from gasswarm.sim.plumes import SqrtDistancePlume
-from gasswarm.sim.sensor_layouts import uniform_layout
+from gasswarm.batchsim.simulator import BatchSimulator
+from gasswarm.batchsim.loop_simulator import LoopSimulator, loop_rollout
+from gasswarm.fields.plumes import SqrtDistancePlume
+from gasswarm.batchsim.layouts import uniform_layout
 
 SENSORS, OBSTACLES = 6, 20
 

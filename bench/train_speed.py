@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 
 from gasswarm.config import load_model
-from gasswarm.controllers.training import TrainArgs, train
+from gasswarm.rl.train import TrainArgs, train
 
 ROOT = Path(__file__).resolve().parents[1]
 

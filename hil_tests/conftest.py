@@ -5,10 +5,10 @@ import socket
 
 import pytest
 
-from gasswarm.sim.link_faults import LinkFaults
-from gasswarm.sim.mock_autopilot import PORT_STRIDE, PX4_LOCAL_PORT_OFFSET, MockAutopilot
-from gasswarm.sim.mock_options import MockOptions
-from gasswarm.sim.mock_types import MockVehicleParams
+from gasswarm.autopilots.link_faults import LinkFaults
+from gasswarm.autopilots.mock.autopilot import PORT_STRIDE, PX4_LOCAL_PORT_OFFSET, MockAutopilot
+from gasswarm.autopilots.mock.options import MockOptions
+from gasswarm.autopilots.mock.types import MockVehicleParams
 
 
 def _bindable(port: int, kind: int) -> bool:

@@ -24,8 +24,8 @@ from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import load_scenario
 from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.sim.can_board import EmulatedGasBoard
-from gasswarm.sim.plumes import GaussianPlume, PlumeModel
+from gasswarm.emulators.can_board import EmulatedGasBoard
+from gasswarm.fields.plumes import GaussianPlume, PlumeModel
 from hil_tests.conftest import free_base_port
 
 ROOT = Path(__file__).resolve().parents[1]

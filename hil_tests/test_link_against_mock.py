@@ -13,7 +13,7 @@ from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 
 M = mavlink
 
@@ -187,7 +187,7 @@ def test_a_biased_velocity_estimate_is_taken_out_of_the_setpoints(mock_factory, 
     to fly north drifted east at the bias. Corrected, it flies the ground velocity asked; the
     state reports ground velocity. A stop stays a stop (the autopilot's own hold), whatever the
     estimate: corrected, a GPS walking at 0.95 m/s sent a stop out as [0.95, 0] (issue 23)."""
-    from gasswarm.sim.mock_types import MockVehicleParams
+    from gasswarm.autopilots.mock.types import MockVehicleParams
 
     mock = mock_factory("px4", params=MockVehicleParams(ekf_ready_s=1.0, velocity_estimate_error_ne_mps=(0.0, 0.3)))
     port = mock.ports[0]
@@ -229,7 +229,7 @@ def test_the_take_off_climbs_from_where_it_stands_when_home_moves_at_arming(mock
     """PX4 SIH once stopped its take-off 3.4 m up and held: its EKF altitude had wandered 1.6 m on
     the ground, home was set again at arming, and the AMSL take-off altitude had been taken from
     the old home. From the altitude it reports when it takes off, it climbs the 5 m asked."""
-    from gasswarm.sim.mock_types import MockVehicleParams
+    from gasswarm.autopilots.mock.types import MockVehicleParams
 
     mock = mock_factory(flavour, params=MockVehicleParams(ekf_ready_s=1.0, ekf_alt_offset_m=1.6))
     link = link_to(mock)

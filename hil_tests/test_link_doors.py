@@ -11,7 +11,7 @@ from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.transport import REPIN_AFTER_S
 from gasswarm.core.clock import ScaledClock
 from gasswarm.mavlink.dialect import mavlink
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 
 M = mavlink
 

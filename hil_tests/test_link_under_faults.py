@@ -13,8 +13,8 @@ from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.link_faults import LinkFaults
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+from gasswarm.autopilots.link_faults import LinkFaults
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 from hil_tests.test_link_against_mock import link_to
 
 M = mavlink

@@ -12,7 +12,7 @@ import numpy as np
 from gasswarm.mavlink.dialect import mavlink as M
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 
 
 def autopilot_on(fd: int, stop: threading.Event, heard: list) -> None:

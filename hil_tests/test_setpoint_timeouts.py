@@ -8,7 +8,7 @@ Flown over real sockets with the bridge's own link, which is then closed as if i
 import numpy as np
 import pytest
 
-from gasswarm.sim.mock_types import MockVehicleParams
+from gasswarm.autopilots.mock.types import MockVehicleParams
 from hil_tests.test_link_against_mock import link_to
 
 

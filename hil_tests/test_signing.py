@@ -7,7 +7,7 @@ from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.bridge.link.vehicle_link import LinkTimeout
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 from hil_tests.test_link_against_mock import link_to
 
 M = mavlink

@@ -143,7 +143,7 @@ def test_a_mock_that_cannot_bind_is_a_clear_error(tmp_path):
     """The runner fails before it has links or loops: the error that says why must come out."""
     import socket
 
-    from gasswarm.sim.mock_process import MockProcessError
+    from gasswarm.autopilots.mock.process import MockProcessError
 
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -190,7 +190,7 @@ def test_the_source_is_announced_as_a_statustext_on_the_link():
     from gasswarm.mavlink.dialect import mavutil
     from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
     from gasswarm.core.clock import ScaledClock
-    from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
+    from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 
     listener = mavutil.mavlink_connection("udpin:127.0.0.1:0")
     port = listener.port.getsockname()[1]

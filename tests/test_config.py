@@ -21,7 +21,7 @@ def test_shipped_configs_load(name):
 
 
 def test_sitl_configs_use_the_sitl_port_numbering():
-    from gasswarm.sim.sitl_process import plan_instances
+    from gasswarm.autopilots.sitl import plan_instances
 
     for name, flavour, conns in (("sitl_ardupilot.yaml", "ardupilot", [f"tcp:127.0.0.1:{5760 + 10 * i}" for i in range(3)]),
                                  ("sitl_px4.yaml", "px4", [f"udpin:127.0.0.1:{14540 + i}" for i in range(3)])):
@@ -173,8 +173,8 @@ def test_can_config_errors(tmp_path):
 @pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("train_*.yaml")))
 def test_shipped_training_configs_load(name):
     from gasswarm.config import load_model
-    from gasswarm.controllers.training_run import TrainArgs
-    from gasswarm.sim.gas_world import WorldConfig
+    from gasswarm.rl.run import TrainArgs
+    from gasswarm.rl.world import WorldConfig
 
     args = load_model(CONFIGS / name, TrainArgs)
     assert args.total_episodes >= 10_000 and all(isinstance(w, WorldConfig) for w in [args.world, *args.extra_worlds])
@@ -182,7 +182,7 @@ def test_shipped_training_configs_load(name):
 
 def test_a_training_world_s_bad_value_is_named(tmp_path):
     from gasswarm.config import ConfigError, load_model
-    from gasswarm.controllers.training_run import TrainArgs
+    from gasswarm.rl.run import TrainArgs
 
     path = tmp_path / "train.yaml"
     path.write_text("world: {n_robots: 0, formation: ring}\n")

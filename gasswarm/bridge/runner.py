@@ -46,7 +46,7 @@ from gasswarm.config import ScenarioConfig
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.tlog import TlogWriter
-from gasswarm.sim.mock_process import MockAutopilotProcess
+from gasswarm.autopilots.mock.process import MockAutopilotProcess
 
 
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)

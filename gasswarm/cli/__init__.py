@@ -12,8 +12,8 @@ from can import CanError
 from gasswarm.bridge.link.vehicle_link import LinkError
 from gasswarm.cli import can, experiments, fly, logs, mock
 from gasswarm.config import ConfigError
-from gasswarm.sim.mock_process import MockProcessError
-from gasswarm.sim.sitl_process import SitlError
+from gasswarm.autopilots.mock.process import MockProcessError
+from gasswarm.autopilots.sitl import SitlError
 
 # modules of the `rl` extra: training and the RL experiments need them, flying does not
 RL_MODULES = ("torch", "gymnasium", "pettingzoo", "tensorboard")

@@ -40,7 +40,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _dropouts(args):
-    from gasswarm.sim.can_board import SensorDropout
+    from gasswarm.emulators.can_board import SensorDropout
 
     if not args.drop:
         return ()

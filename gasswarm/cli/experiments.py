@@ -180,7 +180,7 @@ def _experiment_turbulent(args) -> int:
 
 def _train(args) -> int:
     from gasswarm.config import load_model
-    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.rl.train import TrainArgs, train
 
     targs = load_model(args.config, TrainArgs)
     updates = {k: v for k, v in (("total_episodes", args.episodes), ("seed", args.seed), ("out_dir", args.out))
@@ -195,7 +195,7 @@ def _train(args) -> int:
 
 def _evaluate(args) -> int:
     from gasswarm.experiments.evaluate import evaluate, load_controller, plot_trajectories
-    from gasswarm.sim.gas_world import WorldConfig
+    from gasswarm.rl.world import WorldConfig
 
     try:
         shield = args.shield

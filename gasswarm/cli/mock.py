@@ -11,8 +11,8 @@ import sys
 from gasswarm.cli.args import pair
 from gasswarm.cli.model_flags import add_model_flags, json_flag, model_from_flags
 from gasswarm.config import ConfigError
-from gasswarm.sim.link_faults import LinkFaults
-from gasswarm.sim.mock_options import MockOptions
+from gasswarm.autopilots.link_faults import LinkFaults
+from gasswarm.autopilots.mock.options import MockOptions
 
 FAULT_FLAGS = {"prefix": "fault-", "clashes": ("vehicles", "seed")}  # they would clash with the mock's own flags
 
@@ -41,7 +41,7 @@ def options_from_args(args: argparse.Namespace) -> MockOptions:
 
 def run(args: argparse.Namespace) -> int:
     from gasswarm.core.local_frame import LocalFrame
-    from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN, MockAutopilot
+    from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN, MockAutopilot
 
     origin = LocalFrame(*args.origin) if args.origin else DEFAULT_ORIGIN
     try:

@@ -8,7 +8,7 @@ from typing import Literal
 from pydantic import Field
 
 from gasswarm.config.base import ConfigError, PositiveFloat, Strict
-from gasswarm.sim.mock_options import MockOptions
+from gasswarm.autopilots.mock.options import MockOptions
 
 
 class MockAutopilotConfig(MockOptions):
@@ -50,7 +50,7 @@ class SitlAutopilotConfig(Strict):
         """The SitlSwarm for these vehicles; ConfigError when a binary or file is missing."""
         import os
 
-        from gasswarm.sim.sitl_process import SitlError, SitlSwarm, find_binary, plan_instances
+        from gasswarm.autopilots.sitl import SitlError, SitlSwarm, find_binary, plan_instances
 
         try:
             binary = find_binary(self.flavour, self.binary)

@@ -8,8 +8,8 @@ import numpy as np
 from pydantic import Field
 
 from gasswarm.config.base import NEPoint, PositiveFloat, Strict
-from gasswarm.sim.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
-from gasswarm.sim.puff_plume import PuffPlume
+from gasswarm.fields.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
+from gasswarm.fields.puff_plume import PuffPlume
 
 
 class SqrtPlumeConfig(Strict):

@@ -12,7 +12,7 @@ from gasswarm.can.validation import DEFAULT_STALE_S
 from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.sim.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
+from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 
 
 class RingGeometryConfig(Strict):

@@ -19,7 +19,7 @@ from gasswarm.core.batch import BatchObservation
 from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.sim.gas_world import GasWorld, WorldConfig
+from gasswarm.rl.world import GasWorld, WorldConfig
 
 HELD_OUT_OFFSET = 1_000_003
 

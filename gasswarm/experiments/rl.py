@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from gasswarm.config import load_model
-from gasswarm.controllers.training import TrainArgs, train
+from gasswarm.rl.train import TrainArgs, train
 from gasswarm.experiments.evaluate import evaluate, plot_trajectories
-from gasswarm.sim.gas_world import WorldConfig
+from gasswarm.rl.world import WorldConfig
 
 WINDOW = 200  # episodes in the moving average of the reward curves
 TAIL = 1000  # episodes the final level is averaged over

@@ -24,10 +24,10 @@ from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.sim.batch_rollout import rollout
-from gasswarm.sim.batch_sim import BatchSimulator
-from gasswarm.sim.plumes import SqrtDistancePlume
-from gasswarm.sim.sensor_layouts import uniform_layout
+from gasswarm.batchsim.rollout import rollout
+from gasswarm.batchsim.simulator import BatchSimulator
+from gasswarm.fields.plumes import SqrtDistancePlume
+from gasswarm.batchsim.layouts import uniform_layout
 
 # Fig. 5, as printed: five values for six models (the 500-sensor value is not given).
 PAPER_REMAINING_M = {3: 41.48, 10: 31.05, 30: 4.03, 100: 1.09, 300: 0.61}

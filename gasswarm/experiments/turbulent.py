@@ -22,7 +22,7 @@ from gasswarm.controllers.swarm_belief import SwarmBeliefController
 from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.sim.turbulent_world import TurbulentSetting, TurbulentWorld
+from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
 
 HIT_THRESHOLD = 5.0  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
 CONTROLLERS = ("vector-sum", "source-estimator", "surge-cast", "infotaxis", "swarm-infotaxis", "swarm-belief")

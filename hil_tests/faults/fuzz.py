@@ -47,8 +47,8 @@ from gasswarm.config import parse_scenario  # noqa: E402
 from gasswarm.experiments.run_report import setpoint_times  # noqa: E402
 from gasswarm.mavlink.dialect import enable_signing, mavlink, signing_key  # noqa: E402
 from gasswarm.mavlink.tlog import read_tlog  # noqa: E402
-from gasswarm.sim.mock_options import MockOptions  # noqa: E402
-from gasswarm.sim.mock_process import MockAutopilotProcess  # noqa: E402
+from gasswarm.autopilots.mock.options import MockOptions  # noqa: E402
+from gasswarm.autopilots.mock.process import MockAutopilotProcess  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 ROUTER = ROOT.parent / "shared" / "mavlink-router" / "mavlink-routerd"

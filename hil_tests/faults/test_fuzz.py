@@ -18,9 +18,9 @@ from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.peers import PLAUSIBLE_SPEED_MPS
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, load_scenario
-from gasswarm.sim.mock_autopilot import DEFAULT_ORIGIN
-from gasswarm.sim.mock_transport import InputGuard
-from gasswarm.sim.mock_vehicle import MockVehicle
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
+from gasswarm.autopilots.mock.transport import InputGuard
+from gasswarm.autopilots.mock.vehicle import MockVehicle
 from hil_tests.test_swarm_e2e import ROOT
 
 M = mavlink

@@ -20,7 +20,7 @@ from gasswarm.core.local_frame import LocalFrame
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.core.clock import ScaledClock
-from gasswarm.sim.sitl_process import ENV_BINARY, SitlSwarm, plan_instances
+from gasswarm.autopilots.sitl import ENV_BINARY, SitlSwarm, plan_instances
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = {"ardupilot": ROOT.parent / "shared" / "sitl" / "ardupilot" / "arducopter",

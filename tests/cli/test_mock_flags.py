@@ -5,7 +5,7 @@ import pytest
 
 from gasswarm.cli import build_parser, main
 from gasswarm.cli.mock import options_from_args
-from gasswarm.sim.mock_options import MockOptions
+from gasswarm.autopilots.mock.options import MockOptions
 
 
 def parse(*argv):
@@ -26,8 +26,8 @@ def test_flags_the_json_and_the_fault_flags_combine():
 
 def test_what_the_runner_sends_its_child_comes_back_whole():
     from gasswarm.core.local_frame import LocalFrame
-    from gasswarm.sim.link_faults import LinkFaults
-    from gasswarm.sim.mock_process import MockAutopilotProcess
+    from gasswarm.autopilots.link_faults import LinkFaults
+    from gasswarm.autopilots.mock.process import MockAutopilotProcess
 
     sent = MockOptions(flavour="px4", speedup=3.0, gcs_failsafe="land", gcs_timeout_s=2.0, response="sitl",
                        faults=LinkFaults(loss_pct=5.0))

@@ -118,7 +118,7 @@ def test_with_no_valid_sensor_a_tracker_holds_and_learns_nothing(make):
 
 def test_a_decaying_mox_reading_is_no_hit_however_high():
     from gasswarm.controllers.batch_controller import HitDetector
-    from gasswarm.sim.mox_sensor import MoxSensorModel
+    from gasswarm.fields.mox_sensor import MoxSensorModel
 
     mox = MoxSensorModel()
     plain, told = HitDetector(5.0), HitDetector(5.0, mox_decay_s=mox.tau_decay_s)

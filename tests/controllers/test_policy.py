@@ -8,14 +8,14 @@ import pytest
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy, PolicyController
-from gasswarm.sim.gas_world import WorldConfig, eq2_fit
+from gasswarm.rl.world import WorldConfig, eq2_fit
 from tests.helpers import state_at
 
 torch = pytest.importorskip("torch")
 
 
 def test_numpy_forward_matches_torch():
-    from gasswarm.controllers.policy_net import export, make_network, obs_scale
+    from gasswarm.rl.policy_net import export, make_network, obs_scale
 
     world = WorldConfig()
     torch.manual_seed(0)
@@ -33,7 +33,7 @@ def test_numpy_forward_matches_torch():
 
 
 def test_save_and_load_round_trip(tmp_path):
-    from gasswarm.controllers.policy_net import export, make_network
+    from gasswarm.rl.policy_net import export, make_network
 
     world = WorldConfig()
     policy = export(make_network([8], world), world, {"note": "x"})
@@ -117,7 +117,7 @@ def test_train_cli_reports_config_errors(tmp_path):
 
 def test_reinforce_learns_on_a_small_budget():
     """Random actions almost never reach the source in 100 steps; 3,000 episodes do."""
-    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.rl.train import TrainArgs, train
     from gasswarm.experiments.evaluate import evaluate
     import tempfile
 
@@ -144,7 +144,7 @@ def test_ppo_learns_on_a_small_budget():
     """The same budget check as REINFORCE's: random actions almost never reach the source."""
     import tempfile
 
-    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.rl.train import TrainArgs, train
     from gasswarm.experiments.evaluate import evaluate
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -157,7 +157,7 @@ def test_ppo_learns_on_a_small_budget():
 def test_a_policy_with_a_scan_trains_with_the_shield_and_flies_live(tmp_path):
     """Its file records the observation and the shield; evaluate rebuilds that world; the live
     controller feeds it 'nothing in range' for the scan and the neighbours."""
-    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.rl.train import TrainArgs, train
     from gasswarm.experiments.evaluate import evaluate
 
     world = WorldConfig(n_robots=3, n_obstacles=5, shield=True, ranging_beams=8, neighbours=2)
@@ -178,7 +178,7 @@ def test_a_policy_with_a_scan_trains_with_the_shield_and_flies_live(tmp_path):
 def test_a_run_is_reproduced_by_its_arguments(tmp_path, algorithm):
     """The same arguments give the same weights, whatever the output directory and the
     checkpoints (the shipped policy is reproduced by its config)."""
-    from gasswarm.controllers.training import TrainArgs, train
+    from gasswarm.rl.train import TrainArgs, train
 
     world = WorldConfig(n_robots=2, n_obstacles=5, shield=True)
     policies = []

@@ -7,10 +7,10 @@ from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
 from gasswarm.core.batch import BatchObservation
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.sim.batch_rollout import rollout
-from gasswarm.sim.batch_sim import BatchSimulator
-from gasswarm.sim.plumes import SqrtDistancePlume
-from gasswarm.sim.sensor_layouts import uniform_layout
+from gasswarm.batchsim.rollout import rollout
+from gasswarm.batchsim.simulator import BatchSimulator
+from gasswarm.fields.plumes import SqrtDistancePlume
+from gasswarm.batchsim.layouts import uniform_layout
 from tests.helpers import state_at
 
 

@@ -5,7 +5,7 @@ from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
 from gasswarm.controllers.stopping import StoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry, vector_sum
-from gasswarm.sim.plumes import GaussianPlume, SqrtDistancePlume
+from gasswarm.fields.plumes import GaussianPlume, SqrtDistancePlume
 from tests.helpers import state_at
 
 SQRT3 = np.sqrt(3.0)
@@ -191,7 +191,7 @@ def _fly_lagging(ctl, start, steps=900, dt=0.1):
     """A vehicle answering its velocity setpoint like ArduCopter SITL (the mock's calibrated
     response) in the demo's Gaussian plume; returns (path length, final distance)."""
     from gasswarm.core.vehicle_state import VehicleState
-    from gasswarm.sim.vehicle_dynamics import ARDUCOPTER_SITL, MultirotorDynamics
+    from gasswarm.autopilots.dynamics import ARDUCOPTER_SITL, MultirotorDynamics
 
     g = SensorGeometry.ring(6, 0.25)
     arr = SimulatedSensorArray(g, GaussianPlume(), noise_sigma=0.02, rng=np.random.default_rng(1))

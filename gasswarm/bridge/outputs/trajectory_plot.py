@@ -10,7 +10,7 @@ matplotlib.use("Agg")  # no display on the machines this runs on
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gasswarm.sim.plumes import PlumeModel  # noqa: E402
+from gasswarm.fields.plumes import PlumeModel  # noqa: E402
 
 
 def plot_trajectories(path: Path, plume: PlumeModel, tracks: dict[str, np.ndarray], height_m: float,

@@ -119,7 +119,7 @@ def _bench_table(array: CanSensorArray, frame, cmd):
 def simulate(cfg: ScenarioConfig, dropouts, duration_s: float | None) -> int:
     """One emulated board per vehicle, each sampling the plume at its vehicle's telemetry."""
     from gasswarm.bridge.link.mavlink_vehicle import LinkSettings, MavlinkVehicle
-    from gasswarm.sim.can_board import EmulatedGasBoard
+    from gasswarm.emulators.can_board import EmulatedGasBoard
 
     sens = _can_sensors(cfg, "can-sim")
     if cfg.autopilot.kind != "external":

@@ -7,8 +7,8 @@ import numpy as np
 from gasswarm.bridge.sensors.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.sim.mox_sensor import MoxSensorModel
-from gasswarm.sim.plumes import PlumeModel
+from gasswarm.fields.mox_sensor import MoxSensorModel
+from gasswarm.fields.plumes import PlumeModel
 
 
 class SimulatedSensorArray(SensorArray):

@@ -3,7 +3,7 @@ import pytest
 
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
-from gasswarm.sim.plumes import SqrtDistancePlume
+from gasswarm.fields.plumes import SqrtDistancePlume
 from tests.helpers import state_at
 
 

@@ -1,1 +1,0 @@
-"""Simulation: plume models, vehicle dynamics and the mock autopilot."""

@@ -1,0 +1,133 @@
+import numpy as np
+import pytest
+
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.controllers.source_estimator import SourceEstimatorController
+from gasswarm.controllers.vector_sum import VectorSumController
+from gasswarm.batchsim.rollout import rollout
+from gasswarm.batchsim.simulator import BatchSimulator
+from gasswarm.batchsim.loop_simulator import LoopSimulator, loop_rollout
+from gasswarm.fields.plumes import SqrtDistancePlume
+from gasswarm.batchsim.layouts import random_layout, uniform_layout
+
+
+def sim_with(cls, start, obstacles=None, **kw):
+    kw.setdefault("robot_radius_m", 0.5)
+    return cls(SqrtDistancePlume(), np.array(start, float), uniform_layout(4, 0.2), obstacles, **kw)
+
+
+def test_obstacle_collision_cancels_the_move_and_flags_it():
+    sim = sim_with(BatchSimulator, [[[10.0, 0.0], [10.0, 10.0]]], obstacles=[[[8.0, 0.0, 1.0]]])
+    res = sim.step(np.array([[[-1.0, 0.0], [-1.0, 0.0]]]))
+    # robot 0 would stop at 9.0 with its edge 0.5 m inside the obstacle (radius 1 at 8.0): cancelled
+    assert res.collided.tolist() == [[True, False]] and res.hit_obstacle.tolist() == [[True, False]]
+    np.testing.assert_allclose(sim.pos, [[[10.0, 0.0], [9.0, 10.0]]])
+
+
+def test_robot_robot_collision_cancels_both_head_on_moves():
+    sim = sim_with(BatchSimulator, [[[0.0, 0.0], [0.0, 2.2], [0.0, 10.0]]])
+    res = sim.step(np.array([[[0.0, 0.7], [0.0, -0.7], [0.0, 1.0]]]))  # would end 0.8 m apart, < 2 r
+    assert res.hit_robot.tolist() == [[True, True, False]]
+    np.testing.assert_allclose(sim.pos[0, :2], [[0.0, 0.0], [0.0, 2.2]])
+    np.testing.assert_allclose(sim.pos[0, 2], [0.0, 11.0])
+
+
+def test_no_overlap_is_ever_created():
+    rng = np.random.default_rng(1)
+    grid = np.stack(np.meshgrid(np.arange(4) * 1.2, np.arange(4) * 1.2), -1).reshape(1, 16, 2)
+    sim = sim_with(BatchSimulator, np.repeat(grid, 10, axis=0))
+    for _ in range(50):
+        sim.step(rng.normal(0, 0.8, (10, 16, 2)))
+        d = np.linalg.norm(sim.pos[:, :, None] - sim.pos[:, None], axis=-1) + np.eye(16) * 99
+        assert d.min() >= 1.0
+
+
+def test_leaving_the_map_is_a_collision():
+    sim = sim_with(BatchSimulator, [[[1.0, 25.0]]], map_bounds_m=(0.0, 50.0, 0.0, 50.0))
+    assert sim.step(np.array([[[-1.0, 0.0]]])).left_map.all()
+    np.testing.assert_allclose(sim.pos, [[[1.0, 25.0]]])
+
+
+def test_ranging_gives_distance_and_bearing_of_the_nearest_surface():
+    sim = sim_with(BatchSimulator, [[[0.0, 0.0], [0.0, 3.0]]], obstacles=[[[-2.0, 0.0, 0.5], [0.0, 0.0, 0.0]]],
+                   ranging_max_m=5.0)
+    d_min, theta = sim.ranging()
+    # robot 0: obstacle surface 2 - 0.5 - 0.5 = 1.0 m due south; robot 1 at 3 - 1.0 = 2.0 m
+    assert d_min[0, 0] == pytest.approx(1.0) and theta[0, 0] == pytest.approx(np.pi)
+    # robot 1: robot 0's surface 3 - 2 * 0.5 = 2.0 m due west
+    assert d_min[0, 1] == pytest.approx(2.0) and theta[0, 1] == pytest.approx(-np.pi / 2)
+    far = sim_with(BatchSimulator, [[[0.0, 0.0]]], ranging_max_m=5.0)
+    assert far.ranging()[0][0, 0] == 5.0 and far.ranging()[1][0, 0] == 0.0
+
+
+def test_per_episode_source_offsets():
+    sim = BatchSimulator(SqrtDistancePlume(), np.zeros((2, 1, 2)), uniform_layout(3, 0.1),
+                         source_offsets_ne_m=np.array([[10.0, 0.0], [0.0, -5.0]]))
+    np.testing.assert_allclose(sim.distance_to_source()[:, 0], [10.0, 5.0])
+    np.testing.assert_allclose(sim.source_ne_m, [[10.0, 0.0], [0.0, -5.0]])
+
+
+def world(cls, seed, layout):
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-30, 30, (4, 3, 2)) + np.array([0.0, 3.0]) * np.arange(3)[None, :, None]
+    obstacles = np.concatenate([rng.uniform(-25, 25, (4, 6, 2)), rng.uniform(0.5, 2.0, (4, 6, 1))], axis=-1)
+    keep = np.linalg.norm(obstacles[:, None, :, :2] - start[:, :, None], axis=-1).min(axis=1) > obstacles[..., 2] + 1.0
+    obstacles[..., 2] *= keep  # radius 0: no obstacle where it would overlap a start
+    return cls(SqrtDistancePlume(), start, layout, obstacles, robot_radius_m=0.3, noise_sigma=2.0,
+               rng=np.random.default_rng(seed + 1))
+
+
+@pytest.mark.parametrize("make", ["vector_sum", "source_estimator"])
+def test_batch_and_per_robot_loop_agree_on_the_same_seeds(make):
+    """Two implementations of one model, batched and scalar controllers: identical flights."""
+    layout = uniform_layout(6, 0.3)
+    batch, loop = world(BatchSimulator, 5, layout), world(LoopSimulator, 5, layout)
+
+    def controller():
+        if make == "vector_sum":
+            return VectorSumController(SensorGeometry(layout), speed_gain_mps=1.0)
+        return SourceEstimatorController(Eq2Calibration(), speed_mps=1.0, first_dt_s=1.0)
+
+    traj_batch = rollout(batch, controller(), 40, record=True).trajectory
+    traj_loop = loop_rollout(loop, [[controller() for _ in range(3)] for _ in range(4)], 40)
+    np.testing.assert_allclose(traj_batch, traj_loop, atol=1e-9)
+    np.testing.assert_allclose(batch.ranging()[0], loop.ranging()[0], atol=1e-12)
+    np.testing.assert_allclose(batch.ranging()[1], loop.ranging()[1], atol=1e-12)
+
+
+def test_random_layouts_per_robot_are_supported_by_both():
+    rng = np.random.default_rng(3)
+    layout = random_layout((2, 2), 5, 0.3, rng)
+    assert layout.shape == (2, 2, 5, 2)
+    np.testing.assert_allclose(np.linalg.norm(layout, axis=-1), 0.3)
+    start = np.array([[[20.0, 0.0], [0.0, 20.0]], [[-20.0, 0.0], [0.0, -20.0]]])
+    a = BatchSimulator(SqrtDistancePlume(), start, layout, rng=np.random.default_rng(1), noise_sigma=1.0)
+    b = LoopSimulator(SqrtDistancePlume(), start, layout, rng=np.random.default_rng(1), noise_sigma=1.0)
+    np.testing.assert_allclose(a.sense(), b.sense())
+
+
+def test_blocks_of_episodes_give_what_one_pass_gives(monkeypatch):
+    """Ranging and the collision checks run in blocks of episodes (for the cache): any block
+    size gives the same results, the last block short included."""
+    import gasswarm.batchsim.simulator as batch_sim
+
+    layout = uniform_layout(6, 0.3)
+    results = []
+    for block in (10_000, 3):
+        monkeypatch.setattr(batch_sim, "BLOCK_ENVS", block)
+        rng = np.random.default_rng(8)
+        start = rng.uniform(0, 20, (10, 5, 2))
+        obstacles = np.concatenate([rng.uniform(0, 20, (10, 4, 2)), rng.uniform(0.0, 1.5, (10, 4, 1))], axis=-1)
+        sim = BatchSimulator(SqrtDistancePlume(), start, layout, obstacles, robot_radius_m=0.3,
+                             map_bounds_m=(0.0, 20.0, 0.0, 20.0), rng=np.random.default_rng(1), ranging_walls=True)
+        sim.present[2, 1] = False
+        out = []
+        for _ in range(15):
+            out += list(sim.ranging())
+            res = sim.step(rng.uniform(-1.5, 1.5, start.shape))
+            out += [res.hit_obstacle, res.hit_robot, sim.pos.copy()]
+        results.append(out)
+    assert any(r.any() for r in results[0][3::5]) and any(r.any() for r in results[0][2::5])  # hits happened
+    for a, b in zip(*results):
+        np.testing.assert_array_equal(a, b)

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+
+from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
+
+SMALL = TurbulentSetting(time_limit_s=20.0, warm_up_s=20.0)
+
+
+def test_a_robot_flown_straight_to_the_source_succeeds_with_efficiency_near_one():
+    w = TurbulentWorld(SMALL, 4, np.random.default_rng(0))
+    while not w.over:
+        to = w.sources[:, None] - w.pos
+        w.step(to / np.maximum(np.linalg.norm(to, axis=-1, keepdims=True), 1e-9))
+    m = w.metrics()
+    # 20 s at 1 m/s does not reach a source 20-30 m away: none succeeds, nothing is made up
+    assert not m["success"].any() and np.isnan(m["path_efficiency"]).all()
+    w = TurbulentWorld(TurbulentSetting(time_limit_s=60.0, warm_up_s=20.0), 4, np.random.default_rng(0))
+    while not w.over:
+        to = w.sources[:, None] - w.pos
+        w.step(to / np.maximum(np.linalg.norm(to, axis=-1, keepdims=True), 1e-9))
+    m = w.metrics()
+    assert m["success"].all()
+    assert m["path_efficiency"] == pytest.approx(np.ones(4), abs=0.05)
+    assert (m["time_s"] > 15.0).all()
+
+
+def test_observation_has_readings_wind_and_what_the_others_shared_at_the_share_rate():
+    w = TurbulentWorld(SMALL, 2, np.random.default_rng(1))
+    o = w.observe()
+    assert o.values.shape == (2, 3, 4) and o.wind_ne_mps.shape == (2, 3, 2)
+    assert o.wind_ne_mps[..., 1].mean() > 0.5  # from the west
+    assert o.shared.fresh.all() and o.shared.pos_ne_m.shape == (2, 3, 2, 2)
+    np.testing.assert_allclose(o.shared.pos_ne_m[:, 0, 0], w.pos[:, 1])  # robot 0 heard robot 1
+    w.step(np.zeros((2, 3, 2)))
+    assert not w.observe().shared.fresh.any()  # 0.25 s later: nothing new (sent every 0.5 s)
+    w.step(np.zeros((2, 3, 2)))
+    assert w.observe().shared.fresh.all()
+
+
+def upwind_for(w, seconds):
+    tracks = [w.pos.copy()]
+    for _ in range(int(seconds / w.s.dt_s)):  # straight upwind at full speed: at the walls
+        w.step(np.broadcast_to(np.array([0.0, -1.0]), w.pos.shape).copy())
+        tracks.append(w.pos.copy())
+    return np.array(tracks)
+
+
+def test_without_avoidance_the_walls_stop_the_robots():
+    w = TurbulentWorld(TurbulentSetting(obstacles=True, wall_slide=False, warm_up_s=5.0), 3, np.random.default_rng(2))
+    assert w.walls.shape == (3, 2, 4)
+    upwind_for(w, 50.0)
+    assert w.collisions.sum() > 0
+    # a robot in line with the nearer wall is still east of it
+    a, b = w.walls[:, 1, :2], w.walls[:, 1, 2:]
+    n = w.pos[..., 0]
+    in_line = (n >= np.minimum(a[:, 0], b[:, 0])[:, None]) & (n <= np.maximum(a[:, 0], b[:, 0])[:, None])
+    assert in_line.any()
+    assert (w.pos[..., 1][in_line] > np.broadcast_to(a[:, 1:2], n.shape)[in_line]).all()
+
+
+def test_with_avoidance_they_slide_round_and_never_through():
+    from gasswarm.fields.walls import crossings
+
+    w = TurbulentWorld(TurbulentSetting(obstacles=True, warm_up_s=5.0), 3, np.random.default_rng(2))
+    tracks = upwind_for(w, 80.0)
+    for k in range(len(tracks) - 1):  # no step crosses a wall
+        assert not crossings(tracks[k], tracks[k + 1], w.walls).any()
+    assert (w.pos[..., 1] < w.walls[:, 0, 1][:, None]).mean() > 0.5  # most got past both walls
+    n0, n1, e0, e1 = w.s.bounds_m
+    assert (w.pos[..., 0] >= n0).all() and (w.pos[..., 0] <= n1).all() and (w.pos[..., 1] >= e0).all()
+
+
+def test_mox_lag_slows_the_readings():
+    fast = TurbulentWorld(TurbulentSetting(noise_sigma=0.0, warm_up_s=30.0), 3, np.random.default_rng(3))
+    slow = TurbulentWorld(TurbulentSetting(noise_sigma=0.0, warm_up_s=30.0, mox=True), 3, np.random.default_rng(3))
+    a, b = fast.observe().values, slow.observe().values
+    assert a.sum() > 0  # some robot is in the plume
+    assert (b <= a + 1e-9).all() and b.sum() < 0.2 * a.sum()  # one tick in: a fraction of it
