@@ -1,76 +1,17 @@
 """A ground station beside the bridge: MAVProxy (a GCS written by others) sees every vehicle of
 the swarm while the bridge flies it, and a mode change it sends is that vehicle's hand-over."""
 
-import queue
-import shutil
-import socket
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import pytest
 
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
-from hil_tests.test_swarm_e2e import demo_config
-
-MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
-WAIT_S = 60.0  # wall seconds for what MAVProxy must print: bounded, generous for a busy machine
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Mavproxy:
-    """MAVProxy listening for the bridge's GCS output, its console read line by line."""
-
-    def __init__(self, port: int, cwd: Path, modules: str = "link,mode,cmdlong") -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--source-system=250",
-             "--state-basedir", str(cwd), "--nowait", f"--default-modules={modules}"],
-            cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
-        self.lines: queue.Queue = queue.Queue()
-        self.seen: list[str] = []
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.put(line.rstrip())
-
-    def wait_for(self, text: str, timeout_s: float = WAIT_S) -> str:
-        deadline = time.monotonic() + timeout_s
-        for line in self.seen:
-            if text in line:
-                return line
-        while time.monotonic() < deadline:
-            try:
-                line = self.lines.get(timeout=0.2)
-            except queue.Empty:
-                continue
-            self.seen.append(line)
-            if text in line:
-                return line
-        raise AssertionError(f"MAVProxy did not print {text!r} within {timeout_s:g} s; it printed:\n"
-                             + "\n".join(self.seen[-30:]))
-
-    def send(self, command: str) -> None:
-        self.proc.stdin.write(command + "\n")
-        self.proc.stdin.flush()
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+from hil_tests.helpers import MAVPROXY, WAIT_S, demo_config, free_udp_port, Mavproxy
 
 
 @pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (a dev dependency: pip install -e .[dev])")
@@ -158,7 +99,7 @@ def test_a_replayed_run_shows_mavproxy_every_vehicle(tmp_path):
     """`gasswarm replay` into a GCS: three vehicles' logs (and the bridge's own messages, left
     out) played to MAVProxy, which detects each vehicle."""
     from gasswarm.mavlink.tlog import TlogWriter
-    from tests.mavlink.test_tlog import FakeWall, encoder, heartbeat, position
+    from tests.mavlink.helpers import FakeWall, encoder, heartbeat, position
 
     run = tmp_path / "run"
     for sysid in (1, 2, 3):

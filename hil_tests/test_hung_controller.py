@@ -9,7 +9,7 @@ import time
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
-from hil_tests.test_swarm_e2e import demo_config
+from hil_tests.helpers import demo_config
 
 SPEEDUP = 5.0  # demo_config's
 

@@ -14,16 +14,9 @@ from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.core.clock import ScaledClock
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
+from hil_tests.helpers import link_to
 
 M = mavlink
-
-
-def link_to(mock, settings=None, index=0, log=None):
-    port = mock.ports[index]
-    link = MavlinkVehicle(f"v{index}", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
-                          settings, log=log or (lambda m: None))
-    link.connect()
-    return link
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])

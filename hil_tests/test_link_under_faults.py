@@ -15,7 +15,7 @@ from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.autopilots.link_faults import LinkFaults
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
-from hil_tests.test_link_against_mock import link_to
+from hil_tests.helpers import link_to
 
 M = mavlink
 

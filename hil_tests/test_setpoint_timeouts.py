@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gasswarm.autopilots.mock.types import MockVehicleParams
-from hil_tests.test_link_against_mock import link_to
+from hil_tests.helpers import link_to
 
 
 def fly_then_kill_the_bridge(mock, vel=(2.0, 0.0, 0.0)):

@@ -10,7 +10,7 @@ import time
 import yaml
 
 from gasswarm.bridge.outputs.flight_log import read_log
-from hil_tests.test_swarm_e2e import demo_config
+from hil_tests.helpers import demo_config
 
 
 def start_flight(tmp_path, data):

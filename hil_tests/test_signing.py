@@ -8,7 +8,7 @@ from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.bridge.link.vehicle_link import LinkTimeout
 from gasswarm.core.clock import ScaledClock
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
-from hil_tests.test_link_against_mock import link_to
+from hil_tests.helpers import link_to
 
 M = mavlink
 KEY = signing_key(passphrase="correct horse battery staple")

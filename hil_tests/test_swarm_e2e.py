@@ -19,18 +19,7 @@ from gasswarm.bridge.vehicle_run import AT_SOURCE
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import write_report
 from hil_tests.conftest import free_base_port
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
-    data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
-    transport = "tcp" if flavour == "ardupilot" else "udp"
-    # speed-up 5, not the demo's 10: a scheduling hiccup on a loaded CI machine costs half the overshoot
-    data["autopilot"].update(flavour=flavour, base_port=free_base_port(3, transport), speedup=5.0)
-    data["autopilot"].update(autopilot)
-    data["output"]["dir"] = str(tmp_path)
-    return data
+from hil_tests.helpers import demo_config
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])

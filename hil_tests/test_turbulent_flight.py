@@ -13,9 +13,7 @@ from gasswarm.config import parse_scenario
 from gasswarm.mavlink.shared_reading import COMPANION_COMPID, is_gas_reading
 from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.conftest import free_base_port
-from hil_tests.test_bridge_per_drone import SPEEDUP, fly_per_drone
-from hil_tests.test_gcs_relay import free_udp_port
-from hil_tests.test_swarm_e2e import ROOT
+from hil_tests.helpers import ROOT, SPEEDUP, fly_per_drone, free_udp_port
 
 
 def test_the_swarm_shares_readings_and_closes_in_on_a_turbulent_source(tmp_path):

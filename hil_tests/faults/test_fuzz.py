@@ -21,7 +21,7 @@ from gasswarm.config import ConfigError, load_scenario
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 from gasswarm.autopilots.mock.transport import InputGuard
 from gasswarm.autopilots.mock.vehicle import MockVehicle
-from hil_tests.test_swarm_e2e import ROOT
+from hil_tests.helpers import ROOT
 
 M = mavlink
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

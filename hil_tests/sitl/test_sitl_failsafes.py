@@ -16,7 +16,7 @@ from gasswarm.core.clock import ScaledClock
 from gasswarm.config import parse_scenario
 from hil_tests.sitl.conftest import (PassiveMonitor, _frame, external, observer, sitl_config,
                                      wait_for)
-from hil_tests.test_gcs_relay import Mavproxy, free_udp_port
+from hil_tests.helpers import free_udp_port, Mavproxy
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
 # on one pytest-xdist worker (`make test` runs two)

@@ -15,8 +15,7 @@ from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.sitl.conftest import ROOT, heading_span_rad, sitl_config
-from hil_tests.test_bridge_per_drone import check_flown_apart, fly_per_drone
-from hil_tests.test_gcs_relay import MAVPROXY
+from hil_tests.helpers import MAVPROXY, check_flown_apart, fly_per_drone
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
 # on one pytest-xdist worker (`make test` runs two)

@@ -22,7 +22,7 @@ def test_replay_speed_must_be_positive(tmp_path, capsys):
 
 
 def test_replay_to_something_that_cannot_be_opened(tmp_path, capsys):
-    from tests.mavlink.test_tlog import encoder, heartbeat
+    from tests.mavlink.helpers import encoder, heartbeat
     from gasswarm.mavlink.tlog import TlogWriter
 
     w = TlogWriter(tmp_path / "a.tlog")

@@ -6,7 +6,7 @@ import pytest
 
 from gasswarm.bridge.link.settings import LinkSettings
 from gasswarm.mavlink.flavours import PX4
-from tests.bridge.link.test_peers import feed, heartbeat, link_hearing, position
+from tests.bridge.link.helpers import feed, heartbeat, link_hearing, position
 
 
 def walking_gps_link():

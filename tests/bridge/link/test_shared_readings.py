@@ -7,7 +7,7 @@ import pytest
 
 from gasswarm.mavlink.dialect import mavlink
 from gasswarm.mavlink.shared_reading import COMPANION_COMPID, decode, encode_gas_reading, is_gas_reading
-from tests.bridge.link.test_peers import feed, link_hearing
+from tests.bridge.link.helpers import feed, link_hearing
 
 
 def test_a_gas_reading_is_a_float32_named_value_from_the_vehicles_companion():

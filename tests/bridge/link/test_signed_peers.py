@@ -4,7 +4,7 @@ peer's own key, and the link checks each sender against its own (issue 23, findi
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings, PeerPolicy
 from gasswarm.mavlink.dialect import enable_signing, mavlink, signing_key
-from tests.bridge.link.test_peers import HOME, FakeClock, heartbeat, position
+from tests.bridge.link.helpers import HOME, FakeClock, heartbeat, position
 
 M = mavlink
 KEYS = {1: signing_key(passphrase="alpha key"), 2: signing_key(passphrase="bravo key")}

@@ -1,0 +1,153 @@
+"""What the loopback tests share: the demo scenario, free ports, MAVProxy beside the bridge or
+as a router, a link to the mock."""
+
+import json
+import queue
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import yaml
+
+from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.core.clock import ScaledClock
+from hil_tests.conftest import free_base_port
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEEDUP = 5.0
+MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
+WAIT_S = 60.0  # wall seconds for what MAVProxy must print: bounded, generous for a busy machine
+
+
+def link_to(mock, settings=None, index=0, log=None):
+    port = mock.ports[index]
+    link = MavlinkVehicle(f"v{index}", port.connection, port.sysid, DEFAULT_ORIGIN, ScaledClock(mock.clock.speedup),
+                          settings, log=log or (lambda m: None))
+    link.connect()
+    return link
+
+
+def router(masters: list[str], outs: list[str], cwd) -> subprocess.Popen:
+    """MAVProxy joining the vehicles' links; its own stream-rate requests off (--streamrate=-1),
+    so the bridges' SET_MESSAGE_INTERVAL rates stand."""
+    argv = [sys.executable, MAVPROXY, "--non-interactive", "--nowait", "--streamrate=-1", "--source-system=250",
+            "--default-modules=link", "--state-basedir", str(cwd)]
+    argv += [f"--master={m}" for m in masters] + [f"--out={o}" for o in outs]
+    return subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def fly_per_drone(data: dict, masters: list[str] | None, tmp_path, speedup: float,
+                  ports: list[int] | None = None) -> list[dict]:
+    """Each vehicle of `data` flown by its own `gasswarm fly --vehicle` process, its link the
+    router's output for it; the router's masters are the vehicles' own links. The summaries.
+    With masters None the caller runs the router, sending to the bridges on `ports`."""
+    ports = ports or [free_udp_port() for _ in data["vehicles"]]
+    data = dict(data, autopilot={"kind": "external", "speedup": speedup})
+    data["vehicles"] = [dict(v, connection=f"udpin:127.0.0.1:{p}") for v, p in zip(data["vehicles"], ports)]
+    data["output"] = dict(data["output"], dir=str(tmp_path))
+    path = tmp_path / "swarm.yaml"
+    path.write_text(yaml.safe_dump(data))
+    proxy = router(masters, [f"udpout:127.0.0.1:{p}" for p in ports], tmp_path) if masters is not None else None
+    bridges = [subprocess.Popen([sys.executable, "-m", "gasswarm", "fly", str(path), "--vehicle", v["name"], "--json",
+                                 "--no-live"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+               for v in data["vehicles"]]
+    try:
+        results = [b.communicate(timeout=300) for b in bridges]
+    finally:
+        for b in bridges:
+            if b.poll() is None:
+                b.kill()
+        if proxy is not None:
+            proxy.terminate()
+            proxy.wait(timeout=10)
+    summaries = []
+    for b, (out, err) in zip(bridges, results):
+        assert b.returncode == 0, err[-2000:]
+        summaries.append(json.loads(out))
+    return summaries
+
+
+def check_flown_apart(summaries: list[dict], cfg) -> list[dict]:
+    vehicles = [s["vehicles"][0] for s in summaries]
+    assert [v["vehicle"] for v in vehicles] == [v.name for v in cfg.vehicles]
+    keep = cfg.safety.min_separation_m + cfg.safety.separation_buffer_m
+    for v in vehicles:
+        assert v["error"] is None, v
+        assert v["landed"], v
+        # the first there finds it; the others stop short of it, held off by the vehicle ahead
+        # (a landed one, "sysid N") or waiting behind one still flown (no_progress)
+        assert v["outcome"] in AT_SOURCE or v["outcome"] == "no_progress", v
+        assert v["final_distance_m"] < 1.5 + 3 * keep, v
+    assert sum(v["outcome"] == "source_found" for v in vehicles) >= 1
+    # each bridge saw the others (their positions came through the router)
+    assert all(v["closest_approach_m"] is not None and v["closest_approach_m"] < 15.0 for v in vehicles), vehicles
+    return vehicles
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Mavproxy:
+    """MAVProxy listening for the bridge's GCS output, its console read line by line."""
+
+    def __init__(self, port: int, cwd: Path, modules: str = "link,mode,cmdlong") -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--source-system=250",
+             "--state-basedir", str(cwd), "--nowait", f"--default-modules={modules}"],
+            cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.lines: queue.Queue = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.put(line.rstrip())
+
+    def wait_for(self, text: str, timeout_s: float = WAIT_S) -> str:
+        deadline = time.monotonic() + timeout_s
+        for line in self.seen:
+            if text in line:
+                return line
+        while time.monotonic() < deadline:
+            try:
+                line = self.lines.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            self.seen.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"MAVProxy did not print {text!r} within {timeout_s:g} s; it printed:\n"
+                             + "\n".join(self.seen[-30:]))
+
+    def send(self, command: str) -> None:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
+    data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
+    transport = "tcp" if flavour == "ardupilot" else "udp"
+    # speed-up 5, not the demo's 10: a scheduling hiccup on a loaded CI machine costs half the overshoot
+    data["autopilot"].update(flavour=flavour, base_port=free_base_port(3, transport), speedup=5.0)
+    data["autopilot"].update(autopilot)
+    data["output"]["dir"] = str(tmp_path)
+    return data
