@@ -21,21 +21,22 @@ from pydantic.dataclasses import dataclass
 
 from gasswarm.core.batch import BatchObservation, SharedReadings
 from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
-from gasswarm.fields.puff_plume import PuffPlume
+from gasswarm.fields.puff_plume import PUFF, PuffPlume
 from gasswarm.batchsim.layouts import uniform_layout
 from gasswarm.fields.walls import crossings, distance_to_walls, slide_along_walls
+from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
 
 @dataclass(frozen=True, config=ConfigDict(extra="forbid"))
 class TurbulentSetting:
     name: str = "default"
-    wind_speed_mps: float = Field(1.0, ge=0)
-    meander_sigma_mps: float = Field(0.3, ge=0)
-    meander_tau_s: float = Field(5.0, gt=0)
-    emission_rate_gps: float = Field(1.0, gt=0)
-    release_rate_hz: float = Field(10.0, gt=0)
-    puff_walk_mps: float = Field(0.1, ge=0)
-    diffusivity_m2ps: float = Field(0.02, ge=0)
+    wind_speed_mps: float = Field(PUFF.wind_speed_mps, ge=0)
+    meander_sigma_mps: float = Field(PUFF.meander_sigma_mps, ge=0)
+    meander_tau_s: float = Field(PUFF.meander_tau_s, gt=0)
+    emission_rate_gps: float = Field(PUFF.emission_rate_gps, gt=0)
+    release_rate_hz: float = Field(PUFF.release_rate_hz, gt=0)
+    puff_walk_mps: float = Field(PUFF.puff_walk_mps, ge=0)
+    diffusivity_m2ps: float = Field(PUFF.diffusivity_m2ps, ge=0)
     obstacles: bool = False
     # with obstacles: the robots' own avoidance (a range sensor and a wall-following rule, as
     # the bridge's safety layer would act): a command into a wall slides along it, towards its
@@ -56,8 +57,8 @@ class TurbulentSetting:
     dt_s: float = Field(0.25, gt=0)
     time_limit_s: float = Field(120.0, gt=0)
     success_radius_m: float = Field(0.5, gt=0)
-    share_period_s: float = Field(0.5, gt=0)
-    warm_up_s: float = Field(60.0, ge=0)
+    share_period_s: float = Field(SHARE_PERIOD_S, gt=0)
+    warm_up_s: float = Field(PUFF.warm_up_s, ge=0)
 
     @property
     def bounds_m(self) -> tuple[float, float, float, float]:
@@ -74,7 +75,7 @@ class TurbulentWorld:
                                  rng.uniform(e0 + 3.0, e0 + 8.0, E)], axis=-1)
         self.walls = self._walls() if s.obstacles else np.zeros((E, 0, 4))
         self.plume = PuffPlume((0.0, 0.0), 0.0, s.emission_rate_gps, s.release_rate_hz, s.wind_speed_mps, 270.0,
-                               s.meander_sigma_mps, s.meander_tau_s, s.puff_walk_mps, 0.1, s.diffusivity_m2ps,
+                               s.meander_sigma_mps, s.meander_tau_s, s.puff_walk_mps, PUFF.sigma0_m, s.diffusivity_m2ps,
                                max_age_s=1.5 * s.length_m / max(s.wind_speed_mps, 0.3), substep_s=s.dt_s, rng=rng,
                                meander_region_m=s.bounds_m, walls_m=self.walls, n_plumes=E,
                                source_offsets_ne_m=self.sources)

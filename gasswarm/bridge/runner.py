@@ -45,13 +45,13 @@ from gasswarm.bridge.vehicle_run import HANDED_OVER, VehicleRun
 from gasswarm.config import ScenarioConfig
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 from gasswarm.mavlink.tlog import TlogWriter
 from gasswarm.autopilots.mock.process import MockAutopilotProcess
 
 
 CONTROL_BEAT_S = 0.1  # the control loop marks itself alive this often (vehicle seconds)
 ARRIVE_HOME_M = 0.5  # on_source rtl: this close to the launch spot, it lands
-SHARE_PERIOD_S = 0.5  # a swarm controller's reading goes to the other drones this often (vehicle s)
 POSITION_AFTER_S = 2.0  # vehicle seconds for the first position after disarming (streamed at 10 Hz)
 
 

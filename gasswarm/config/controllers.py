@@ -9,7 +9,7 @@ from pydantic import Field, model_validator
 from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, DEFAULT_SPEED_MPS, SourceEstimatorController
 from gasswarm.controllers.stopping import StoppingRule
-from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA, RL_WORLD_BETA_M, Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_GAIN_MPS,
                                              DEFAULT_TURN_SPEED_FRAC, RESPONSE_DEAD_S, RESPONSE_TAU_S,
@@ -55,9 +55,13 @@ class VectorSumConfig(Strict):
 class CalibrationConfig(Strict):
     """The Eq. 2 fit s = alpha sqrt(beta - d) + gamma of the sensors (defaults: 1000 .. 100 over 0 .. 50 m)."""
 
-    alpha: PositiveFloat = 173.741
-    beta: PositiveFloat = 55.0
-    gamma: float = -288.49
+    alpha: PositiveFloat = DEFAULT_ALPHA
+    beta: PositiveFloat = DEFAULT_BETA
+    gamma: float = DEFAULT_GAMMA
+
+    @classmethod
+    def of(cls, fit: Eq2Calibration) -> "CalibrationConfig":
+        return cls(alpha=fit.alpha, beta=fit.beta, gamma=fit.gamma)
 
     def build(self) -> Eq2Calibration:
         return Eq2Calibration(self.alpha, self.beta, self.gamma)
@@ -87,8 +91,8 @@ class PolicyConfig(Strict):
     kind: Literal["policy"]
     path: str | None = None
     speed_mps: float = Field(1.5, gt=0, le=20)
-    # the RL world's Eq. 2 fit (gas_world.eq2_fit): 1000 at the source, 100 at 50 m, to 100 m
-    calibration: CalibrationConfig = CalibrationConfig(alpha=307.279, beta=100.0, gamma=-2072.792)
+    # the RL world's Eq. 2 fit (rl/world.py): 1000 at the source, 100 at 50 m, out to 100 m
+    calibration: CalibrationConfig = CalibrationConfig.of(Eq2Calibration.spanning(RL_WORLD_BETA_M))
     stopping: StoppingConfig | None = None
 
     def build(self, geometry: SensorGeometry) -> Controller:

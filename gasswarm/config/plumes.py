@@ -1,4 +1,4 @@
-"""The gas plume of a scenario: sqrt-distance, Gaussian or puff (sim/)."""
+"""The gas plume of a scenario: sqrt-distance, Gaussian or puff (fields/)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import numpy as np
 from pydantic import Field
 
 from gasswarm.config.base import NEPoint, PositiveFloat, Strict
+from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA
 from gasswarm.fields.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
-from gasswarm.fields.puff_plume import PuffPlume
+from gasswarm.fields.puff_plume import PUFF, PuffPlume
 
 
 class SqrtPlumeConfig(Strict):
@@ -17,9 +18,9 @@ class SqrtPlumeConfig(Strict):
 
     kind: Literal["sqrt_distance"]
     source_ne_m: NEPoint = (0.0, 0.0)
-    alpha: PositiveFloat = 173.741
-    beta: PositiveFloat = 55.0
-    gamma: float = -288.49
+    alpha: PositiveFloat = DEFAULT_ALPHA
+    beta: PositiveFloat = DEFAULT_BETA
+    gamma: float = DEFAULT_GAMMA
 
     def build(self) -> PlumeModel:
         return SqrtDistancePlume(self.source_ne_m, self.alpha, self.beta, self.gamma)
@@ -48,17 +49,17 @@ class PuffPlumeConfig(Strict):
     kind: Literal["puff"]
     source_ne_m: NEPoint = (0.0, 0.0)
     source_height_m: float = Field(5.0, ge=0)
-    emission_rate_gps: PositiveFloat = 1.0
-    release_rate_hz: PositiveFloat = 10.0
-    wind_speed_mps: float = Field(1.0, ge=0)
+    emission_rate_gps: PositiveFloat = PUFF.emission_rate_gps
+    release_rate_hz: PositiveFloat = PUFF.release_rate_hz
+    wind_speed_mps: float = Field(PUFF.wind_speed_mps, ge=0)
     wind_from_deg: float = Field(270.0, ge=0, le=360)
-    meander_sigma_mps: float = Field(0.3, ge=0)
-    meander_tau_s: PositiveFloat = 5.0
-    puff_walk_mps: float = Field(0.1, ge=0)
-    sigma0_m: PositiveFloat = 0.1
-    diffusivity_m2ps: float = Field(0.05, ge=0)
-    max_age_s: PositiveFloat = 120.0
-    warm_up_s: float = Field(60.0, ge=0)  # run before the flight so the plume is established
+    meander_sigma_mps: float = Field(PUFF.meander_sigma_mps, ge=0)
+    meander_tau_s: PositiveFloat = PUFF.meander_tau_s
+    puff_walk_mps: float = Field(PUFF.puff_walk_mps, ge=0)
+    sigma0_m: PositiveFloat = PUFF.sigma0_m
+    diffusivity_m2ps: float = Field(PUFF.diffusivity_m2ps, ge=0)
+    max_age_s: PositiveFloat = PUFF.max_age_s
+    warm_up_s: float = Field(PUFF.warm_up_s, ge=0)  # run before the flight so the plume is established
     seed: int = 0
     # the meander varies across this region (north_min, north_max, east_min, east_max), m; None:
     # one meander for the whole field

@@ -7,26 +7,41 @@ from dataclasses import dataclass
 import numpy as np
 
 
+# The paper's range: 1000 at the source, 100 at 50 m. The sensor-count study's beta (Sect. 4.1's
+# field) and the RL world's (its map's diagonal is 71 m): every default Eq. 2 fit is one of these
+NEAR, FAR, FAR_M = 1000.0, 100.0, 50.0
+STUDY_BETA_M = 55.0
+RL_WORLD_BETA_M = 100.0
+
+
+def _spanning(beta: float, near: float = NEAR, far: float = FAR, far_m: float = FAR_M) -> tuple[float, float, float]:
+    if beta <= far_m:
+        raise ValueError(f"beta must exceed {far_m} m to cover it, got {beta}")
+    alpha = (near - far) / (np.sqrt(beta) - np.sqrt(beta - far_m))
+    return float(alpha), float(beta), float(near - alpha * np.sqrt(beta))
+
+
+DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA = _spanning(STUDY_BETA_M)
+
+
 @dataclass(frozen=True)
 class Eq2Calibration:
     """s = alpha * sqrt(beta - d) + gamma (paper Eq. 2), fitted per sensor type.
 
     `distance()` inverts it: the sensor-to-source distance (m) a reading implies, clipped to
     [0, beta] (a reading above the fit's maximum means 'at the source', below gamma 'beyond beta').
-    Defaults span 1000 at the source to 100 at 50 m.
+    Defaults span 1000 at the source to 100 at 50 m, over beta = 55 m: the one default, which
+    the plumes, the configs and the controllers take from here.
     """
 
-    alpha: float = 173.741
-    beta: float = 55.0
-    gamma: float = -288.49
+    alpha: float = DEFAULT_ALPHA
+    beta: float = DEFAULT_BETA
+    gamma: float = DEFAULT_GAMMA
 
     @classmethod
-    def spanning(cls, beta: float, near: float = 1000.0, far: float = 100.0, far_m: float = 50.0) -> "Eq2Calibration":
+    def spanning(cls, beta: float, near: float = NEAR, far: float = FAR, far_m: float = FAR_M) -> "Eq2Calibration":
         """The fit with this beta that reads `near` at the source and `far` at `far_m` metres."""
-        if beta <= far_m:
-            raise ValueError(f"beta must exceed {far_m} m to cover it, got {beta}")
-        alpha = (near - far) / (np.sqrt(beta) - np.sqrt(beta - far_m))
-        return cls(float(alpha), float(beta), float(near - alpha * np.sqrt(beta)))
+        return cls(*_spanning(beta, near, far, far_m))
 
     def __post_init__(self) -> None:
         if not (self.alpha > 0 and self.beta > 0):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.calibration import STUDY_BETA_M, Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
@@ -49,7 +49,7 @@ class Settings:
     speed_mps: float = 1.0
     start_distance_m: float = 50.0
     start_bearing_deg: float = 30.0
-    beta: float = 55.0
+    beta: float = STUDY_BETA_M
     seed: int = 0
     controllers: tuple[str, ...] = CONTROLLERS
 

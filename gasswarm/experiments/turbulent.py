@@ -46,7 +46,7 @@ def build_controller(name: str, setting: TurbulentSetting):
     if name == "vector-sum":
         return VectorSumController(geometry, speed, speed)
     if name == "source-estimator":  # its Eq. 2 fit: a steady field, which this is not
-        return SourceEstimatorController(Eq2Calibration.spanning(55.0), speed, approach_gain_per_s=1.0)
+        return SourceEstimatorController(Eq2Calibration(), speed, approach_gain_per_s=1.0)
     # with MOX sensors the trackers are told the sensor's time constants: a decaying reading is
     # no hit (HitDetector), and a reading is put where the robot was half a rise time before
     mox = setting.mox_decay_s if setting.mox else None

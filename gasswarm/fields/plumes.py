@@ -12,7 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA, Eq2Calibration
 from gasswarm.core.rotation import body_to_ne
 
 # Briggs (1973) rural dispersion coefficients, x in metres: (ay, az, bz, pz) with
@@ -68,8 +68,8 @@ class SqrtDistancePlume(PlumeModel):
     the square root has no real value: the field is flat at gamma there.
     """
 
-    def __init__(self, source_ne_m=(0.0, 0.0), alpha: float = 173.741, beta: float = 55.0,
-                 gamma: float = -288.49) -> None:
+    def __init__(self, source_ne_m=(0.0, 0.0), alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
+                 gamma: float = DEFAULT_GAMMA) -> None:
         self.source_ne_m = np.asarray(source_ne_m, dtype=float)
         self.fit = Eq2Calibration(alpha, beta, gamma)
 

@@ -30,6 +30,7 @@ once; `concentration` then takes points (n_plumes, ..., 2). Seeded by `rng`.
 from __future__ import annotations
 
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,11 +40,35 @@ from gasswarm.fields.walls import reflect_across_walls, slide_along_walls
 WALL_LAYER_M = 1.0  # within this of a wall the wind turns along it
 
 
+@dataclass(frozen=True)
+class PuffDefaults:
+    """The one set of a puff plume's defaults: PuffPlume's, the `plume: {kind: puff}` config's
+    and the turbulent experiment's (TurbulentSetting) are these. The diffusivity was 0.05 in
+    one and 0.02 in the others: 0.02, which the turbulent experiment and the live turbulent
+    demo were measured with."""
+
+    emission_rate_gps: float = 1.0
+    release_rate_hz: float = 10.0
+    wind_speed_mps: float = 1.0
+    meander_sigma_mps: float = 0.3
+    meander_tau_s: float = 5.0
+    puff_walk_mps: float = 0.1
+    sigma0_m: float = 0.1
+    diffusivity_m2ps: float = 0.02
+    max_age_s: float = 120.0
+    warm_up_s: float = 60.0  # run before a flight so that the plume is established
+
+
+PUFF = PuffDefaults()
+
+
 class PuffPlume(PlumeModel):
-    def __init__(self, source_ne_m=(0.0, 0.0), source_height_m: float = 5.0, emission_rate_gps: float = 1.0,
-                 release_rate_hz: float = 10.0, wind_speed_mps: float = 1.0, wind_from_deg: float = 270.0,
-                 meander_sigma_mps: float = 0.3, meander_tau_s: float = 5.0, puff_walk_mps: float = 0.1,
-                 sigma0_m: float = 0.1, diffusivity_m2ps: float = 0.05, max_age_s: float = 120.0,
+    def __init__(self, source_ne_m=(0.0, 0.0), source_height_m: float = 5.0,
+                 emission_rate_gps: float = PUFF.emission_rate_gps, release_rate_hz: float = PUFF.release_rate_hz,
+                 wind_speed_mps: float = PUFF.wind_speed_mps, wind_from_deg: float = 270.0,
+                 meander_sigma_mps: float = PUFF.meander_sigma_mps, meander_tau_s: float = PUFF.meander_tau_s,
+                 puff_walk_mps: float = PUFF.puff_walk_mps, sigma0_m: float = PUFF.sigma0_m,
+                 diffusivity_m2ps: float = PUFF.diffusivity_m2ps, max_age_s: float = PUFF.max_age_s,
                  substep_s: float = 0.1, rng: np.random.Generator | None = None,
                  meander_region_m: tuple[float, float, float, float] | None = None, walls_m=None,
                  n_plumes: int = 1, source_offsets_ne_m=None) -> None:

@@ -16,6 +16,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 # would corrupt `gasswarm fly --json`: send them to stderr (a module global shadows the builtin)
 mavutil.print = functools.partial(print, file=sys.stderr)
 
+M = mavlink  # the short name the modules use for the dialect's constants
+
 MAV_RESULT_NAMES = {k: v.name for k, v in mavlink.enums["MAV_RESULT"].items()}
 MAV_CMD_NAMES = {k: v.name for k, v in mavlink.enums["MAV_CMD"].items()}
 
@@ -61,5 +63,5 @@ def command_name(command: int) -> str:
     return MAV_CMD_NAMES.get(command, f"MAV_CMD({command})")
 
 
-__all__ = ["mavutil", "mavlink", "VELOCITY_TYPE_MASK", "VELOCITY_ONLY_TYPE_MASK", "result_name", "command_name", "signing_key",
+__all__ = ["mavutil", "mavlink", "M", "VELOCITY_TYPE_MASK", "VELOCITY_ONLY_TYPE_MASK", "result_name", "command_name", "signing_key",
            "enable_signing"]

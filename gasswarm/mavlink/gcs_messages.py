@@ -9,10 +9,9 @@ vehicle's takeover modes (Flavour.takeover_modes); arm and disarm are never forc
 
 from __future__ import annotations
 
-from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.dialect import M
 from gasswarm.mavlink.flavours import Flavour
 
-M = mavlink
 FORCE_ARM_DISARM = (21196.0, 2989.0)  # MAV_CMD_COMPONENT_ARM_DISARM param2: force disarm, force arm
 GROUPS = ("mode", "land", "rtl", "arm", "disarm")
 DEFAULT_GROUPS = ("mode", "land", "rtl")

@@ -9,6 +9,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 GAS_NAME = "GAS"
 COMPANION_COMPID = mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER
+SHARE_PERIOD_S = 0.5  # a vehicle shares its reading this often (vehicle s): the bridge and the turbulent world
 
 
 def encode_gas_reading(sysid: int, level: float, time_boot_ms: int) -> bytes:

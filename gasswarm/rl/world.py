@@ -26,7 +26,7 @@ from pydantic.dataclasses import dataclass
 
 from gasswarm.core.rotation import ring_directions, unit_vectors
 from gasswarm.core.path_metrics import path_efficiency
-from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.calibration import RL_WORLD_BETA_M, Eq2Calibration
 from gasswarm.rl.shield import safe_moves
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.rl.range_scan import free_distances, nearest_neighbours
@@ -34,7 +34,7 @@ from gasswarm.fields.plumes import SqrtDistancePlume
 from gasswarm.batchsim.layouts import random_layout, uniform_layout
 
 
-def eq2_fit(beta: float = 100.0) -> Eq2Calibration:
+def eq2_fit(beta: float = RL_WORLD_BETA_M) -> Eq2Calibration:
     """The Eq. 2 fit reading 1000 at the source and 100 at 50 m, valid out to beta (the map's
     diagonal is 71 m, beyond the 55 m of the sensor-count study's default)."""
     return Eq2Calibration.spanning(beta)

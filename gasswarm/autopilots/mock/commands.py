@@ -11,9 +11,10 @@ import math
 
 import numpy as np
 
-from gasswarm.autopilots.mock.types import (BODY_FRAMES, DEFAULT_INTERVALS_S, M, POS_IGNORED, STREAMABLE,
+from gasswarm.autopilots.mock.types import (BODY_FRAMES, DEFAULT_INTERVALS_S, POS_IGNORED, STREAMABLE,
                                      SUPPORTED_FRAMES, VEL_IGNORED, YAW_IGNORED, YAW_RATE_IGNORED, Setpoint, _int,
                                      _yaw_matrix)
+from gasswarm.mavlink.dialect import M
 
 
 class MockCommands:

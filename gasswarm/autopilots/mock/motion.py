@@ -11,7 +11,8 @@ import math
 import numpy as np
 
 from gasswarm.mavlink.flavours import ARDUPILOT
-from gasswarm.autopilots.mock.types import M, TRACK_YAW_MIN_MPS, Setpoint
+from gasswarm.autopilots.mock.types import TRACK_YAW_MIN_MPS, Setpoint
+from gasswarm.mavlink.dialect import M
 
 
 class MockMotion:

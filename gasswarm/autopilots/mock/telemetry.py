@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from gasswarm.autopilots.mock.types import M, POSITION_MESSAGES
+from gasswarm.autopilots.mock.types import POSITION_MESSAGES
+from gasswarm.mavlink.dialect import M
 
 
 class MockTelemetry:

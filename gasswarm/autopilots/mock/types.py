@@ -9,9 +9,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gasswarm.core.rotation import yaw_matrix
-from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.dialect import M
 
-M = mavlink
 # Messages the mock can stream, by id, and what each flavour streams unasked (PX4 does; ArduPilot
 # streams nothing but HEARTBEAT until asked, see PROTOCOLS.md).
 STREAMABLE = (M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_SYSTEM_TIME, M.MAVLINK_MSG_ID_ATTITUDE,

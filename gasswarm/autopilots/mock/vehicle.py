@@ -13,13 +13,13 @@ import time
 from typing import Callable
 
 from gasswarm.core.local_frame import LocalFrame
-from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.dialect import M, mavlink
 from gasswarm.mavlink.flavours import Flavour
 from gasswarm.autopilots.mock.commands import MockCommands
 from gasswarm.autopilots.mock.failsafes import MockFailsafes
 from gasswarm.autopilots.mock.motion import MockMotion
 from gasswarm.autopilots.mock.telemetry import MockTelemetry
-from gasswarm.autopilots.mock.types import DEFAULT_INTERVALS_S, M, MockStats, MockVehicleParams, Setpoint
+from gasswarm.autopilots.mock.types import DEFAULT_INTERVALS_S, MockStats, MockVehicleParams, Setpoint
 from gasswarm.autopilots.dynamics import RESPONSES, MultirotorDynamics
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Callable
 
 
-from gasswarm.bridge.link.settings import M
+from gasswarm.mavlink.dialect import M
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.mavlink.dialect import command_name, result_name
 

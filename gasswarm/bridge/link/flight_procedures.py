@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-from gasswarm.bridge.link.settings import M
+from gasswarm.mavlink.dialect import M
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 

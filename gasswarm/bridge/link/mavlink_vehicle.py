@@ -31,14 +31,14 @@ from gasswarm.bridge.link.flight_procedures import FlightProcedures
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.peers import PeerTable, PlausibleTrack
 from gasswarm.bridge.link.setpoint_stream import SetpointStream
-from gasswarm.bridge.link.settings import M, LinkCounters, LinkSettings
+from gasswarm.bridge.link.settings import LinkCounters, LinkSettings
 from gasswarm.bridge.link.telemetry import GROUND_ALT_MEDIAN_OF, HOME_MEDIAN_OF, TelemetryDecoder
 from gasswarm.bridge.link.transport import LinkTransport
 from gasswarm.bridge.link.vehicle_link import VehicleLink
 from gasswarm.bridge.link.velocity_bias import VelocityBias
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.local_frame import LocalFrame
-from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.dialect import M, mavlink
 from gasswarm.mavlink.flavours import Flavour
 from gasswarm.mavlink.signing import SignatureCheck
 from gasswarm.mavlink.tlog import TlogWriter

@@ -27,12 +27,13 @@ import numpy as np
 
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, Flavour
+from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
 PLAUSIBLE_SPEED_MPS = 30.0  # no multicopter of a gas-sensing swarm flies faster
 JUMP_MARGIN_M = 3.0  # GPS noise and a report's latency on top of that speed
 TRACK_RESTART_S = 2.0  # no accepted report for this long: the next one starts a new track
 REPORT_GRACE_S = 0.5  # a report this old is dead-reckoned by its velocity; older, the peer is silent
-READING_MIN_INTERVAL_S = 0.2  # a peer shares every 0.5 s (runner.SHARE_PERIOD_S); faster is a flood
+READING_MIN_INTERVAL_S = 0.4 * SHARE_PERIOD_S  # a peer shares every SHARE_PERIOD_S: faster is a flood
 READING_MAX_AGE_S = 2.0  # a reading older than this is no longer news
 
 

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from gasswarm.bridge.link.settings import M
+from gasswarm.mavlink.dialect import M
 from gasswarm.mavlink.dialect import VELOCITY_TYPE_MASK
 
 TRIGGERED_BACKSTOP = 1.2  # periods after a triggered setpoint before the stream sends again

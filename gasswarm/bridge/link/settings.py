@@ -7,9 +7,8 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 
-from gasswarm.mavlink.dialect import mavlink
+from gasswarm.mavlink.dialect import M
 
-M = mavlink
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
 
 

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from gasswarm.bridge.link.peers import PeerView
-from gasswarm.bridge.link.settings import M
+from gasswarm.mavlink.dialect import M
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, flavour_for_autopilot
 from gasswarm.mavlink.shared_reading import COMPANION_COMPID, GAS_NAME, decode, is_gas_reading
