@@ -20,7 +20,7 @@ from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.batchsim.loop_simulator import LoopSimulator, loop_rollout
 from gasswarm.fields.plumes import SqrtDistancePlume
-from gasswarm.batchsim.layouts import uniform_layout
+
 
 SENSORS, OBSTACLES = 6, 20
 
@@ -32,7 +32,7 @@ def world(cls, robots: int, seed: int = 0):
     grid = np.stack(np.meshgrid(np.arange(5), np.arange(2), indexing="ij"), -1).reshape(-1, 2)[:per_env]
     start = 5.0 + 2.0 * grid[None].astype(float) + rng.uniform(0, 0.5, (envs, per_env, 2))
     obstacles = np.concatenate([rng.uniform(20, 48, (envs, OBSTACLES, 2)), np.full((envs, OBSTACLES, 1), 2.0)], -1)
-    layout = uniform_layout(SENSORS, 0.25)
+    layout = SensorGeometry.ring(SENSORS, 0.25).positions_body_m
     plume = SqrtDistancePlume(source_ne_m=(40.0, 40.0))
     sim = cls(plume, start, layout, obstacles, robot_radius_m=0.3, noise_sigma=2.0,
               map_bounds_m=(0.0, 50.0, 0.0, 50.0), rng=np.random.default_rng(seed + 1))

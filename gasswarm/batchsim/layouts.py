@@ -1,15 +1,12 @@
-"""Sensor layouts for the batch simulator: where each robot's sensors sit on its circular frame."""
+"""Random sensor layouts for the batch simulator: a new draw of the paper's random formation for
+every robot at once. One layout is a SensorGeometry (core/sensor_frame.py: a ring, or sensors at
+given angles); this draws many."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.core.rotation import ring_directions, unit_vectors
-
-
-def uniform_layout(count: int, radius_m: float) -> np.ndarray:
-    """The paper's standard model: `count` sensors dividing the frame circle equally, (N, 2)."""
-    return radius_m * ring_directions(count)
+from gasswarm.core.rotation import unit_vectors
 
 
 def random_layout(shape: tuple[int, ...], count: int, radius_m: float, rng: np.random.Generator) -> np.ndarray:

@@ -22,7 +22,7 @@ from pydantic.dataclasses import dataclass
 from gasswarm.core.batch import BatchObservation, SharedReadings
 from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
 from gasswarm.fields.puff_plume import PUFF, PuffPlume
-from gasswarm.batchsim.layouts import uniform_layout
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.fields.walls import crossings, distance_to_walls, slide_along_walls
 from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
@@ -81,7 +81,7 @@ class TurbulentWorld:
                                source_offsets_ne_m=self.sources)
         self.plume.warm_up(s.warm_up_s)
         self.pos = self._starts()
-        self.sensors = uniform_layout(s.n_sensors, s.frame_radius_m)
+        self.sensors = SensorGeometry.ring(s.n_sensors, s.frame_radius_m).positions_body_m
         self.mox = MoxSensorModel(s.mox_rise_s, s.mox_decay_s) if s.mox else None
         self.t = 0.0
         shape = (E, R)

@@ -12,6 +12,7 @@ from pydantic import BaseModel, ValidationError
 from gasswarm.can.protocol import DEFAULT_DBC
 from gasswarm.config.base import ConfigError
 from gasswarm.config.scenario import ScenarioConfig
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import GeometryError, check_geometry
 
 
@@ -79,7 +80,7 @@ def _check_formation(path: Path, seen: dict, body_m: np.ndarray) -> None:
     if seen.get("formation") != "fixed":
         return
     want = [float(a) for a in seen["sensor_angles_deg"]]
-    have = [float(a) for a in np.degrees(np.arctan2(body_m[:, 1], body_m[:, 0])) % 360.0]
+    have = [float(a) for a in SensorGeometry(body_m).angles_deg]
     off = np.abs((np.subtract(have, want) + 180.0) % 360.0 - 180.0)
     if off.max() > 1.0:
         raise ConfigError(f"{path}: controller: the policy was trained with sensors at "

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gasswarm.core.rotation import body_to_ne, ring_directions
+from gasswarm.core.rotation import body_to_ne, ring_directions, unit_vectors
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -31,6 +31,18 @@ class SensorGeometry:
     def ring(cls, count: int, radius_m: float, phase_deg: float = 0.0) -> "SensorGeometry":
         """The paper's standard model: `count` sensors dividing a circle of `radius_m` equally."""
         return cls(radius_m * ring_directions(count, np.deg2rad(phase_deg)))
+
+    @classmethod
+    def at_angles(cls, angles_deg, radius_m: float) -> "SensorGeometry":
+        """Sensors on a circle of `radius_m` at these bearings (degrees from the nose, towards
+        the right): the paper's random formation, one draw of it."""
+        return cls(radius_m * unit_vectors(np.radians(np.asarray(angles_deg, dtype=float))))
+
+    @property
+    def angles_deg(self) -> np.ndarray:
+        """Each sensor's bearing from the frame's centre, degrees in [0, 360) from the nose."""
+        p = self.positions_body_m
+        return np.degrees(np.arctan2(p[:, 1], p[:, 0])) % 360.0
 
     @property
     def count(self) -> int:

@@ -27,7 +27,6 @@ from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.batchsim.rollout import rollout
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.fields.plumes import SqrtDistancePlume
-from gasswarm.batchsim.layouts import uniform_layout
 
 # Fig. 5, as printed: five values for six models (the 500-sensor value is not given).
 PAPER_REMAINING_M = {3: 41.48, 10: 31.05, 30: 4.03, 100: 1.09, 300: 0.61}
@@ -99,7 +98,7 @@ def run(settings: Settings, progress=None) -> list[Row]:
     seeds = np.random.SeedSequence(settings.seed).spawn(len(settings.counts))
     rows = []
     for n, seed in zip(settings.counts, seeds):
-        layout = uniform_layout(n, settings.radius_m)
+        layout = SensorGeometry.ring(n, settings.radius_m).positions_body_m
         for name in settings.controllers:
             # the same seed for every controller: they meet the same noise draws
             sim = BatchSimulator(plume, np.broadcast_to(start, (settings.episodes, 1, 2)).copy(), layout,

@@ -24,14 +24,15 @@ import numpy as np
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
-from gasswarm.core.rotation import ring_directions, unit_vectors
+from gasswarm.core.rotation import ring_directions
 from gasswarm.core.path_metrics import path_efficiency
 from gasswarm.core.calibration import RL_WORLD_BETA_M, Eq2Calibration
 from gasswarm.rl.shield import safe_moves
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.rl.range_scan import free_distances, nearest_neighbours
 from gasswarm.fields.plumes import SqrtDistancePlume
-from gasswarm.batchsim.layouts import random_layout, uniform_layout
+from gasswarm.batchsim.layouts import random_layout
+from gasswarm.core.sensor_frame import SensorGeometry
 
 
 def eq2_fit(beta: float = RL_WORLD_BETA_M) -> Eq2Calibration:
@@ -86,9 +87,9 @@ class WorldConfig:
     def layout(self, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
         """The sensors' body-frame positions: (N, 2) shared, or shape + (N, 2) when random."""
         if self.formation == "uniform":
-            return uniform_layout(self.n_sensors, self.frame_radius_m)
+            return SensorGeometry.ring(self.n_sensors, self.frame_radius_m).positions_body_m
         if self.formation == "fixed":
-            return self.frame_radius_m * unit_vectors(np.radians(np.asarray(self.sensor_angles_deg, dtype=float)))
+            return SensorGeometry.at_angles(self.sensor_angles_deg, self.frame_radius_m).positions_body_m
         return random_layout(shape, self.n_sensors, self.frame_radius_m, rng)
 
     @property

@@ -9,12 +9,12 @@ from gasswarm.batchsim.rollout import rollout
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.batchsim.loop_simulator import LoopSimulator, loop_rollout
 from gasswarm.fields.plumes import SqrtDistancePlume
-from gasswarm.batchsim.layouts import random_layout, uniform_layout
+from gasswarm.batchsim.layouts import random_layout
 
 
 def sim_with(cls, start, obstacles=None, **kw):
     kw.setdefault("robot_radius_m", 0.5)
-    return cls(SqrtDistancePlume(), np.array(start, float), uniform_layout(4, 0.2), obstacles, **kw)
+    return cls(SqrtDistancePlume(), np.array(start, float), SensorGeometry.ring(4, 0.2).positions_body_m, obstacles, **kw)
 
 
 def test_obstacle_collision_cancels_the_move_and_flags_it():
@@ -62,7 +62,7 @@ def test_ranging_gives_distance_and_bearing_of_the_nearest_surface():
 
 
 def test_per_episode_source_offsets():
-    sim = BatchSimulator(SqrtDistancePlume(), np.zeros((2, 1, 2)), uniform_layout(3, 0.1),
+    sim = BatchSimulator(SqrtDistancePlume(), np.zeros((2, 1, 2)), SensorGeometry.ring(3, 0.1).positions_body_m,
                          source_offsets_ne_m=np.array([[10.0, 0.0], [0.0, -5.0]]))
     np.testing.assert_allclose(sim.distance_to_source()[:, 0], [10.0, 5.0])
     np.testing.assert_allclose(sim.source_ne_m, [[10.0, 0.0], [0.0, -5.0]])
@@ -81,7 +81,7 @@ def world(cls, seed, layout):
 @pytest.mark.parametrize("make", ["vector_sum", "source_estimator"])
 def test_batch_and_per_robot_loop_agree_on_the_same_seeds(make):
     """Two implementations of one model, batched and scalar controllers: identical flights."""
-    layout = uniform_layout(6, 0.3)
+    layout = SensorGeometry.ring(6, 0.3).positions_body_m
     batch, loop = world(BatchSimulator, 5, layout), world(LoopSimulator, 5, layout)
 
     def controller():
@@ -112,7 +112,7 @@ def test_blocks_of_episodes_give_what_one_pass_gives(monkeypatch):
     size gives the same results, the last block short included."""
     import gasswarm.batchsim.simulator as batch_sim
 
-    layout = uniform_layout(6, 0.3)
+    layout = SensorGeometry.ring(6, 0.3).positions_body_m
     results = []
     for block in (10_000, 3):
         monkeypatch.setattr(batch_sim, "BLOCK_ENVS", block)

@@ -10,7 +10,7 @@ from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.batchsim.rollout import rollout
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.fields.plumes import SqrtDistancePlume
-from gasswarm.batchsim.layouts import uniform_layout
+
 from tests.helpers import state_at
 
 
@@ -21,7 +21,7 @@ def observe(ctl, plume, pos, layout):
 
 def test_noise_free_readings_along_a_bent_path_locate_the_source():
     plume = SqrtDistancePlume(source_ne_m=(7.0, -4.0))
-    layout = uniform_layout(3, 0.05)
+    layout = SensorGeometry.ring(3, 0.05).positions_body_m
     ctl = SourceEstimatorController(plume.fit)
     for pos in ([30.0, 20.0], [29.0, 20.0], [28.0, 20.5], [27.5, 21.5]):
         observe(ctl, plume, pos, layout)
@@ -32,7 +32,7 @@ def test_a_straight_path_and_its_mirror_are_resolved_by_turning():
     """Readings along a straight line fit the source and its reflection equally; flying to the
     estimate bends the path and the right one wins."""
     plume = SqrtDistancePlume(source_ne_m=(0.0, 0.0))
-    layout = uniform_layout(3, 0.025)
+    layout = SensorGeometry.ring(3, 0.025).positions_body_m
     sim = BatchSimulator(plume, np.array([[[30.0, 30.0]]]), layout, noise_sigma=2.0, rng=np.random.default_rng(8))
     result = rollout(sim, SourceEstimatorController(plume.fit), 80)
     assert result.final_distance_m[0, 0] < 0.3
@@ -41,7 +41,7 @@ def test_a_straight_path_and_its_mirror_are_resolved_by_turning():
 def test_beats_vector_sum_five_fold_at_three_noisy_sensors():
     """The issue's target on a small budget: N = 3, sigma = 2, 50 m start, 100 steps."""
     plume = SqrtDistancePlume()
-    layout = uniform_layout(3, 0.025)
+    layout = SensorGeometry.ring(3, 0.025).positions_body_m
     start = 50 * np.array([np.cos(np.radians(30)), np.sin(np.radians(30))])
     results = {}
     for name, ctl in (("vs", VectorSumController(SensorGeometry(layout))), ("ste", SourceEstimatorController(plume.fit))):
@@ -55,7 +55,7 @@ def test_beats_vector_sum_five_fold_at_three_noisy_sensors():
 def test_clipped_readings_are_ignored():
     cal = Eq2Calibration()
     ctl = SourceEstimatorController(cal)
-    layout = uniform_layout(3, 0.1)
+    layout = SensorGeometry.ring(3, 0.1).positions_body_m
     values = np.full((1, 1, 3), cal.gamma - 50.0)  # below the fit: 'beyond beta', no information
     cmd = ctl.decide_batch(BatchObservation(values, np.ones((1, 1, 3), bool), layout[None, None], np.zeros((1, 1, 2)), 1.0))
     assert cmd.hold.all() and not ctl.has_estimate.any()

@@ -1,18 +1,19 @@
 import numpy as np
 import pytest
 
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.rotation import ring_directions
 from gasswarm.rl.shield import safe_moves
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.rl.world import GasWorld, WorldConfig
 from gasswarm.fields.plumes import SqrtDistancePlume
-from gasswarm.batchsim.layouts import uniform_layout
+
 
 MOVES = ring_directions(36)
 
 
 def sim_at(starts, obstacles=None, bounds=(0.0, 50.0, 0.0, 50.0)):
-    return BatchSimulator(SqrtDistancePlume(), np.asarray(starts, float), uniform_layout(6, 0.5),
+    return BatchSimulator(SqrtDistancePlume(), np.asarray(starts, float), SensorGeometry.ring(6, 0.5).positions_body_m,
                           None if obstacles is None else np.asarray(obstacles, float), robot_radius_m=0.5,
                           map_bounds_m=bounds)
 
