@@ -31,7 +31,8 @@ import yaml
 from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.config import parse_scenario
-from gasswarm.autopilots.dynamics import MultirotorDynamics, ResponseModel
+from gasswarm.autopilots.dynamics import MultirotorDynamics
+from gasswarm.core.response import ResponseModel
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = {

@@ -2,10 +2,11 @@ import numpy as np
 import pytest
 
 from gasswarm.autopilots.dynamics import MultirotorDynamics
+from gasswarm.core.response import ResponseModel
 
 
-def airborne(**kw) -> MultirotorDynamics:
-    d = MultirotorDynamics(**kw)
+def airborne(max_speed_h_mps: float = 6.0, **model) -> MultirotorDynamics:
+    d = MultirotorDynamics(ResponseModel(**model), max_speed_h_mps=max_speed_h_mps)
     d.pos_ned_m = np.array([0.0, 0.0, -10.0])
     return d
 

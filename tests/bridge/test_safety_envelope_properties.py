@@ -16,7 +16,8 @@ from gasswarm.bridge.safety_envelope import RETURN_SPEED_MPS, SafetyEnvelope
 from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.geofence import CircleFence, PolygonFence
 from gasswarm.core.halfplanes import closest_in_halfplanes
-from gasswarm.autopilots.dynamics import ARDUCOPTER_SITL, PX4_SIH, MultirotorDynamics
+from gasswarm.autopilots.dynamics import MultirotorDynamics
+from gasswarm.core.response import ARDUCOPTER_SITL, PX4_SIH
 
 PROPERTY = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 CLOSED_LOOP = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

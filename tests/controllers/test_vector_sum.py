@@ -191,7 +191,8 @@ def _fly_lagging(ctl, start, steps=900, dt=0.1):
     """A vehicle answering its velocity setpoint like ArduCopter SITL (the mock's calibrated
     response) in the demo's Gaussian plume; returns (path length, final distance)."""
     from gasswarm.core.vehicle_state import VehicleState
-    from gasswarm.autopilots.dynamics import ARDUCOPTER_SITL, MultirotorDynamics
+    from gasswarm.autopilots.dynamics import MultirotorDynamics
+    from gasswarm.core.response import ARDUCOPTER_SITL
 
     g = SensorGeometry.ring(6, 0.25)
     arr = SimulatedSensorArray(g, GaussianPlume(), noise_sigma=0.02, rng=np.random.default_rng(1))

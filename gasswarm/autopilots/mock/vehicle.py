@@ -20,7 +20,8 @@ from gasswarm.autopilots.mock.failsafes import MockFailsafes
 from gasswarm.autopilots.mock.motion import MockMotion
 from gasswarm.autopilots.mock.telemetry import MockTelemetry
 from gasswarm.autopilots.mock.types import DEFAULT_INTERVALS_S, MockStats, MockVehicleParams, Setpoint
-from gasswarm.autopilots.dynamics import RESPONSES, MultirotorDynamics
+from gasswarm.autopilots.dynamics import MultirotorDynamics
+from gasswarm.core.response import RESPONSES
 
 
 class MockVehicle(MockCommands, MockFailsafes, MockMotion, MockTelemetry):

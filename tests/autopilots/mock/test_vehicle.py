@@ -10,7 +10,8 @@ from gasswarm.mavlink.dialect import VELOCITY_TYPE_MASK, mavlink
 from gasswarm.mavlink.flavours import ARDUPILOT, FLAVOURS, PX4
 from gasswarm.autopilots.mock.types import MockVehicleParams
 from gasswarm.autopilots.mock.vehicle import MockVehicle
-from gasswarm.autopilots.dynamics import RESPONSES, MultirotorDynamics
+from gasswarm.autopilots.dynamics import MultirotorDynamics
+from gasswarm.core.response import RESPONSES
 
 M = mavlink
 HOME = LocalFrame(-35.363261, 149.165230, 584.0)
