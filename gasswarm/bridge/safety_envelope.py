@@ -36,10 +36,6 @@ from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.halfplanes import closest_in_halfplanes
 
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
-# |h| <= s as half-planes for the fence's solver: a 16-gon inside the circle of radius s (up to
-# 2 % slower, only where the fence binds)
-SPEED_POLYGON = np.stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)], axis=-1)
-SPEED_POLYGON_CAP = math.cos(math.pi / 16)
 MAX_INPUT_MPS = 1e6  # commands beyond this are clipped first (their squares would overflow)
 RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
 ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
@@ -324,10 +320,9 @@ class SafetyEnvelope:
             h, ok = closest_in_halfplanes(wanted, normals, bounds)
             size = float(np.hypot(*h))
             return (h * (speed / size) if size > speed else h), ok
-        # a push out of a stand-off: no faster than `speed` as half-planes too (a polygon inside the disc)
-        normals = np.concatenate([normals, SPEED_POLYGON])
-        bounds = np.concatenate([bounds, np.full(len(SPEED_POLYGON), SPEED_POLYGON_CAP * speed)])
-        return closest_in_halfplanes(wanted, normals, bounds)
+        # a push out of a stand-off: no faster than `speed` is a constraint of the solve, since
+        # scaling a push down would break the law that asks for it
+        return closest_in_halfplanes(wanted, normals, bounds, max_norm=speed)
 
     def _altitude(self, v: np.ndarray, alt_m: float) -> np.ndarray:
         L = self.limits

@@ -6,7 +6,10 @@ undoes the first (a vehicle flown into a 30-degree corner left the fence by 2-3 
 the exact answer is one of a few candidates: the wanted point itself, its projection on one
 constraint's line, or the crossing of two lines; the feasible candidate nearest the wanted one
 is the solution (a convex quadratic programme has its optimum on at most two active
-constraints in the plane)."""
+constraints in the plane). With a speed bound |h| <= max_norm as well, the circle is one more
+constraint: the wanted point pulled onto it, and where each line crosses it, join the candidates
+(a polygon inside the circle instead made a sharp corner's only way out, at 98 % of the top
+speed, look like none)."""
 
 from __future__ import annotations
 
@@ -15,22 +18,28 @@ import numpy as np
 TOLERANCE = 1e-9
 
 
-def closest_in_halfplanes(wanted: np.ndarray, normals: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, bool]:
+def closest_in_halfplanes(wanted: np.ndarray, normals: np.ndarray, caps: np.ndarray,
+                          max_norm: float | None = None) -> tuple[np.ndarray, bool]:
     """(h, feasible): the h nearest `wanted` with normals @ h <= caps (normals: (k, 2), unit;
-    caps: (k,)). When no h keeps them all (contradictory constraints), the candidate that
-    breaks the worst of them least, and False."""
+    caps: (k,)) and, given max_norm, |h| <= max_norm. When no h keeps them all (contradictory
+    constraints), the candidate that breaks the worst of them least, and False."""
     w = np.asarray(wanted, dtype=float)
     n = np.asarray(normals, dtype=float).reshape(-1, 2)
     c = np.asarray(caps, dtype=float).reshape(-1)
-    over = n @ w - c
-    if not len(c) or over.max() <= TOLERANCE:
+    r = np.inf if max_norm is None else float(max_norm)
+
+    def worst(pts: np.ndarray) -> np.ndarray:  # how far each point breaks its worst constraint
+        out = np.max(pts @ n.T - c, axis=1) if len(c) else np.full(len(pts), -np.inf)
+        return np.maximum(out, np.hypot(pts[:, 0], pts[:, 1]) - r)
+
+    if worst(w[None, :])[0] <= TOLERANCE:
         return w.copy(), True
-    # one constraint active: its projection, if that keeps the rest, is the answer (every
-    # feasible point is at least the largest `over` away, and this one is exactly that)
-    k = int(np.argmax(over))
-    h = w - over[k] * n[k]
-    if np.all(n @ h <= c + TOLERANCE):
-        return h, True
+    over = n @ w - c
+    if len(c) and over.max() > TOLERANCE:  # one line broken: its projection, if that keeps the rest, is the answer
+        k = int(np.argmax(over))  # (every feasible point is at least the largest `over` away)
+        h = w - over[k] * n[k]
+        if worst(h[None, :])[0] <= TOLERANCE:
+            return h, True
     candidates = [w[None, :], np.zeros((1, 2)), w - over[:, None] * n]  # and onto each line
     if len(c) > 1:  # the crossings of every pair of lines
         i, j = np.triu_indices(len(c), 1)
@@ -41,10 +50,18 @@ def closest_in_halfplanes(wanted: np.ndarray, normals: np.ndarray, caps: np.ndar
             hx = (n[j, 1] * c[i] - n[i, 1] * c[j]) / det
             hy = (n[i, 0] * c[j] - n[j, 0] * c[i]) / det
             candidates.append(np.stack([hx, hy], axis=-1))
+    if np.isfinite(r):
+        size = float(np.hypot(*w))
+        candidates.append((w * (r / size) if size > 0 else np.array([r, 0.0]))[None, :])
+        # each line n . h = c meets the circle at c n +- sqrt(r^2 - c^2) t, t along the line
+        cross = np.abs(c) <= r
+        foot = c[cross, None] * n[cross]
+        along = np.sqrt(np.maximum(r * r - c[cross] ** 2, 0.0))[:, None] * np.stack([-n[cross, 1], n[cross, 0]], axis=-1)
+        candidates += [foot + along, foot - along]
     pts = np.concatenate(candidates)
-    worst = np.max(pts @ n.T - c, axis=1)
-    feasible = worst <= TOLERANCE
+    breaks = worst(pts)
+    feasible = breaks <= TOLERANCE
     if feasible.any():
         pts = pts[feasible]
         return pts[np.argmin(np.sum((pts - w) ** 2, axis=1))].copy(), True
-    return pts[np.argmin(worst)].copy(), False
+    return pts[np.argmin(breaks)].copy(), False
