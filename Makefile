@@ -21,9 +21,14 @@ $(CORE): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e .
 	touch $(CORE)
 
+# torch before the project, pinned: plain PyPI serves Linux a CUDA build of several GB. The
+# machines this project is built on hold the CPU build of 2.13.0 as a local file, which the plain
+# pin takes; elsewhere, take the CPU build from PyTorch's index:
+#   make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
+TORCH_INDEX ?=
+
 $(FULL): pyproject.toml | $(BIN)/python
-	# the CPU build from the machine's local file; an unpinned torch would pull a CUDA build
-	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/pip install --quiet -e '.[dev,rl]'
 	# MAVProxy, the GCS and router the tests fly beside: without its wheel's map and 3-D
 	# dependencies (vtk, opencv: hundreds of MB); its console and router need none of them

@@ -36,8 +36,8 @@ from gasswarm.core.response import ResponseModel
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = {
-    "vector_sum": {"kind": "vector_sum", "speed_gain_mps": 2.0, "max_speed_mps": 3.0},
-    "eq1": {"kind": "vector_sum", "speed_gain_mps": 2.0, "max_speed_mps": 3.0, "lead_s": 0.0, "turn_speed_frac": 1.0,
+    "vector_sum": {"kind": "vector_sum", "speed_mps": 2.0},
+    "eq1": {"kind": "vector_sum", "speed_mps": 2.0, "lead_s": 0.0, "turn_speed_frac": 1.0,
             "scale_time_s": 0.0},
     "source_estimator": {"kind": "source_estimator", "speed_mps": 2.0},
     "policy": {"kind": "policy", "speed_mps": 2.0},

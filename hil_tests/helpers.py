@@ -15,7 +15,7 @@ import yaml
 
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.core.clock import ScaledClock
 from hil_tests.conftest import free_base_port
 

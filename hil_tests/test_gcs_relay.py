@@ -9,7 +9,7 @@ import time
 import pytest
 
 from gasswarm.bridge.runner import SwarmRunner
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.config import parse_scenario
 from hil_tests.helpers import MAVPROXY, WAIT_S, demo_config, free_udp_port, Mavproxy
 

@@ -7,7 +7,7 @@ Silent for longer than flight.control_stall_s, the seek is given up and every ve
 import time
 
 from gasswarm.bridge.runner import SwarmRunner
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.config import parse_scenario
 from hil_tests.helpers import demo_config
 
@@ -33,8 +33,8 @@ class HangsOnce:
 
 def fly_with_a_hang(tmp_path, hang_s: float):
     class HungRunner(SwarmRunner):
-        def _build_runs(self, connections):
-            super()._build_runs(connections)
+        def _build_runs(self, autopilots):
+            super()._build_runs(autopilots)
             seeking = lambda: all(r.phase == "seeking" for r in self.runs)  # noqa: E731
             self.runs[0].controller = HangsOnce(self.runs[0].controller, at_call=20, hang_s=hang_s, ready=seeking)
 

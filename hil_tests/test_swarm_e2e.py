@@ -15,7 +15,7 @@ import yaml
 
 from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import write_report
 from hil_tests.conftest import free_base_port
@@ -67,7 +67,11 @@ def check_tlogs_and_report(summary: dict, cfg) -> None:
         assert sum("GLOBAL_POSITION_INT" in ln for ln in lines) > 100  # what it heard
         assert sum("SET_POSITION_TARGET_LOCAL_NED" in ln for ln in lines) > 100  # what it sent
     report = write_report(Path(summary["run_dir"]))
-    assert Path(report["html"]).read_text().count("data:image/png;base64,") == 5
+    page = Path(report["html"]).read_text()
+    assert page.count("data:image/png;base64,") == 5
+    # the figures read off the logs are a table, a row per vehicle and per pair, not a JSON line
+    assert page.count("<td>worst setpoint gap, ") == 3 and page.count("<td>closest approach, ") == 3
+    assert '{"worst_setpoint_gap_s"' not in page
     assert all(Path(p).stat().st_size > 10_000 for p in report["pngs"].values())
     assert min(report["closest_approach_m"].values()) == pytest.approx(
         summary["autopilot"]["min_separation"]["distance_m"], abs=0.15)

@@ -67,11 +67,7 @@ class LoopSimulator(BatchSimulator):
 
         shape = (self.n_envs, self.n_robots)
         hit_o, hit_r, left = np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape, bool)
-        proposed = self.pos.copy()
-        for e in range(self.n_envs):
-            for i in range(self.n_robots):
-                if self.active[e, i]:
-                    proposed[e, i] = self.pos[e, i] + vel_ne_mps[e, i] * self.dt_s
+        proposed = self.pos + self.displacement(vel_ne_mps)  # the response, as the batch flies it
         r = self.robot_radius_m
         for e in range(self.n_envs):
             for i in range(self.n_robots):
@@ -95,6 +91,7 @@ class LoopSimulator(BatchSimulator):
             for i in range(self.n_robots):
                 if moved[e, i]:
                     self.pos[e, i] = proposed[e, i]
+        self._stop(~moved)
         self.time_s += self.dt_s
         return StepResult(moved, collided, hit_o & self.active, hit_r & self.active, left & self.active)
 
@@ -109,7 +106,8 @@ def loop_rollout(sim: LoopSimulator, controllers: list[list], steps: int):
             for i in range(sim.n_robots):
                 geometry = SensorGeometry(sim._layout(e, i))
                 frame = SensorFrame(sim.time_s, values[e, i], values[e, i], np.ones(values.shape[-1], bool), geometry)
-                state = VehicleState(sim.time_s, np.array([*sim.pos[e, i], 0.0]), np.zeros(3), 0.0, 0.0, True, "SIM")
+                state = VehicleState(sim.time_s, np.array([*sim.pos[e, i], 0.0]), np.array([*sim.vel[e, i], 0.0]),
+                                     0.0, 0.0, True, "SIM")
                 cmd = controllers[e][i].decide(frame, state)
                 vel[e, i] = cmd.vel_ne_mps
         sim.step(vel)

@@ -35,7 +35,8 @@ def rollout(sim: BatchSimulator, controller, steps: int, record: bool = False) -
         values = sim.sense()
         if valid is None:
             valid = np.ones(values.shape, dtype=bool)
-        cmd = controller.decide_batch(BatchObservation(values, valid, sim.basis_ned(), sim.pos, sim.dt_s))
+        cmd = controller.decide_batch(BatchObservation(values, valid, sim.basis_ned(), sim.pos, sim.dt_s,
+                                                       vel_ne_mps=sim.vel))
         before = sim.pos
         result = sim.step(cmd.vel_ne_mps)
         path += np.linalg.norm(sim.pos - before, axis=-1)

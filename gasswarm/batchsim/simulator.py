@@ -6,6 +6,12 @@ obstacle, another robot or leave the map is cancelled and flagged (the paper's e
 Sect. 4.2.1). Sensors read the plume at their positions plus N(0, noise_sigma) noise; a ranging
 sensor gives each robot the distance to the nearest surface (d_min) and its bearing (theta_min,
 Sect. 3.2.3). Arrays are (E, R, ...) for E episodes of R robots.
+
+With a `response` (core/response.py: an autopilot's dead time, lag and acceleration limits) a
+robot's velocity follows its command as that autopilot's would, stepped every RESPONSE_STEP_S
+within a tick, and the controller sees that velocity (`vel`): the live law (lead, turn and scale
+speed) has something to act on. Without one (the paper's reproduction) a robot moves at its
+command at once.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gasswarm.core.response import RESPONSE_STEP_S, ResponseModel, VelocityResponse
 from gasswarm.fields.plumes import PlumeModel
 
 BLOCK_ENVS = 128  # episodes per block of the pairwise checks (see BatchSimulator._blocks)
@@ -33,7 +40,8 @@ class BatchSimulator:
                  obstacles: np.ndarray | None = None, robot_radius_m: float = 0.25, dt_s: float = 1.0,
                  noise_sigma: float = 0.0, map_bounds_m: tuple[float, float, float, float] | None = None,
                  ranging_max_m: float = 5.0, rng: np.random.Generator | None = None,
-                 source_offsets_ne_m: np.ndarray | None = None, ranging_walls: bool = False) -> None:
+                 source_offsets_ne_m: np.ndarray | None = None, ranging_walls: bool = False,
+                 response: ResponseModel | None = None) -> None:
         """start_ne_m: (E, R, 2). sensors_body_m: (N, 2) for all robots or (E, R, N, 2) per robot.
         source_offsets_ne_m: (E, 2) shift of the plume per episode (its source is then at
         plume.source_ne_m + offset), so one plume model serves episodes with different sources.
@@ -67,6 +75,8 @@ class BatchSimulator:
         self._obs_absent = np.where(orad > 0, 0.0, np.inf)
         self._obs_hit2 = np.where(orad > 0, (orad + r) ** 2, -1.0)  # overlap: squared distance below
         self.time_s = 0.0
+        self.vel = np.zeros((self.n_envs, self.n_robots, 2))  # each robot's velocity over the ground
+        self.response = None if response is None else VelocityResponse(response, (self.n_envs, self.n_robots))
         self.active = np.ones((self.n_envs, self.n_robots), dtype=bool)  # finished robots stop moving
         # robots no longer on the map (e.g. landed at the source) are not obstacles to the others
         self.present = np.ones((self.n_envs, self.n_robots), dtype=bool)
@@ -156,9 +166,25 @@ class BatchSimulator:
         return best, vec_n, vec_e
 
     # ------------------------------------------------------------------ motion
+    def displacement(self, vel_ne_mps: np.ndarray) -> np.ndarray:
+        """(E, R, 2) how far each active robot moves this tick on its command: vel x dt, or the
+        path its response model flies (self.vel is left as the tick's last velocity)."""
+        cmd = np.where(self.active[..., None], vel_ne_mps, 0.0)
+        if self.response is None:
+            self.vel = cmd
+            return cmd * self.dt_s
+        n = max(int(np.ceil(self.dt_s / RESPONSE_STEP_S - 1e-9)), 1)
+        h = self.dt_s / n
+        moved = np.zeros_like(cmd)
+        for _ in range(n):
+            moved = moved + self.response.step(cmd, h) * h
+        self.vel = self.response.vel
+        return moved
+
     def step(self, vel_ne_mps: np.ndarray) -> StepResult:
-        """Move every active robot by vel x dt unless that collides; returns what happened."""
-        proposed = self.pos + np.where(self.active[..., None], vel_ne_mps * self.dt_s, 0.0)
+        """Move every active robot on its command unless that collides; returns what happened.
+        A robot whose move is cancelled stops."""
+        proposed = self.pos + self.displacement(vel_ne_mps)
         shape = self.pos.shape[:2]
         hit_obstacle, hit_robot = np.empty(shape, dtype=bool), np.empty(shape, dtype=bool)
         for sl in self._blocks():
@@ -172,8 +198,14 @@ class BatchSimulator:
         collided = (hit_obstacle | hit_robot | left_map) & self.active
         moved = self.active & ~collided
         self.pos = np.where(moved[..., None], proposed, self.pos)
+        self._stop(~moved)
         self.time_s += self.dt_s
         return StepResult(moved, collided, hit_obstacle & self.active, hit_robot & self.active, left_map & self.active)
+
+    def _stop(self, where: np.ndarray) -> None:
+        self.vel = np.where(where[..., None], 0.0, self.vel)
+        if self.response is not None:
+            self.response.hold(where)
 
     def _overlaps(self, proposed: np.ndarray, sl: slice) -> tuple[np.ndarray, np.ndarray]:
         """For the episodes in `sl`: (hit an obstacle, hit a robot) of the proposed positions."""

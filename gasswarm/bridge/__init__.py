@@ -1,1 +1,2 @@
-"""The live bridge: sensor arrays, the MAVLink vehicle link, the swarm runner and the CLI."""
+"""The live bridge: the runner and its mission phases, the one guidance loop, the safety envelope,
+the vehicle links (MAVLink), the sensor arrays, the ground-station relay and the run outputs."""

@@ -30,21 +30,20 @@ class LinkSupervisor:
     def __init__(self, flight: FlightConfig, log: Callable[[str], None]) -> None:
         self.flight, self.log = flight, log
 
-    async def supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool:
-        """Link supervision for one tick. False: don't run the controller this tick (link lost,
-        or the vehicle is no longer ours: then r.outcome says why)."""
+    async def supervise(self, r: VehicleRun, state: VehicleState, now: float) -> bool | str:
+        """Link supervision for one tick: True, fly on; False, don't run the controller this tick
+        (the link is lost, or being taken back); an outcome (str), the vehicle is no longer ours
+        and its controlled flight ends so (disarmed, autopilot_failsafe, mode_changed, link_lost)."""
         f = self.flight
         link = r.link
         heartbeat_ok = link.seconds_since_heartbeat <= HEARTBEAT_LOST_S
         heartbeat_recent = link.seconds_since_heartbeat <= 2.0  # not one beat missed
         if heartbeat_ok and not link.armed:  # the heartbeat tells even when positions stopped
-            r.outcome = "disarmed"
-            self.log(f"{r.name}: disarmed while seeking (autopilot rebooted, or landed by a failsafe)")
-            return False
+            self.log(f"{r.name}: disarmed in flight (autopilot rebooted, or landed by a failsafe)")
+            return "disarmed"
         if heartbeat_ok and link.mode in (link.flavour.land_mode, "RTL"):
-            r.outcome = "autopilot_failsafe"
             self.log(f"{r.name}: the autopilot switched to {link.mode}: giving it control")
-            return False
+            return "autopilot_failsafe"
         if link.seconds_since_position > f.telemetry_timeout_s or not heartbeat_ok:
             if r.link_lost_since_s is None:
                 r.link_lost_since_s = now
@@ -63,9 +62,9 @@ class LinkSupervisor:
                 r.streams_requested_s = now
                 link.request_streams(wait=False)
             if now - r.link_lost_since_s > f.link_lost_abort_s:
-                r.outcome = "link_lost"
                 self.log(f"{r.name}: link lost for more than link_lost_abort_s = {f.link_lost_abort_s:g} s: "
                          "left to its own failsafe")
+                return "link_lost"
             return False
         if r.link_lost_since_s is not None:  # back: read its state again before going on
             lost_for = now - r.link_lost_since_s
@@ -88,9 +87,8 @@ class LinkSupervisor:
                 await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
                 r.envelope.reset(np.zeros(3))
                 return False
-            r.outcome = "mode_changed"  # LAND and RTL were handed over above, as autopilot_failsafe
             self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")
-            return False
+            return "mode_changed"  # LAND and RTL were handed over above, as autopilot_failsafe
         return True
 
     def heading_known(self, r: VehicleRun, state: VehicleState, now: float) -> bool:

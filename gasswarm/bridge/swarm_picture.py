@@ -9,7 +9,8 @@ import numpy as np
 
 from gasswarm.bridge.link.peers import PeerView
 from gasswarm.bridge.link_supervision import HEARTBEAT_LOST_S
-from gasswarm.bridge.vehicle_run import AT_SOURCE, VehicleRun, level
+from gasswarm.bridge.mission import AT_SOURCE, BEFORE_FLIGHT, FLOWN_BY_US
+from gasswarm.bridge.vehicle_run import VehicleRun, level
 from gasswarm.core.vehicle_state import VehicleState
 
 POSITIONS_REUSE_S = 0.05  # s: shared positions this stale at most (0.25 m at 5 m/s: inside the 1 m buffer)
@@ -58,7 +59,7 @@ class SwarmPicture:
                 names.append(other.name)
                 out.append(s.pos_ned_m if on_ground else
                            s.extrapolated(now, link.latency_s, max_s=max(drift_s, 1.0)).pos_ned_m)
-                settled.append(other.phase not in ("seeking", "returning"))  # flown by us: a peer
+                settled.append(other.phase not in FLOWN_BY_US)  # flown by us: a peer
                 ids.append(link.sysid)
                 radii.append(0.0)
         for sysid, peer in self.heard_peers(set(ids)).items():
@@ -100,7 +101,7 @@ class SwarmPicture:
             # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
             # third's 57 at 10.2 m, and the third ended no_progress.)
             ahead = other.outcome in AT_SOURCE or level(other) >= level(r)
-            if s is not None and other.phase not in ("waiting", "connecting", "take-off") and ahead \
+            if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
         # a vehicle another bridge flies: ahead if no bridge flies it any more (landed at the

@@ -1,5 +1,5 @@
 """VehicleRun: one vehicle's flight as the runner keeps it (its parts, phase, outcome, track and
-counters), what the summary and the flight log report of it, and the outcome names."""
+counters), and what the summary and the flight log report of it."""
 
 from __future__ import annotations
 
@@ -9,15 +9,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gasswarm.bridge.link.vehicle_link import VehicleLink
+from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.bridge.sensors.sensor_array import SensorArray
 from gasswarm.controllers.base import Controller
 from gasswarm.core.vehicle_state import VehicleState
 
-# outcomes after which the bridge leaves the vehicle to its autopilot (no land command)
-HANDED_OVER = ("disarmed", "autopilot_failsafe", "mode_changed")
-# a seek that ended at the source: found it, or held off at the stand-off of a vehicle there
-AT_SOURCE = ("source_found", "held_off")
 
 
 @dataclass
@@ -28,8 +25,8 @@ class VehicleRun:
     link: VehicleLink
     array: SensorArray
     controller: Controller
-    phase: str = "waiting"
-    outcome: str = ""
+    phase: Phase = Phase.WAITING
+    outcome: str = ""  # how its seek ended (mission.py's names, a controller's, "aborted", "timeout")
     error: str = ""
     last_state: VehicleState | None = None
     last_level: float | None = None
@@ -84,7 +81,7 @@ class VehicleRun:
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
                 "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
                 "returned": self.returned,
-                "readings_shared": self.readings_shared, "readings_heard": dict(self.readings_heard),
+                "readings_shared": self.readings_shared, "readings_heard": {str(k): n for k, n in self.readings_heard.items()},
                 "link_counters": self.link.counters.public(),
                 "error": self.error or None}
 

@@ -26,7 +26,7 @@ def add_parsers(sub) -> None:
         default = getattr(d, flag[2:].replace("-", "_"))
         shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
         sens.add_argument(flag, type=kind, default=None, help=f"{text + '; ' if text else ''}default {shown}")
-    sens.add_argument("--sweep", action="store_true", help="also show how vector-sum moves with radius, steps, beta")
+    sens.add_argument("--sweep", action="store_true", help="also show how the paper's row (Eq. 1) moves with radius, steps, beta")
     sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
     sens.add_argument("--json", action="store_true")
     sens.set_defaults(run=_experiment_sensors)
@@ -66,7 +66,8 @@ def add_parsers(sub) -> None:
     tr.add_argument("--json", action="store_true")
     tr.set_defaults(run=_train)
     ev = sub.add_parser("evaluate", help="success rate, collisions, steps and path efficiency on held-out maps")
-    ev.add_argument("--controller", default="policy", help="policy | policy:PATH | vector-sum | source-estimator")
+    ev.add_argument("--controller", default="policy",
+                    help="policy | policy:PATH | vector_sum | source_estimator (the registry's names)")
     ev.add_argument("--episodes", type=int, default=1000)
     ev.add_argument("--robots", type=int, default=1)
     ev.add_argument("--obstacles", type=int, default=0)
@@ -75,7 +76,7 @@ def add_parsers(sub) -> None:
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--greedy", action="store_true", help="the policy's most likely action instead of sampling")
     ev.add_argument("--shield", action=argparse.BooleanOptionalAction, default=None,
-                    help="mask the policy's actions that could collide (sim/action_shield.py); default: as the "
+                    help="mask the policy's actions that could collide (rl/shield.py); default: as the "
                          "policy was trained (the shipped one: with)")
     ev.add_argument("--plot", help="write trajectory plots (PNG) of the first episodes here")
     ev.add_argument("--json", action="store_true")
@@ -102,7 +103,7 @@ def _experiment_sensors(args) -> int:
     rows = sc.run(settings, progress=lambda r: say(f"  {r.controller:>16} N={r.sensors:<4} mean {r.mean_m:7.2f} m"))
     sweep_rows = None
     if args.sweep:
-        say("sweep (vector-sum):")
+        say("sweep (vector_sum, Eq. 1):")
         sweep_rows = sc.sweep(settings, progress=lambda r: say(f"  {r['parameter']} = {r['value']:g}: {r}"))
     out = Path(args.out) if args.out else Path("runs") / f"experiment-sensors-{time.strftime('%Y%m%d-%H%M%S')}"
     files = sc.write_outputs(rows, settings, out, sweep_rows)

@@ -13,7 +13,7 @@ from gasswarm.autopilots.mock.options import MockOptions
 
 class MockAutopilotConfig(MockOptions):
     """The runner starts the mock autopilot itself, one socket per vehicle; the options and
-    their defaults are MockOptions' (sim/mock_options.py)."""
+    their defaults are MockOptions' (autopilots/mock/options.py)."""
 
     kind: Literal["mock"]
 

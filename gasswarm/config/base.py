@@ -6,10 +6,9 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
 
-
-
 PositiveFloat = Annotated[float, Field(gt=0)]
-NEPoint = tuple[float, float]
+NEPoint = tuple[float, float]  # (north, east) in the local NED frame, metres from the origin
+BodyPoint = tuple[float, float]  # (forward, right) in the vehicle's body frame, metres from its centre
 
 
 class ConfigError(Exception):

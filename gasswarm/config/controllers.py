@@ -7,13 +7,14 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from gasswarm.controllers.base import Controller
-from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, DEFAULT_SPEED_MPS, SourceEstimatorController
-from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, SourceEstimatorController
+from gasswarm.controllers.source_estimator import DEFAULT_SPEED_MPS as ESTIMATOR_SPEED_MPS
+from gasswarm.controllers.stopping import StoppingRule, UntilStoppingRule
 from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA, RL_WORLD_BETA_M, Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_GAIN_MPS,
-                                             DEFAULT_TURN_SPEED_FRAC, RESPONSE_DEAD_S, RESPONSE_TAU_S,
-                                             VectorSumController)
+from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_MPS,
+                                             DEFAULT_TURN_SPEED_FRAC, VectorSumController)
+from gasswarm.core.response import RESPONSES
 from gasswarm.config.base import PositiveFloat, Strict
 
 
@@ -31,25 +32,35 @@ class StoppingConfig(Strict):
 
 class VectorSumConfig(Strict):
     kind: Literal["vector_sum"] = "vector_sum"
-    speed_gain_mps: PositiveFloat = DEFAULT_SPEED_GAIN_MPS
-    max_speed_mps: float = Field(3.0, gt=0, le=20)
+    speed_mps: float = Field(DEFAULT_SPEED_MPS, gt=0, le=20)  # the cruise speed along M / |M|
     allow_unbalanced_geometry: bool = False
     # the heading is taken where the vehicle will be lead_s ahead, for the autopilot's response
-    # lag (a dead time, then a first-order approach: controllers/vector_sum.py); lead_s 0: Eq. 1
+    # lag (the response model's dead time and time constant, core/response.py); lead_s 0: Eq. 1
     lead_s: float = Field(DEFAULT_LEAD_S, ge=0, le=5)
-    response_dead_s: float = Field(RESPONSE_DEAD_S, ge=0, le=5)
-    response_tau_s: float = Field(RESPONSE_TAU_S, gt=0, le=5)
+    response: Literal["ardupilot", "px4", "ideal"] = "ardupilot"
     # turning round, slow to this fraction of the speed (the cosine to M); 1: constant speed
     turn_speed_frac: float = Field(DEFAULT_TURN_SPEED_FRAC, gt=0, le=1)
     # the field's length scale (mean / |gradient|) is covered in no less than this; 0: off
     scale_time_s: float = Field(DEFAULT_SCALE_TIME_S, ge=0, le=10)
     stopping: StoppingConfig = StoppingConfig()
 
-    def build(self, geometry: SensorGeometry) -> VectorSumController:
-        return VectorSumController(geometry, self.speed_gain_mps, self.max_speed_mps, self.stopping.build(),
-                                   self.allow_unbalanced_geometry, lead_s=self.lead_s,
-                                   response_dead_s=self.response_dead_s, response_tau_s=self.response_tau_s,
-                                   turn_speed_frac=self.turn_speed_frac, scale_time_s=self.scale_time_s)
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        if isinstance(data, dict):
+            for old, new in (("speed_gain_mps", "speed_mps (the cruise speed, m/s: M is normalised)"),
+                             ("max_speed_mps", "speed_mps (the cruise speed; safety.max_speed_mps bounds it)"),
+                             ("response_dead_s", "response: ardupilot|px4|ideal (core/response.py)"),
+                             ("response_tau_s", "response: ardupilot|px4|ideal (core/response.py)")):
+                if old in data:
+                    raise ValueError(f"controller.{old} is gone: use {new}")
+        return data
+
+    def build(self, geometry: SensorGeometry) -> Controller:
+        return _with_stopping(VectorSumController(geometry, self.speed_mps, self.allow_unbalanced_geometry,
+                                                  lead_s=self.lead_s, response=RESPONSES[self.response],
+                                                  turn_speed_frac=self.turn_speed_frac,
+                                                  scale_time_s=self.scale_time_s), self.stopping)
 
 
 class CalibrationConfig(Strict):
@@ -71,7 +82,7 @@ class SourceEstimatorConfig(Strict):
     """Fits Eq. 2 to every reading along the path and flies to the estimated source."""
 
     kind: Literal["source_estimator"]
-    speed_mps: float = Field(DEFAULT_SPEED_MPS, gt=0, le=20)
+    speed_mps: float = Field(ESTIMATOR_SPEED_MPS, gt=0, le=20)
     calibration: CalibrationConfig = CalibrationConfig()
     history: int = Field(400, ge=10, le=100_000)
     approach_gain_per_s: PositiveFloat = 1.0
@@ -79,9 +90,9 @@ class SourceEstimatorConfig(Strict):
     stopping: StoppingConfig | None = None
 
     def build(self, geometry: SensorGeometry) -> Controller:
-        return SourceEstimatorController(self.calibration.build(), self.speed_mps, self.history,
-                                         arrive_m=self.arrive_m, approach_gain_per_s=self.approach_gain_per_s,
-                                         geometry=geometry, stopping=self.stopping.build() if self.stopping else None)
+        return _with_stopping(SourceEstimatorController(self.calibration.build(), self.speed_mps, self.history,
+                                                        arrive_m=self.arrive_m,
+                                                        approach_gain_per_s=self.approach_gain_per_s), self.stopping)
 
 
 class PolicyConfig(Strict):
@@ -99,8 +110,8 @@ class PolicyConfig(Strict):
         from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy, PolicyController
 
         policy = NumpyPolicy.load(self.path or DEFAULT_POLICY)
-        return PolicyController(policy, self.calibration.build(), self.speed_mps, geometry.radius_m,
-                                self.stopping.build() if self.stopping else None)
+        return _with_stopping(PolicyController(policy, self.calibration.build(), self.speed_mps, geometry.radius_m),
+                              self.stopping)
 
 
 MAX_BELIEF_CELLS = 250_000  # a posterior this size costs milliseconds a tick
@@ -151,37 +162,48 @@ class SurgeCastConfig(Strict):
                                                   mox_decay_s=self.mox_decay_s), self.stopping)
 
 
-class SwarmBeliefConfig(Strict):
-    """gasswarm's swarm method for intermittent plumes: a source posterior from the vehicle's own
-    hits and misses and the readings its neighbours share (NAMED_VALUE_FLOAT "GAS")."""
-
-    kind: Literal["swarm_belief", "infotaxis"]
-    threshold: float
+class _BeliefConfig(Strict):
+    threshold: float  # a reading above this is a hit (the sensors' units)
     speed_mps: float = Field(1.0, gt=0, le=20)
     search_area: SearchAreaConfig = SearchAreaConfig()
-    share: bool = True  # fold the neighbours' readings in (infotaxis: False is the classic)
     mox_decay_s: PositiveFloat | None = None  # as surge_cast's
     reading_lag_s: float = Field(0.0, ge=0, le=30)  # a reading belongs where the vehicle was this long ago
     stopping: StoppingConfig | None = None
 
+
+class InfotaxisConfig(_BeliefConfig):
+    """Infotaxis (Vergassola et al. 2007): move where the source posterior's entropy falls most.
+    `infotaxis` alone (its own hits and misses), `swarm_infotaxis` with every reading the
+    neighbours share (NAMED_VALUE_FLOAT "GAS") folded in too."""
+
+    kind: Literal["infotaxis", "swarm_infotaxis"]
+
     def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.infotaxis import InfotaxisController
+
+        return _with_stopping(InfotaxisController(self.search_area.build(), self.threshold, self.speed_mps,
+                                                  share=self.kind == "swarm_infotaxis", mox_decay_s=self.mox_decay_s,
+                                                  reading_lag_s=self.reading_lag_s), self.stopping)
+
+
+class SwarmBeliefConfig(_BeliefConfig):
+    """gasswarm's swarm method for intermittent plumes: a source posterior from the vehicle's own
+    hits and misses and the readings its neighbours share (NAMED_VALUE_FLOAT "GAS")."""
+
+    kind: Literal["swarm_belief"]
+    share: bool = True  # fold the neighbours' readings in
+
+    def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.swarm_belief import SwarmBeliefController
 
-        belief = self.search_area.build()
-        if self.kind == "infotaxis":
-            ctl = InfotaxisController(belief, self.threshold, self.speed_mps, share=self.share,
-                                      mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s)
-        else:
-            ctl = SwarmBeliefController(belief, self.threshold, self.speed_mps, share=self.share,
-                                        mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s)
-        return _with_stopping(ctl, self.stopping)
+        return _with_stopping(SwarmBeliefController(self.search_area.build(), self.threshold, self.speed_mps,
+                                                    share=self.share, mox_decay_s=self.mox_decay_s,
+                                                    reading_lag_s=self.reading_lag_s), self.stopping)
 
 
 def _with_stopping(ctl, stopping: StoppingConfig | None):
-    """A plume tracker ends its search by the stopping rule on its mean level, when one is given."""
-    if stopping is not None:
-        from gasswarm.controllers.stopping import Stopped
-
-        return Stopped(ctl, stopping.build())
-    return ctl
+    """The one way a search ends by the stopping rule on the mean level: the controller wrapped
+    in it, when a rule that can fire is given."""
+    if stopping is None or (stopping.source_threshold is None and stopping.no_progress_s is None):
+        return ctl
+    return UntilStoppingRule(ctl, stopping.build())

@@ -11,14 +11,15 @@ from pydantic import BaseModel, ValidationError
 
 from gasswarm.can.protocol import DEFAULT_DBC
 from gasswarm.config.base import ConfigError
+from gasswarm.config.controller_registry import KINDS
 from gasswarm.config.scenario import ScenarioConfig
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import GeometryError, check_geometry
 
 
 # the discriminator tags pydantic puts in the location of a tagged union
-UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "sitl", "external", "vector_sum",
-              "source_estimator", "policy", "surge_cast", "swarm_belief", "infotaxis", "simulated", "can", "circle", "polygon"}
+UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "sitl", "external", "simulated", "can",
+              "circle", "polygon", *KINDS}
 
 
 def _format_loc(loc: tuple) -> str:

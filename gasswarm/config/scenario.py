@@ -8,8 +8,8 @@ from pydantic import Field, model_validator
 
 from gasswarm.config.autopilot import ExternalAutopilotConfig, MockAutopilotConfig, SitlAutopilotConfig
 from gasswarm.config.base import Strict
-from gasswarm.config.controllers import (PolicyConfig, SourceEstimatorConfig, SurgeCastConfig, SwarmBeliefConfig,
-                                         VectorSumConfig)
+from gasswarm.config.controller_registry import ControllerConfig
+from gasswarm.config.controllers import VectorSumConfig
 from gasswarm.config.flight import FlightConfig
 from gasswarm.config.gcs import GcsConfig
 from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlumeConfig
@@ -44,8 +44,7 @@ class ScenarioConfig(Strict):
     plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig, PuffPlumeConfig], Field(discriminator="kind")]
     sensors: Annotated[Union[SimulatedSensorsConfig, CanSensorsConfig], Field(discriminator="kind")] = \
         SimulatedSensorsConfig()
-    controller: Annotated[Union[VectorSumConfig, SourceEstimatorConfig, PolicyConfig, SurgeCastConfig,
-                                SwarmBeliefConfig], Field(discriminator="kind")] = VectorSumConfig()
+    controller: ControllerConfig = VectorSumConfig()  # any registered kind (config/controller_registry.py)
     autopilot: Annotated[Union[MockAutopilotConfig, SitlAutopilotConfig, ExternalAutopilotConfig],
                          Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)

@@ -9,7 +9,7 @@ from pydantic import Field
 from gasswarm.can.protocol import GasArrayProtocol
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.validation import DEFAULT_STALE_S
-from gasswarm.config.base import NEPoint, PositiveFloat, Strict
+from gasswarm.config.base import BodyPoint, PositiveFloat, Strict
 from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
@@ -31,7 +31,7 @@ class CustomGeometryConfig(Strict):
     """Sensor positions in the body frame, [x forward, y right] in metres."""
 
     kind: Literal["custom"]
-    positions_body_m: list[NEPoint] = Field(min_length=1)
+    positions_body_m: list[BodyPoint] = Field(min_length=1)
 
     def build(self) -> SensorGeometry:
         return SensorGeometry(self.positions_body_m)
@@ -83,7 +83,7 @@ class CanSensorConfig(Strict):
     """One sensor of a CAN array: its index on the bus, position and calibration."""
 
     index: int = Field(ge=0, le=255)
-    position_body_m: NEPoint
+    position_body_m: BodyPoint
     gain: float = 0.1  # concentration = gain * raw + offset
     offset: float = 0.0
     raw_min: float = Field(1.0, ge=0, le=65535)

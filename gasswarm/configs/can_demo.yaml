@@ -41,8 +41,7 @@ sensors:
 
 controller:
   kind: vector_sum
-  speed_gain_mps: 2.0
-  max_speed_mps: 3.0
+  speed_mps: 2.0  # the cruise speed along M
   stopping: {source_threshold: 230.0, confirm_ticks: 3, no_progress_s: 30.0}
 
 autopilot:

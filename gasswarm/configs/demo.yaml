@@ -21,8 +21,7 @@ sensors:
 
 controller:
   kind: vector_sum
-  speed_gain_mps: 2.0
-  max_speed_mps: 3.0
+  speed_mps: 2.0  # the cruise speed along M
   stopping:
     # mean reading at which the vehicle declares the source found: an alarm level the
     # operator chooses; in this plume it is reached about 1.3 m downwind of the source

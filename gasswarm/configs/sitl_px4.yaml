@@ -25,8 +25,7 @@ sensors:
 
 controller:
   kind: vector_sum
-  speed_gain_mps: 2.0
-  max_speed_mps: 3.0
+  speed_mps: 2.0  # the cruise speed along M
   stopping:
     # mean reading at which the vehicle declares the source found: an alarm level the
     # operator chooses; in this plume it is reached about 1.3 m downwind of the source
@@ -63,7 +62,7 @@ safety:
   # top of min_separation_m (at max_accel_mps2 and 1 m a queue came 51 ticks inside 2 m)
   braking_decel_mps2: 0.5
   separation_buffer_m: 2.0
-  # its response (fitted: dead time 0.05 s, time constant 1.4 s) before it brakes: without it
+  # its response (fitted: dead time 0.1 s, time constant 1.4 s) before it brakes: without it
   # the braking profile let it overshoot a fence by 0.01 m
   response_time_s: 1.4
   geofence: {kind: circle, centre_ne_m: [0.0, 20.0], radius_m: 40.0}

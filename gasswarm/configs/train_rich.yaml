@@ -1,5 +1,5 @@
 # `gasswarm train configs/train_rich.yaml`: as train_shielded.yaml, with a richer observation
-# than Eq. 5 (8 free distances of a scan, the 3 nearest robots' offsets). PPO with the safety shield in the loop (sim/action_shield.py:
+# than Eq. 5 (8 free distances of a scan, the 3 nearest robots' offsets). PPO with the safety shield in the loop (rl/shield.py:
 # actions that could collide are masked), Eq. 5 + 8 + 6 = 21 inputs x 64 x 64 x 36. Each batch
 # draws one of the worlds, so one policy learns open maps, 20 obstacles, noisy sensors and a
 # 30-robot crowd.

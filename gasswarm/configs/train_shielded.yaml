@@ -1,5 +1,5 @@
 # `gasswarm train configs/train_shielded.yaml`: the run behind the shipped policy
-# (gasswarm/policies/default.npz). PPO with the safety shield in the loop (sim/action_shield.py:
+# (gasswarm/policies/default.npz). PPO with the safety shield in the loop (rl/shield.py:
 # actions that could collide are masked), the paper's Eq. 5 state, 7 x 64 x 64 x 36. Each batch
 # draws one of the worlds, so one policy learns open maps, 20 obstacles, noisy sensors and a
 # 30-robot crowd.

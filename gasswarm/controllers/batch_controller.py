@@ -1,9 +1,11 @@
 """BatchController: a controller written once for E x R robots (decide_batch), flown on one
-vehicle by the same code (decide), as the simulator's batches and the live bridge need.
+vehicle by the same code (decide), as the simulator's batches and the live bridge need: the one
+one-vehicle wrapper of every batch-capable controller.
 
-decide() turns the vehicle's frame and state into a (1, 1) BatchObservation: its readings, its
-anemometer's wind (frame.wind_ne_mps) and what it has heard from the other vehicles (`hear`,
-fed by the bridge from the peers' NAMED_VALUE_FLOAT readings and positions).
+decide() turns the vehicle's frame and state into a (1, 1) BatchObservation: its readings (and
+per-sensor distances, if the array gives them), its heading, its velocity, its anemometer's wind
+(frame.wind_ne_mps) and what it has heard from the other vehicles (`hear`, fed by the bridge
+from the peers' NAMED_VALUE_FLOAT readings and positions).
 """
 
 from __future__ import annotations
@@ -18,9 +20,14 @@ from gasswarm.core.command import Command
 from gasswarm.core.sensor_frame import SensorFrame
 from gasswarm.core.vehicle_state import VehicleState
 
+FIRST_DT_S = 0.1  # decide(): the tick length before two frames give one (the bridge's 10 Hz)
+
 
 class BatchController(Controller):
-    first_dt_s = 0.2  # decide(): the tick length before two frames give one
+    first_dt_s = FIRST_DT_S  # an instance may set its own (a simulator stepping 1 s)
+    # True: the controller uses the others' shared readings (obs.shared), so the bridge shares
+    # this vehicle's level and feeds it theirs (`hear`); False: it flies on its own sensors only
+    listens = False
 
     def __init__(self) -> None:
         self._last_time_s: float | None = None
@@ -55,13 +62,19 @@ class BatchController(Controller):
     def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
         if not np.isfinite(state.yaw_rad):
             return Command.stop("no heading: holding")
+        if self._last_time_s is not None and frame.time_s < self._last_time_s:
+            self.reset()  # time ran backwards: a new flight
         dt = self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
         self._last_time_s = frame.time_s
         wind = None if frame.wind_ne_mps is None else np.asarray(frame.wind_ne_mps, dtype=float)[None, None]
+        distances = frame.distance_m if frame.distance_m is not None and np.isfinite(frame.distance_m).all() else None
         obs = BatchObservation(frame.values[None, None], frame.valid[None, None],
                                frame.geometry.rotate_to_ned(state.yaw_rad)[None, None],
                                np.asarray(state.pos_ne_m, dtype=float)[None, None], dt,
-                               wind_ne_mps=wind, shared=self._shared())
+                               None if distances is None else distances[None, None], wind_ne_mps=wind,
+                               shared=self._shared(),
+                               vel_ne_mps=np.asarray(state.vel_ned_mps[:2], dtype=float)[None, None],
+                               yaw_rad=np.array([[float(state.yaw_rad)]]))
         cmd = self.decide_batch(obs)
         found = self.found()
         if found:

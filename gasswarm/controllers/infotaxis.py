@@ -41,7 +41,7 @@ class InfotaxisController(BatchController):
         self.reading_lag_s = float(reading_lag_s)
         self._past_pos: list[np.ndarray] = []
         self.moves = np.concatenate([ring_directions(n_moves), np.zeros((1, 2))])  # the last: stay
-        self.share = share
+        self.share = self.listens = share
         self.wind = WindEstimate()
         self._shape = None
 

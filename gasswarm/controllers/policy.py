@@ -1,5 +1,5 @@
 """The paper's policy network for flying: a numpy forward pass over exported weights, so the
-live bridge needs no torch. Trained by controllers/reinforce.py or ppo.py, which write the .npz file.
+live bridge needs no torch. Trained by rl/reinforce.py or rl/ppo.py, which write the .npz file.
 
 File format (.npz): arrays W0, b0, W1, b1, ... (layer i maps h_i -> h_{i+1} as h @ W + b, tanh
 between layers, logits out) and `meta`, a JSON string: obs_scale (multiplied into the input),
@@ -13,14 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.core.rotation import body_to_ne, ring_directions
-from gasswarm.core.calibration import Eq2Calibration
-from gasswarm.core.sensor_frame import SensorFrame
-from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.controllers.base import Controller
+from gasswarm.controllers.batch_controller import BatchController
 from gasswarm.core.batch import BatchCommand, BatchObservation
-from gasswarm.core.command import Command
-from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.rotation import ring_directions
 
 DEFAULT_POLICY = Path(__file__).resolve().parents[1] / "policies" / "default.npz"
 
@@ -77,28 +73,24 @@ class NumpyPolicy:
         return a if mask is None else np.where(none, self.n_actions, a)
 
 
-class PolicyController(Controller):
+class PolicyController(BatchController):
     """The RL policy behind the Controller interface.
 
     The state is Eq. 5: sensor-to-source distances from each sensor's Eq. 2 calibration (the
     frame's own, or `calibration`), as differences to sensor 0, plus d_min and theta_min. A
     vehicle without a ranging sensor reports nothing in range (d_min = range, theta 0). The
     differences scale with the frame radius, so a frame of another size than the training one is
-    rescaled; the policy acts in the body frame, rotated to NED by the vehicle's yaw.
+    rescaled; the policy acts in the body frame, rotated to NED by the vehicle's yaw. Without
+    every sensor valid it holds (its input is every sensor's reading).
     """
 
     def __init__(self, policy: NumpyPolicy, calibration: Eq2Calibration, speed_mps: float = 1.0,
-                 frame_radius_m: float | None = None, stopping: StoppingRule | None = None) -> None:
+                 frame_radius_m: float | None = None) -> None:
+        super().__init__()
         self.policy, self.calibration, self.speed_mps = policy, calibration, float(speed_mps)
         self.frame_radius_m = frame_radius_m
-        self.stopping = stopping
         self.ranging_max_m = float(policy.meta.get("ranging_max_m", 5.0))
-        self._done: Command | None = None
-
-    def reset(self) -> None:
-        self._done = None
-        if self.stopping:
-            self.stopping.reset()
+        self._why = ""
 
     def _state(self, distances: np.ndarray, radius_m: float, d_min=None, theta=None) -> np.ndarray:
         scale = float(self.policy.meta.get("frame_radius_m", radius_m)) / max(radius_m, 1e-9)
@@ -114,26 +106,24 @@ class PolicyController(Controller):
         return np.concatenate([diffs, d_min[..., None], theta[..., None], *extra], axis=-1)
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
+        shape = obs.values.shape[:2]
+        expected = int(self.policy.meta.get("n_sensors", obs.values.shape[-1]))
+        if obs.values.shape[-1] != expected:
+            self._why = f"policy needs {expected} sensors, the array has {obs.values.shape[-1]}: holding"
+            return BatchCommand(np.zeros((*shape, 2)), np.ones(shape, dtype=bool))
         d = self.calibration.distance(obs.values) if obs.distances_m is None else obs.distances_m
         radius = float(np.linalg.norm(obs.basis_ned_m, axis=-1).max())
         a = self.policy.act(self._state(d, radius))
-        vel = self.policy.action_vectors[a] * self.speed_mps
-        return BatchCommand(vel, np.zeros(vel.shape[:-1], dtype=bool))
+        body = self.policy.action_vectors[a] * self.speed_mps
+        yaw = np.zeros(shape) if obs.yaw_rad is None else np.asarray(obs.yaw_rad, dtype=float)
+        c, s_ = np.cos(yaw), np.sin(yaw)  # body (forward, right) -> (north, east)
+        vel = np.stack([c * body[..., 0] - s_ * body[..., 1], s_ * body[..., 0] + c * body[..., 1]], axis=-1)
+        hold = ~obs.valid.all(axis=-1)
+        vel = np.where(hold[..., None], 0.0, vel)
+        if shape == (1, 1):
+            self._why = (f"policy needs all {expected} sensors valid: holding" if hold[0, 0]
+                         else f"policy action {int(a[0, 0])}")
+        return BatchCommand(vel, hold)
 
-    def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
-        if self._done is not None:
-            return self._done
-        expected = int(self.policy.meta.get("n_sensors", frame.geometry.count))
-        if frame.geometry.count != expected or not frame.valid.all():
-            return Command.stop(f"policy needs all {expected} sensors valid: holding")
-        if self.stopping is not None:
-            outcome = self.stopping.update(frame.time_s, frame.mean_valid())
-            if outcome is not None:
-                self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
-                return self._done
-        d = frame.distance_m if frame.distance_m is not None and np.isfinite(frame.distance_m).all() \
-            else self.calibration.distance(frame.values)
-        a = int(self.policy.act(self._state(d, frame.geometry.radius_m)))
-        body = self.policy.action_vectors[a]
-        v = self.speed_mps * body_to_ne(body, state.yaw_rad)
-        return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason=f"policy action {a}")
+    def describe(self) -> str:
+        return self._why

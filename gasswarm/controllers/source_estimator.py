@@ -15,31 +15,30 @@ vector-sum heading; the lowest cost wins. The vehicle flies to the estimate, arr
 than overshooting, and turning towards it is what breaks the mirror ambiguity.
 
 Requires a calibrated, steady field (Eq. 2); it is the wrong tool for intermittent plumes.
-One instance serves either one vehicle (`decide`) or one batch (`decide_batch`).
+One instance serves either one vehicle (`decide`, through BatchController) or one batch
+(`decide_batch`). At the estimate for ARRIVED_TICKS ticks, a vehicle declares the source found.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.core.calibration import Eq2Calibration
-from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.controllers.base import Controller
-from gasswarm.core.batch import BatchCommand, BatchObservation
-from gasswarm.core.command import Command
-from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.controllers.batch_controller import BatchController
 from gasswarm.controllers.vector_sum import masked_vector_sum
+from gasswarm.core.batch import BatchCommand, BatchObservation
+from gasswarm.core.calibration import Eq2Calibration
 
 
 DEFAULT_SPEED_MPS = 1.5  # the one default of each: config takes them from here
 DEFAULT_ARRIVE_M = 0.2
+ARRIVED_TICKS = 3  # at the estimate this many ticks in a row: the source is found
 
 
-class SourceEstimatorController(Controller):
+class SourceEstimatorController(BatchController):
     def __init__(self, calibration: Eq2Calibration, speed_mps: float = DEFAULT_SPEED_MPS, history: int = 400,
                  iterations: int = 6, damping: float = 1e-3, arrive_m: float = DEFAULT_ARRIVE_M,
-                 approach_gain_per_s: float | None = None, first_dt_s: float = 0.1, geometry: SensorGeometry | None = None, stopping: StoppingRule | None = None) -> None:
+                 approach_gain_per_s: float | None = None) -> None:
+        super().__init__()
         if speed_mps <= 0 or history < 2 or iterations < 1:
             raise ValueError(f"need speed_mps > 0, history >= 2, iterations >= 1; got {speed_mps}, {history}, {iterations}")
         self.calibration = calibration
@@ -51,15 +50,13 @@ class SourceEstimatorController(Controller):
         # None: arrive in one tick (kinematic robots); a real vehicle with a velocity lag wants
         # a gentler approach, e.g. 1 /s
         self.approach_gain_per_s = approach_gain_per_s
-        self.first_dt_s = float(first_dt_s)  # decide(): the tick length before two frames give one
-        self.geometry = geometry  # for decide(): the array's body-frame layout
-        self.stopping = stopping
         self.reset()
 
     def reset(self) -> None:
+        super().reset()
         self._shape: tuple[int, int] | None = None
-        self._last_time_s: float | None = None
         self._arrived_ticks = 0
+        self._why = "no usable reading yet"
 
     def _allocate(self, shape: tuple[int, int]) -> None:
         self._shape = shape
@@ -144,30 +141,19 @@ class SourceEstimatorController(Controller):
         gain = 1.0 / obs.dt_s if self.approach_gain_per_s is None else self.approach_gain_per_s
         speed = np.minimum(self.speed_mps, gain * dist)  # arrive, don't overshoot
         vel = np.where(hold[..., None], 0.0, to / np.maximum(dist, 1e-12)[..., None] * speed[..., None])
+        if shape == (1, 1):  # one vehicle: how long it has stood at its estimate, and why
+            est = self.estimate[0, 0]
+            at = bool(hold[0, 0] and self.has_estimate[0, 0])
+            self._arrived_ticks = self._arrived_ticks + 1 if at else 0
+            self._why = ("at the estimated source" if at else "no usable reading yet" if hold[0, 0]
+                         else f"to estimate ({est[0]:.1f}, {est[1]:.1f})")
         return BatchCommand(vel, hold)
 
-    # ------------------------------------------------------------------ one vehicle
-    def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
-        geometry = self.geometry or frame.geometry
-        dt = self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
-        self._last_time_s = frame.time_s
-        obs = BatchObservation(frame.values[None, None], frame.valid[None, None],
-                               geometry.rotate_to_ned(state.yaw_rad)[None, None], state.pos_ne_m[None, None], dt,
-                               None if frame.distance_m is None else frame.distance_m[None, None])
-        cmd = self.decide_batch(obs)
-        est = self.estimate[0, 0]
-        if self.stopping is not None:
-            outcome = self.stopping.update(frame.time_s, frame.mean_valid())
-            if outcome is not None:
-                return Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
-        if cmd.hold[0, 0]:
-            if self.has_estimate[0, 0]:
-                self._arrived_ticks += 1
-                if self._arrived_ticks >= 3:
-                    return Command.stop(f"at the estimated source ({est[0]:.1f}, {est[1]:.1f})", done=True,
-                                        outcome="source_found")
-                return Command.stop("at the estimated source")
-            return Command.stop("no usable reading yet")
-        self._arrived_ticks = 0
-        v = cmd.vel_ne_mps[0, 0]
-        return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason=f"to estimate ({est[0]:.1f}, {est[1]:.1f})")
+    def describe(self) -> str:
+        return self._why
+
+    def found(self) -> str:
+        if self._arrived_ticks >= ARRIVED_TICKS:
+            est = self.estimate[0, 0]
+            return f"at the estimated source ({est[0]:.1f}, {est[1]:.1f})"
+        return ""

@@ -47,9 +47,9 @@ class StoppingRule:
         return None
 
 
-class Stopped(Controller):
-    """A controller whose search ends by a StoppingRule on the frame's mean level: it hands out
-    the inner controller's commands until the rule fires, then stops for good. Every other
+class UntilStoppingRule(Controller):
+    """The one way a search ends by a StoppingRule on the frame's mean level: this wraps any
+    controller, hands out its commands until the rule fires, then stops for good. Every other
     attribute (hear, decide_batch, ...) is the inner controller's."""
 
     def __init__(self, inner, rule: StoppingRule) -> None:

@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.controllers.base import Controller
+from gasswarm.controllers.batch_controller import BatchController
 from gasswarm.core.batch import BatchCommand, BatchObservation
-from gasswarm.core.command import Command
-from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.core.response import ARDUCOPTER_SITL, ResponseModel, predicted_displacement
+from gasswarm.core.sensor_frame import SensorGeometry
 
 MIN_SENSORS = 3
 # |sum v_k| below this fraction of sum |v_k| counts as zero (sensor positions are measured).
@@ -117,15 +115,11 @@ def check_geometry(geometry: SensorGeometry, allow_unbalanced: bool = False) -> 
             "allow_unbalanced_geometry: true")
 
 
-# How the vehicle answers a velocity setpoint, as the bridge sees it (command out, telemetry
-# back), for the prediction: a dead time, then a first-order approach. A first-order fit to
-# ArduCopter 4.7 SITL through the bridge (dead 0.3 s, tau 0.5 s); PX4 SIH is slower (tau 1.4 s).
-RESPONSE_DEAD_S = 0.3
-RESPONSE_TAU_S = 0.5
-DEFAULT_SPEED_GAIN_MPS = 1.5  # m/s per unit of |M| (the one default: config takes it)
+DEFAULT_SPEED_MPS = 1.5  # the cruise speed along M / |M| (the one default: config takes it)
 DEFAULT_LEAD_S = 0.8  # s: where the vehicle will be this far ahead is where the heading is taken
 FIELD_WINDOW_S = 1.5
 FIELD_MIN_SPREAD_M = 0.2  # positions closer together than this give no field model (hovering)
+FIELD_MIN_POINTS = 4
 PREDICTION_MAX_GAIN = 2.0  # the predicted change of M is at most this many times |M|
 DEFAULT_TURN_SPEED_FRAC = 0.3  # turning round, the vehicle slows to this fraction of its speed
 TURN_MIN_SPEED_FRAC = 0.3  # below this fraction of its speed the vehicle is taken as not moving
@@ -134,171 +128,170 @@ MIN_SCALE_SPEED_FRAC = 0.1  # the length scale slows the vehicle to this fractio
 
 
 class LocalField:
-    """M near the vehicle as a linear function of position, M(p) = M0 + H (p - p0), fitted by
-    least squares to the last `window_s` of (position, M) pairs (NED, metres). Along the track
-    H is what the sensors saw change as the vehicle moved; across it the fit has no data and
-    gives the least-norm answer, which only matters for predictions across the track."""
+    """M near each robot as a linear function of position, M(p) = M0 + H (p - p0), fitted by
+    least squares to its last `window_s` of (position, M) pairs (NE, metres), for E x R robots
+    at once. Along the track H is what the sensors saw change as the vehicle moved; across it
+    the fit has no data and gives the least-norm answer (a pseudo-inverse), which only matters
+    for predictions across the track."""
 
     def __init__(self, window_s: float = FIELD_WINDOW_S, min_spread_m: float = FIELD_MIN_SPREAD_M) -> None:
         self.window_s, self.min_spread_m = window_s, min_spread_m
-        self._t: list[float] = []
-        self._p: list[np.ndarray] = []
-        self._m: list[np.ndarray] = []
+        self.reset()
 
     def reset(self) -> None:
-        self._t, self._p, self._m = [], [], []
+        self._t: list[float] = []
+        self._p: list[np.ndarray] = []  # each (E, R, 2)
+        self._m: list[np.ndarray] = []
+        self._w: list[np.ndarray] = []  # (E, R) bool: that robot's pair was taken at that time
 
-    def add(self, t_s: float, pos_ne_m: np.ndarray, m: np.ndarray) -> None:
-        if self._t and t_s < self._t[-1]:  # time went backwards (a new flight): start over
-            self.reset()
+    def add(self, t_s: float, pos_ne_m: np.ndarray, m: np.ndarray, where: np.ndarray) -> None:
         self._t.append(t_s)
-        self._p.append(np.asarray(pos_ne_m, dtype=float))
-        self._m.append(np.asarray(m, dtype=float))
+        self._p.append(np.asarray(pos_ne_m, dtype=float).copy())
+        self._m.append(np.asarray(m, dtype=float).copy())
+        self._w.append(np.asarray(where, dtype=bool).copy())
         while self._t[0] < t_s - self.window_s:
-            del self._t[0], self._p[0], self._m[0]
+            del self._t[0], self._p[0], self._m[0], self._w[0]
 
-    def gradient_of_m(self) -> np.ndarray | None:
-        """H (2 x 2): dM/dp; None until the fitted positions span min_spread_m."""
-        if len(self._t) < 4:
-            return None
-        p = np.array(self._p)
-        centred = p - p.mean(axis=0)
-        if np.sqrt((centred ** 2).sum(axis=1).max()) < self.min_spread_m / 2:
-            return None
-        design = np.c_[centred, np.ones(len(p))]
-        sol, *_ = np.linalg.lstsq(design, np.array(self._m), rcond=1e-6)
-        return sol[:2].T
-
-
-def predicted_displacement(vel_ne_mps: np.ndarray, cmd_ne_mps: np.ndarray, horizon_s: float,
-                           dead_s: float = RESPONSE_DEAD_S, tau_s: float = RESPONSE_TAU_S) -> np.ndarray:
-    """How far the vehicle moves in `horizon_s` (m, NE): at its velocity for the dead time, then
-    converging on the command it has been sent with time constant tau_s."""
-    v, c = np.asarray(vel_ne_mps, dtype=float), np.asarray(cmd_ne_mps, dtype=float)
-    rest = max(horizon_s - dead_s, 0.0)
-    return v * min(dead_s, horizon_s) + c * rest + (v - c) * tau_s * (1.0 - np.exp(-rest / tau_s))
+    def gradient_of_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """(H (E, R, 2, 2): dM/dp, ok (E, R): fitted, its positions spanning min_spread_m)."""
+        w = np.stack(self._w, axis=-1)  # (E, R, K)
+        p = np.stack(self._p, axis=-2)  # (E, R, K, 2)
+        m = np.stack(self._m, axis=-2)
+        n = w.sum(axis=-1)
+        mean = (p * w[..., None]).sum(axis=-2) / np.maximum(n, 1)[..., None]
+        centred = np.where(w[..., None], p - mean[..., None, :], 0.0)
+        spread = np.sqrt((centred ** 2).sum(axis=-1).max(axis=-1))
+        ok = (n >= FIELD_MIN_POINTS) & (spread >= self.min_spread_m / 2)
+        design = np.concatenate([centred, w[..., None].astype(float)], axis=-1)  # rows not taken: zero
+        sol = np.linalg.pinv(design, rcond=1e-6) @ np.where(w[..., None], m, 0.0)  # (E, R, 3, 2)
+        return np.swapaxes(sol[..., :2, :], -1, -2), ok
 
 
-class VectorSumController(Controller):
-    """Fly along M / |M| at `speed_gain_mps` (capped at `max_speed_mps`), until the stopping rule fires.
+class VectorSumController(BatchController):
+    """Fly along M / |M| at `speed_mps`: Eq. 1 with the live law on top, for one vehicle
+    (decide) or E x R robots (decide_batch) by the same code.
 
     `lead_s` > 0 takes M where the vehicle will be `lead_s` from now instead of where it is: a
     Smith predictor for the autopilot's response lag. Across a plume M is steep and flips at
-    the axis; a vehicle that answers its setpoints late (every real autopilot: ArduCopter SITL
-    0.3 s dead time, then tau 0.5 s) overshoots the axis on Eq. 1 alone and weaves across it
-    (path efficiency 0.53-0.70 on SITL). The prediction: the vehicle's displacement over lead_s
-    from its velocity and the last command (predicted_displacement), times the local field's
-    dM/dp (LocalField, fitted to the last frames). And the speed falls with the cosine between
-    the vehicle's velocity and M (`turn_speed_frac` at the least, 1 = constant speed): turning
-    round it slows first; and it covers the field's length scale in no less than
-    `scale_time_s` (slower near the source). lead_s = 0, turn_speed_frac = 1 and
-    scale_time_s = 0 are Eq. 1 as the paper has it.
+    the axis; a vehicle that answers its setpoints late (every real autopilot) overshoots the
+    axis on Eq. 1 alone and weaves across it (path efficiency 0.53-0.70 on SITL). The
+    prediction: the vehicle's displacement over lead_s from its velocity and the last command,
+    by the `response` model (core/response.py), times the local field's dM/dp (LocalField,
+    fitted to the last frames). And the speed falls with the cosine between the vehicle's
+    velocity and M (`turn_speed_frac` at the least, 1 = constant speed): turning round it slows
+    first; and it covers the field's length scale in no less than `scale_time_s` (slower near the
+    source). lead_s = 0, turn_speed_frac = 1 and scale_time_s = 0 are Eq. 1 as the paper has it.
     """
 
-    def __init__(self, geometry: SensorGeometry, speed_gain_mps: float = DEFAULT_SPEED_GAIN_MPS, max_speed_mps: float = 3.0,
-                 stopping: StoppingRule | None = None, allow_unbalanced: bool = False,
-                 min_gradient: float = 1e-9, lead_s: float = DEFAULT_LEAD_S,
-                 response_dead_s: float = RESPONSE_DEAD_S, response_tau_s: float = RESPONSE_TAU_S,
+    def __init__(self, geometry: SensorGeometry, speed_mps: float = DEFAULT_SPEED_MPS, allow_unbalanced: bool = False,
+                 min_gradient: float = 1e-9, lead_s: float = DEFAULT_LEAD_S, response: ResponseModel = ARDUCOPTER_SITL,
                  turn_speed_frac: float = DEFAULT_TURN_SPEED_FRAC, scale_time_s: float = DEFAULT_SCALE_TIME_S) -> None:
+        super().__init__()
         check_geometry(geometry, allow_unbalanced)
-        if speed_gain_mps <= 0 or max_speed_mps <= 0:
-            raise ValueError(f"speeds must be > 0, got gain {speed_gain_mps}, max {max_speed_mps}")
-        self.geometry = geometry
-        self.speed_mps = min(speed_gain_mps, max_speed_mps)
-        self.stopping = stopping or StoppingRule()
-        self.min_gradient = min_gradient
-        if not (lead_s >= 0 and response_dead_s >= 0 and response_tau_s > 0):
-            raise ValueError(f"lead_s and response_dead_s must be >= 0 s and response_tau_s > 0 s, got "
-                             f"{lead_s}, {response_dead_s}, {response_tau_s}")
+        if not speed_mps > 0:
+            raise ValueError(f"speed_mps must be > 0, got {speed_mps}")
+        if not (lead_s >= 0 and response.dead_s >= 0 and response.tau_s > 0):
+            raise ValueError(f"lead_s and the response's dead time must be >= 0 s and its tau > 0 s, got {lead_s}, "
+                             f"{response.dead_s}, {response.tau_s}")
         if not 0 < turn_speed_frac <= 1:
             raise ValueError(f"turn_speed_frac must be in (0, 1], got {turn_speed_frac}")
-        self.lead_s, self.response_dead_s, self.response_tau_s = lead_s, response_dead_s, response_tau_s
-        self.turn_speed_frac = turn_speed_frac
         if not scale_time_s >= 0:
             raise ValueError(f"scale_time_s must be >= 0 s, got {scale_time_s}")
+        self.geometry = geometry
+        self.speed_mps = float(speed_mps)
+        self.min_gradient = min_gradient
+        self.lead_s, self.response = lead_s, response
+        self.turn_speed_frac = turn_speed_frac
         self.scale_time_s = scale_time_s
-        centred = geometry.positions_body_m - geometry.positions_body_m.mean(axis=0)
-        self._moment_inv = np.linalg.inv(centred.T @ centred)  # the array's C (rotation-invariant norm)
         self.field = LocalField()
-        self._done: Command | None = None
-        self._last_cmd = np.zeros(2)  # NE m/s: what the vehicle is converging on
+        self.reset()
 
     def reset(self) -> None:
-        self.stopping.reset()
+        super().reset()
         self.field.reset()
-        self._done = None
-        self._last_cmd = np.zeros(2)
+        self._shape: tuple[int, int] | None = None
+        self._t = 0.0
+        self._last_cmd: np.ndarray | None = None  # (E, R, 2) NE m/s: what each vehicle converges on
+        self._why = ""
 
-    def _ahead(self, frame: SensorFrame, state: VehicleState, m: np.ndarray) -> np.ndarray:
-        """M at the vehicle's position lead_s from now (M itself while no field model is fitted)."""
-        if self.lead_s == 0:
-            return m
-        self.field.add(frame.time_s, state.pos_ne_m, m)
-        dm_dp = self.field.gradient_of_m()
-        if dm_dp is None:
-            return m
-        move = predicted_displacement(state.vel_ned_mps[:2], self._last_cmd, self.lead_s, self.response_dead_s,
-                                      self.response_tau_s)
-        change = dm_dp @ move
+    @property
+    def is_eq1(self) -> bool:
+        """The paper's law: no lead, no turn or scale speed."""
+        return self.lead_s == 0 and self.turn_speed_frac >= 1 and self.scale_time_s <= 0
+
+    def _ahead(self, obs: BatchObservation, m: np.ndarray, vel: np.ndarray, sensing: np.ndarray) -> np.ndarray:
+        """M at each vehicle's position lead_s from now (M itself while no field model is fitted)."""
+        self.field.add(self._t, obs.pos_ne_m, m, sensing)
+        dm_dp, ok = self.field.gradient_of_m()
+        move = predicted_displacement(vel, self._last_cmd, self.lead_s, self.response)
+        change = np.einsum("...ij,...j->...i", dm_dp, move)
         # a prediction may turn M round, not make a heading out of nothing: past the source, where
         # M is noise, the field's rise behind would otherwise fly the vehicle on at full speed
-        limit = PREDICTION_MAX_GAIN * float(np.linalg.norm(m))
-        size = float(np.linalg.norm(change))
-        return m + (change * (limit / size) if size > limit else change)
+        limit = PREDICTION_MAX_GAIN * np.linalg.norm(m, axis=-1)
+        size = np.linalg.norm(change, axis=-1)
+        change = np.where((size > limit)[..., None], change * (limit / np.maximum(size, 1e-300))[..., None], change)
+        return np.where(ok[..., None], m + change, m)
 
-    def _speed(self, heading: np.ndarray, vel_ne_mps: np.ndarray) -> float:
-        """speed_mps, times the cosine between where the vehicle goes and where it should
-        (at least turn_speed_frac): a vehicle that must turn round slows down first instead of
+    def _turn_speed(self, heading: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """speed_mps, times the cosine between where each vehicle goes and where it should (at
+        least turn_speed_frac): a vehicle that must turn round slows down first instead of
         overshooting at full speed. Hovering or slow, it starts at full speed."""
-        v = np.asarray(vel_ne_mps, dtype=float)
-        sv = float(np.hypot(v[0], v[1]))
-        if self.turn_speed_frac >= 1.0 or sv < TURN_MIN_SPEED_FRAC * self.speed_mps:
-            return self.speed_mps
-        return self.speed_mps * max(float(heading @ v) / sv, self.turn_speed_frac)
+        sv = np.hypot(vel[..., 0], vel[..., 1])
+        if self.turn_speed_frac >= 1.0:
+            return np.full(sv.shape, self.speed_mps)
+        moving = sv >= TURN_MIN_SPEED_FRAC * self.speed_mps
+        cos = (heading * vel).sum(axis=-1) / np.maximum(sv, 1e-12)
+        return np.where(moving, self.speed_mps * np.maximum(cos, self.turn_speed_frac), self.speed_mps)
 
-    def _scale_speed(self, frame: SensorFrame, m: np.ndarray) -> float:
-        """The speed at which the vehicle covers the field's length scale L = mean / |gradient|
+    def _scale_speed(self, obs: BatchObservation, m: np.ndarray) -> np.ndarray:
+        """The speed at which each vehicle covers the field's length scale L = mean / |gradient|
         in `scale_time_s` (the response lag): near the source, and off the axis of a narrow
         plume, the field changes within a metre and a vehicle at full speed overshoots what it
         has just found. Far out L is tens of metres and this does not bind; 0 turns it off."""
-        level = frame.mean_valid()
-        if self.scale_time_s <= 0 or not level > 0:
-            return self.speed_mps
-        gradient = float(np.linalg.norm(self._moment_inv @ m))  # M = C g: back to per metre
-        if gradient <= 0:
-            return self.speed_mps
-        return max(level / gradient / self.scale_time_s, MIN_SCALE_SPEED_FRAC * self.speed_mps)
-
-    def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
-        if self._done is not None:  # a finished search stays finished
-            return self._done
-        valid = frame.valid
-        if valid.sum() < MIN_SENSORS:
-            return Command.stop(f"{int(valid.sum())} valid sensors, vector-sum needs {MIN_SENSORS}: holding")
-        if not np.isfinite(state.yaw_rad):  # the sensor directions are unknown
-            return Command.stop("no heading: holding")
-        basis = self.geometry.rotate_to_ned(state.yaw_rad)
-        if not valid_sensors_span(valid, basis):
-            return Command.stop("the valid sensors stand in a line: no direction across it; holding")
-        outcome = self.stopping.update(frame.time_s, frame.mean_valid())
-        if outcome is not None:
-            self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
-            return self._done
-        m_here = masked_vector_sum(frame.values, valid, basis)[0]
-        m = self._ahead(frame, state, m_here)
-        norm = float(np.linalg.norm(m))
-        if norm <= self.min_gradient:
-            self._last_cmd = np.zeros(2)
-            return Command.stop("no gradient across the sensors: holding")
-        speed = min(self._speed(m / norm, state.vel_ned_mps[:2]), self._scale_speed(frame, m_here))
-        v = speed * m / norm
-        self._last_cmd = v
-        return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason="following M")
+        shape = m.shape[:-1]
+        if self.scale_time_s <= 0:
+            return np.full(shape, self.speed_mps)
+        valid = obs.valid
+        level = np.where(valid, obs.values, 0.0).sum(axis=-1) / np.maximum(valid.sum(axis=-1), 1)
+        b = obs.basis_ned_m - obs.basis_ned_m.mean(axis=-2, keepdims=True)
+        c = np.einsum("...nk,...nl->...kl", b, b)  # M = C g: back to per metre
+        det = c[..., 0, 0] * c[..., 1, 1] - c[..., 0, 1] * c[..., 1, 0]
+        g = np.stack([c[..., 1, 1] * m[..., 0] - c[..., 0, 1] * m[..., 1],
+                      c[..., 0, 0] * m[..., 1] - c[..., 1, 0] * m[..., 0]], axis=-1) / np.where(det > 0, det, 1.0)[..., None]
+        gradient = np.linalg.norm(g, axis=-1)
+        usable = (level > 0) & (gradient > 0) & (det > 0)
+        scale = np.maximum(level / np.maximum(gradient, 1e-300) / self.scale_time_s, MIN_SCALE_SPEED_FRAC * self.speed_mps)
+        return np.where(usable, scale, self.speed_mps)
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
-        """The same law for E x R robots at once (the stopping rule is per vehicle: not applied)."""
-        m, count = masked_vector_sum(obs.values, obs.valid, obs.basis_ned_m)
+        shape = obs.values.shape[:2]
+        if self._shape != shape:
+            self.reset()
+            self._shape = shape
+            self._last_cmd = np.zeros((*shape, 2))
+        self._t += obs.dt_s
+        m_here, count = masked_vector_sum(obs.values, obs.valid, obs.basis_ned_m)
+        sensing = count >= MIN_SENSORS
+        vel = np.zeros((*shape, 2)) if obs.vel_ne_mps is None else np.asarray(obs.vel_ne_mps, dtype=float)
+        m = m_here if self.lead_s == 0 else self._ahead(obs, m_here, vel, sensing)
         norm = np.linalg.norm(m, axis=-1)
-        hold = (count < MIN_SENSORS) | (norm <= self.min_gradient)
-        vel = np.where(hold[..., None], 0.0, self.speed_mps * m / np.where(hold, 1.0, norm)[..., None])
-        return BatchCommand(vel, hold)
+        hold = ~sensing | (norm <= self.min_gradient)
+        heading = m / np.where(hold, 1.0, norm)[..., None]
+        speed = np.minimum(self._turn_speed(heading, vel), self._scale_speed(obs, m_here))
+        cmd = np.where(hold[..., None], 0.0, speed[..., None] * heading)
+        # what each vehicle converges on: kept while it cannot sense, zero when it holds for want of M
+        self._last_cmd = np.where(sensing[..., None], cmd, self._last_cmd)
+        if shape == (1, 1):
+            n = int(obs.valid[0, 0].sum())
+            if not hold[0, 0]:
+                self._why = "following M"
+            elif n < MIN_SENSORS:
+                self._why = f"{n} valid sensors, vector-sum needs {MIN_SENSORS}: holding"
+            elif not valid_sensors_span(obs.valid[0, 0], obs.basis_ned_m[0, 0]):
+                self._why = "the valid sensors stand in a line: no direction across it; holding"
+            else:
+                self._why = "no gradient across the sensors: holding"
+        return BatchCommand(cmd, hold)
+
+    def describe(self) -> str:
+        return self._why

@@ -23,6 +23,8 @@ class BatchObservation:
     distances_m: np.ndarray | None = None  # (E, R, N) per-sensor Eq. 2 distances, if calibrated per sensor
     wind_ne_mps: np.ndarray | None = None  # (E, R, 2) the wind each robot measures, if it has an anemometer
     shared: "SharedReadings | None" = None  # what each robot has heard from the others
+    vel_ne_mps: np.ndarray | None = None  # (E, R, 2) each robot's velocity over the ground; None: at rest
+    yaw_rad: np.ndarray | None = None  # (E, R) headings (the basis is rotated by them); None: all 0
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Command:
-    """Desired horizontal velocity in the local NED frame (m/s); altitude is held by the link.
+    """Desired horizontal velocity in the local NED frame (m/s); the altitude is held by
+    the bridge's guidance loop (bridge/guidance.py), not by the controller.
 
     hold: stop and hover here this tick. done: the controller has finished (its stopping rule
     fired); `outcome` names why, e.g. 'source_found' or 'no_progress'. reason: short text for

@@ -27,12 +27,17 @@ class ResponseModel:
     dead_s: float = 0.0
 
 
-# ArduCopter 4.7: 2.5 m/s^2 and 5 m/s^3 are its WPNAV_ACCEL / PSC_JERK_XY defaults (residual
-# 0.13 m/s rms). PX4 SIH: slow first order, no limit binding (residual 0.2 m/s rms).
+# Fitted through the bridge at speed-up 1 (bench/mock_vs_sitl.py --fit; at speed-up 5 the
+# bridge's own latency counts five times and ArduCopter fits 0.2 s, 5 m/s^2). ArduCopter 4.7: dead
+# 0.1 s, tau 0.5 s; 2.5 m/s^2 and 5 m/s^3 are its WPNAV_ACCEL / PSC_JERK_XY defaults (residual
+# 0.058 m/s rms). PX4 SIH: dead 0.1 s, a slow first order (residual 0.200 m/s rms); its best fit
+# limits at 1.5 m/s^2, but with tau 1.4 s a 2 m/s step asks for 1.43 m/s^2 at most, so these
+# flights cannot tell 1.5 from the 3.0 kept here.
 ARDUCOPTER_SITL = ResponseModel(tau_s=0.5, max_accel_mps2=2.5, max_jerk_mps3=5.0, dead_s=0.1)
-PX4_SIH = ResponseModel(tau_s=1.4, max_accel_mps2=3.0, max_jerk_mps3=None, dead_s=0.05)
+PX4_SIH = ResponseModel(tau_s=1.4, max_accel_mps2=3.0, max_jerk_mps3=None, dead_s=0.1)
 IDEAL = ResponseModel()  # the mock before calibration: quick, no dead time
 RESPONSES = {"ardupilot": ARDUCOPTER_SITL, "px4": PX4_SIH, "ideal": IDEAL}
+RESPONSE_STEP_S = 0.05  # s: the model is stepped this finely (within a simulator's tick, looking ahead)
 
 
 class VelocityResponse:
@@ -79,27 +84,43 @@ class VelocityResponse:
 
     def step(self, cmd_ne_mps: np.ndarray, dt_s: float) -> np.ndarray:
         """Advance by dt_s towards cmd (..., 2); returns the new velocity (..., 2)."""
-        m = self.model
-        target = self.delayed(cmd_ne_mps, dt_s)
-        accel = (target - self.vel) / max(m.tau_s, dt_s)
-        size = np.hypot(accel[..., 0], accel[..., 1])[..., None]
-        accel = np.where(size > m.max_accel_mps2, accel * (m.max_accel_mps2 / np.maximum(size, 1e-12)), accel)
-        if m.max_jerk_mps3 is not None:
-            change = accel - self.accel
-            n = np.hypot(change[..., 0], change[..., 1])[..., None]
-            limit = m.max_jerk_mps3 * dt_s
-            accel = np.where(n > limit, self.accel + change * (limit / np.maximum(n, 1e-12)), accel)
-        self.accel = accel
-        self.vel = self.vel + accel * dt_s
+        self.vel, self.accel = accelerate(self.vel, self.accel, self.delayed(cmd_ne_mps, dt_s), self.model, dt_s)
         return self.vel
 
 
+def accelerate(vel: np.ndarray, accel: np.ndarray, target: np.ndarray, model: ResponseModel,
+               dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of the model past its dead time: (velocity, acceleration) after dt_s towards
+    `target` (arrays (..., 2)); the arithmetic of the mock, the batch simulator and the look-ahead.
+    Few numpy calls: the look-ahead steps it 14 times a tick."""
+    a = (target - vel) * (1.0 / max(model.tau_s, dt_s))
+    a = a * _limit_factor(a, model.max_accel_mps2)
+    if model.max_jerk_mps3 is not None:
+        change = a - accel
+        a = accel + change * _limit_factor(change, model.max_jerk_mps3 * dt_s)
+    return vel + a * dt_s, a
+
+
+def _limit_factor(x: np.ndarray, limit: float) -> np.ndarray:
+    """(..., 1): the factor that brings each vector of x (..., 2) to at most `limit` long."""
+    size = np.sqrt(np.einsum("...i,...i->...", x, x))[..., None]
+    return np.minimum(1.0, limit / np.maximum(size, 1e-12))
+
+
 def predicted_displacement(vel_ne_mps: np.ndarray, cmd_ne_mps: np.ndarray, horizon_s: float,
-                           model: ResponseModel) -> np.ndarray:
-    """How far vehicles move in `horizon_s` (m, NE; arrays (..., 2)): at their velocity for the
-    model's dead time, then converging on the command they have been sent with its time
-    constant (the acceleration limits left out: a look-ahead, not a simulation)."""
-    v, c = np.asarray(vel_ne_mps, dtype=float), np.asarray(cmd_ne_mps, dtype=float)
-    dead, tau = model.dead_s, model.tau_s
-    rest = max(horizon_s - dead, 0.0)
-    return v * min(dead, horizon_s) + c * rest + (v - c) * tau * (1.0 - np.exp(-rest / tau))
+                           model: ResponseModel, accel_ne_mps2: np.ndarray | None = None) -> np.ndarray:
+    """How far vehicles move in `horizon_s` (m, NE; arrays (..., 2)) by the model: at their
+    velocity for its dead time, then answering the command they have been sent, stepped every
+    RESPONSE_STEP_S as the simulators step it (the acceleration and jerk limits included: left
+    out, the look-ahead takes a turn for quicker than ArduCopter flies it)."""
+    v = np.asarray(vel_ne_mps, dtype=float)
+    c = np.asarray(cmd_ne_mps, dtype=float)
+    a = np.zeros_like(v) if accel_ne_mps2 is None else np.asarray(accel_ne_mps2, dtype=float)
+    dead = min(model.dead_s, horizon_s)
+    moved = v * dead
+    rest = horizon_s - dead
+    n = int(np.ceil(rest / RESPONSE_STEP_S - 1e-9))
+    for _ in range(n):
+        v, a = accelerate(v, a, c, model, rest / n)
+        moved = moved + v * (rest / n)
+    return moved

@@ -1,6 +1,7 @@
 """Evaluate a controller on a seeded set of held-out maps of the RL world (GasWorld).
 
-Controllers: `policy` (the shipped policy), `policy:PATH`, `vector-sum`, `source-estimator`.
+Controllers (config/controller_registry.py names): `policy` (the shipped policy), `policy:PATH`,
+`vector_sum` (Eq. 1: these robots move at their command at once), `source_estimator`.
 The batched controllers of the live bridge fly their own headings at the world's speed; the
 policy flies its discrete actions. Held-out: map seeds are drawn from `seed` + 1,000,003, so they
 never coincide with a training run's seed stream.
@@ -14,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.core.batch import BatchObservation
+from gasswarm.config.controller_registry import build_controller
+from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
-from gasswarm.controllers.source_estimator import SourceEstimatorController
-from gasswarm.controllers.vector_sum import VectorSumController
+from gasswarm.core.batch import BatchObservation
+from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.rl.world import GasWorld, WorldConfig
 
 HELD_OUT_OFFSET = 1_000_003
@@ -43,14 +44,18 @@ class Evaluation:
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()}
 
 
+EVALUATED = ("policy", "vector_sum", "source_estimator")
+
+
 def load_controller(spec: str):
-    """'policy' | 'policy:PATH' | 'vector-sum' | 'source-estimator' -> (kind, object)."""
+    """'policy' | 'policy:PATH' | 'vector_sum' | 'source_estimator' -> (name, the policy or None)."""
     if spec == "policy" or spec.startswith("policy:"):
         path = DEFAULT_POLICY if spec == "policy" else Path(spec.split(":", 1)[1])
         return "policy", NumpyPolicy.load(path)
-    if spec in ("vector-sum", "source-estimator"):
+    if spec in EVALUATED:
         return spec, None
-    raise ValueError(f"controller must be policy, policy:PATH, vector-sum or source-estimator, got {spec!r}")
+    hint = f" (the registry spells it {spec.replace('-', '_')})" if spec.replace("-", "_") in EVALUATED else ""
+    raise ValueError(f"controller must be policy, policy:PATH, vector_sum or source_estimator, got {spec!r}{hint}")
 
 
 def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0, batch: int = 250,
@@ -123,12 +128,15 @@ def world_for_policy(world: WorldConfig, policy) -> WorldConfig:
 
 
 def _batched(kind: str, w: GasWorld):
-    if kind == "vector-sum":
-        layout = w.sim.sensors if w.sim.sensors.ndim == 2 else w.sim.sensors[0, 0]
-        return VectorSumController(SensorGeometry(layout), speed_gain_mps=w.cfg.speed_mps, max_speed_mps=w.cfg.speed_mps,
-                                   allow_unbalanced=True)
-    if kind == "source-estimator":
-        return SourceEstimatorController(w.cfg.calibration, speed_mps=w.cfg.speed_mps)
+    """The registry's controller, as these robots (moving at their command, 1 s steps) fly it."""
+    layout = w.sim.sensors if w.sim.sensors.ndim == 2 else w.sim.sensors[0, 0]
+    geometry = SensorGeometry(layout)
+    if kind == "vector_sum":
+        return build_controller("vector_sum", geometry, speed_mps=w.cfg.speed_mps, allow_unbalanced_geometry=True,
+                                lead_s=0.0, turn_speed_frac=1.0, scale_time_s=0.0)
+    if kind == "source_estimator":
+        return build_controller("source_estimator", geometry, speed_mps=w.cfg.speed_mps,
+                                calibration=CalibrationConfig.of(w.cfg.calibration), approach_gain_per_s=1.0 / w.sim.dt_s)
     return None
 
 

@@ -218,9 +218,21 @@ def _html(cfg: ScenarioConfig, summary: dict, pngs: dict[str, Path], figures: di
     imgs = "".join(f"<figure><img alt='{k}' src='data:image/png;base64,"
                    f"{base64.b64encode(Path(p).read_bytes()).decode()}'><figcaption>{CAPTIONS[k]}</figcaption></figure>"
                    for k, p in pngs.items())
-    facts = html.escape(json.dumps(figures))
+    facts = _figures_table(figures, cfg.safety.min_separation_m)
     return (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(cfg.name)} report</title>"
             "<style>body{font-family:sans-serif;max-width:960px;margin:auto}table{border-collapse:collapse}"
             "td,th{border:1px solid #999;padding:2px 8px}img{max-width:100%}</style></head><body>"
             f"<h1>{html.escape(cfg.name)}</h1><p>{html.escape(summary.get('run_dir', ''))}</p>"
-            f"<table><tr>{head}</tr>{body}</table><p><code>{facts}</code></p>{imgs}</body></html>")
+            f"<table><tr>{head}</tr>{body}</table>{facts}{imgs}</body></html>")
+
+
+def _figures_table(figures: dict, min_separation_m: float) -> str:
+    """What the report read off the logs, as a table: the worst setpoint gap per vehicle and the
+    closest approach per pair, against min_separation_m."""
+    rows = [(f"worst setpoint gap, {name}", f"{gap * 1000:.0f} ms", "")
+            for name, gap in figures["worst_setpoint_gap_s"].items()]
+    rows += [(f"closest approach, {pair}", f"{d:.2f} m",
+              "ok" if d >= min_separation_m else f"below min_separation_m {min_separation_m:g}")
+             for pair, d in figures["closest_approach_m"].items()]
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<h2>Read off the logs</h2><table><tr><th>figure</th><th>value</th><th>check</th></tr>{body}</table>"

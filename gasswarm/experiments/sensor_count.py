@@ -9,6 +9,11 @@ here: radius 0.025 m, 100 steps of 1 m (speed 1.0, as in its RL setup, Sect. 4.2
 Eq. 2 fit spanning 1000 at the source to 100 at 50 m with beta = 55 m; `sweep()` shows how the
 result moves with each. The source-estimating controller is flown in the same episodes (same
 noise draws) beside vector-sum.
+
+Vector-sum gives two rows: the paper's Eq. 1 on robots that move at their command at once (the
+reproduction), and the law the bridge flies (lead, turn and scale speed: controllers/vector_sum.py)
+on robots that answer like ArduCopter SITL (core/response.py), deciding at the bridge's 10 Hz for
+the same time: the same controller object as a live vehicle's, in the batch.
 """
 
 from __future__ import annotations
@@ -20,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from gasswarm.config.controller_registry import build_controller
+from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.core.calibration import STUDY_BETA_M, Eq2Calibration
+from gasswarm.core.response import ARDUCOPTER_SITL
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.controllers.source_estimator import SourceEstimatorController
-from gasswarm.controllers.vector_sum import VectorSumController
 from gasswarm.batchsim.rollout import rollout
 from gasswarm.batchsim.simulator import BatchSimulator
 from gasswarm.fields.plumes import SqrtDistancePlume
@@ -31,6 +37,14 @@ from gasswarm.fields.plumes import SqrtDistancePlume
 # Fig. 5, as printed: five values for six models (the 500-sensor value is not given).
 PAPER_REMAINING_M = {3: 41.48, 10: 31.05, 30: 4.03, 100: 1.09, 300: 0.61}
 CONTROLLERS = ("vector_sum", "source_estimator")
+EQ1 = {"lead_s": 0.0, "turn_speed_frac": 1.0, "scale_time_s": 0.0}  # the paper's law, nothing on top
+EQ1_ROW = "vector_sum: Eq. 1, ideal response"
+LIVE_ROW = "vector_sum: live law, ArduCopter SITL response"
+LIVE_DT_S = 0.1  # the live law decides at the bridge's control rate (flight.control_rate_hz 10)
+# the rows each controller gives: (label, its params beyond speed, the simulated response, the
+# decision period: the paper's 1 m steps of 1 s, or the bridge's 10 Hz over the same time)
+ROWS = {"vector_sum": ((EQ1_ROW, EQ1, None, 1.0), (LIVE_ROW, {}, ARDUCOPTER_SITL, LIVE_DT_S)),
+        "source_estimator": (("source_estimator", {}, None, 1.0),)}
 
 
 def fit_for_beta(beta: float) -> Eq2Calibration:
@@ -84,13 +98,16 @@ class Row:
         return d
 
 
-def build_controller(name: str, layout: np.ndarray, fit: Eq2Calibration, speed_mps: float):
-    if name == "vector_sum":
-        return VectorSumController(SensorGeometry(layout), speed_gain_mps=speed_mps, max_speed_mps=speed_mps)
-    return SourceEstimatorController(fit, speed_mps=speed_mps)
+def study_controller(name: str, params: dict, layout: np.ndarray, fit: Eq2Calibration, speed_mps: float):
+    """`name` from the registry, as the study flies it: its speed, and for the estimator the
+    study's Eq. 2 fit and an arrival in one step (1 m steps of 1 s)."""
+    if name == "source_estimator":
+        params = {**params, "calibration": CalibrationConfig.of(fit), "approach_gain_per_s": 1.0}
+    return build_controller(name, SensorGeometry(layout), speed_mps=speed_mps, **params)
 
 
-def run(settings: Settings, progress=None) -> list[Row]:
+def run(settings: Settings, progress=None, labels: frozenset[str] | None = None) -> list[Row]:
+    """Every row of settings.controllers (ROWS), or only those labelled `labels`."""
     fit = fit_for_beta(settings.beta)
     plume = SqrtDistancePlume((0.0, 0.0), fit.alpha, fit.beta, fit.gamma)
     bearing = np.radians(settings.start_bearing_deg)
@@ -100,16 +117,21 @@ def run(settings: Settings, progress=None) -> list[Row]:
     for n, seed in zip(settings.counts, seeds):
         layout = SensorGeometry.ring(n, settings.radius_m).positions_body_m
         for name in settings.controllers:
-            # the same seed for every controller: they meet the same noise draws
-            sim = BatchSimulator(plume, np.broadcast_to(start, (settings.episodes, 1, 2)).copy(), layout,
-                                 noise_sigma=settings.noise_sigma, rng=np.random.default_rng(seed))
-            result = rollout(sim, build_controller(name, layout, fit, settings.speed_mps), settings.steps)
-            d = result.final_distance_m[:, 0]
-            rows.append(Row(name, n, float(d.mean()), float(d.std()), float(np.median(d)),
-                            float(np.percentile(d, 90)), float(result.path_efficiency.mean()),
-                            PAPER_REMAINING_M.get(n), d.tolist()))
-            if progress is not None:
-                progress(rows[-1])
+            for label, params, response, dt_s in ROWS[name]:
+                if labels is not None and label not in labels:
+                    continue
+                # the same seed for every controller: they meet the same noise draws
+                sim = BatchSimulator(plume, np.broadcast_to(start, (settings.episodes, 1, 2)).copy(), layout,
+                                     dt_s=dt_s, noise_sigma=settings.noise_sigma, rng=np.random.default_rng(seed),
+                                     response=response)
+                ctl = study_controller(name, params, layout, fit, settings.speed_mps)
+                result = rollout(sim, ctl, int(round(settings.steps / dt_s)))
+                d = result.final_distance_m[:, 0]
+                rows.append(Row(label, n, float(d.mean()), float(d.std()), float(np.median(d)),
+                                float(np.percentile(d, 90)), float(result.path_efficiency.mean()),
+                                PAPER_REMAINING_M.get(n), d.tolist()))
+                if progress is not None:
+                    progress(rows[-1])
     return rows
 
 
@@ -121,7 +143,7 @@ def sweep(settings: Settings, progress=None) -> list[dict]:
     out = []
     for param, values in SWEEPS.items():
         for value in values:
-            rows = run(replace(settings, controllers=("vector_sum",), **{param: value}))
+            rows = run(replace(settings, controllers=("vector_sum",), **{param: value}), labels=frozenset({EQ1_ROW}))
             out.append({"parameter": param, "value": value, **{str(r.sensors): round(r.mean_m, 2) for r in rows}})
             if progress is not None:
                 progress(out[-1])
@@ -129,7 +151,7 @@ def sweep(settings: Settings, progress=None) -> list[dict]:
 
 
 def markdown_table(rows: list[Row]) -> str:
-    names = sorted({r.controller for r in rows}, key=CONTROLLERS.index)
+    names = list(dict.fromkeys(r.controller for r in rows))
     head = "| sensors | paper (m) | " + " | ".join(f"{n} mean +- std (m) | {n} path eff." for n in names) + " |"
     lines = [head, "|" + "---|" * (2 + 2 * len(names))]
     for n in sorted({r.sensors for r in rows}):
@@ -162,7 +184,7 @@ def write_outputs(rows: list[Row], settings: Settings, out_dir: Path, sweep_rows
           markdown_table(rows),
           "\nThe paper prints five values for six models; the 500-sensor value is not given."]
     if sweep_rows:
-        md += ["\n## Vector-sum, mean remaining distance as one setting moves\n", sweep_table(sweep_rows)]
+        md += ["\n## Vector-sum (Eq. 1), mean remaining distance as one setting moves\n", sweep_table(sweep_rows)]
     md_path.write_text("\n".join(md) + "\n")
     _plot(rows, png_path)
     return {"csv": str(csv_path), "markdown": str(md_path), "plot": str(png_path)}
@@ -175,7 +197,7 @@ def _plot(rows: list[Row], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     counts = sorted({r.sensors for r in rows})
-    names = [c for c in CONTROLLERS if any(r.controller == c for r in rows)]
+    names = list(dict.fromkeys(r.controller for r in rows))
     fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
     width = 0.8 / len(names)
     for k, name in enumerate(names):
@@ -185,7 +207,7 @@ def _plot(rows: list[Row], path: Path) -> None:
         for patch in box["boxes"]:
             patch.set_facecolor(f"C{k}")
             patch.set_alpha(0.6)
-        ax.plot([], [], "s", color=f"C{k}", label=name.replace("_", "-"))
+        ax.plot([], [], "s", color=f"C{k}", label=name)
     paper = [(i, PAPER_REMAINING_M[n]) for i, n in enumerate(counts) if n in PAPER_REMAINING_M]
     if paper:
         ax.plot(*zip(*paper), "r*", ms=12, label="paper (Fig. 5, mean)")

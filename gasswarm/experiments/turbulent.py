@@ -3,7 +3,8 @@ SniffySquad (arXiv 2411.06121) scores it: 3 robots, success = a robot within 0.5
 source inside the time limit, path efficiency = shortest path / path flown, 50+ runs a setting.
 
 Every controller flies the same maps and the same plumes (one seed per setting), in the batch
-simulator (sim/turbulent_world.py).
+simulator (batchsim/turbulent_world.py); they are the registry's
+controllers (config/controller_registry.py), built as a scenario's config builds them.
 """
 
 from __future__ import annotations
@@ -14,18 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gasswarm.controllers.infotaxis import InfotaxisController
-from gasswarm.controllers.source_belief import SourceBelief
-from gasswarm.controllers.source_estimator import SourceEstimatorController
-from gasswarm.controllers.surge_cast import SurgeCastController
-from gasswarm.controllers.swarm_belief import SwarmBeliefController
-from gasswarm.controllers.vector_sum import VectorSumController
-from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.config import controller_registry
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
 
 HIT_THRESHOLD = 5.0  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
-CONTROLLERS = ("vector-sum", "source-estimator", "surge-cast", "infotaxis", "swarm-infotaxis", "swarm-belief")
+CONTROLLERS = ("vector_sum", "source_estimator", "surge_cast", "infotaxis", "swarm_infotaxis", "swarm_belief")
 
 BASE = TurbulentSetting(name="wind 1.0 m/s")
 SETTINGS = (
@@ -39,27 +34,29 @@ SETTINGS = (
 )
 
 
-def build_controller(name: str, setting: TurbulentSetting):
-    belief = lambda: SourceBelief(setting.bounds_m)  # noqa: E731
-    geometry = SensorGeometry.ring(setting.n_sensors, setting.frame_radius_m)
-    speed = setting.speed_mps
-    if name == "vector-sum":
-        return VectorSumController(geometry, speed, speed)
-    if name == "source-estimator":  # its Eq. 2 fit: a steady field, which this is not
-        return SourceEstimatorController(Eq2Calibration(), speed, approach_gain_per_s=1.0)
+def controller_params(name: str, setting: TurbulentSetting) -> dict:
+    """The registry's parameters of `name` for this setting: its speed, and for the trackers the
+    hit threshold and the room as the search area."""
+    speed = {"speed_mps": setting.speed_mps}
+    if name == "vector_sum":  # Eq. 1 as the paper has it: these robots move at their command at once
+        return speed | {"lead_s": 0.0, "turn_speed_frac": 1.0, "scale_time_s": 0.0}
+    if name == "source_estimator":  # the default Eq. 2 fit: a steady field, which this is not
+        return speed
     # with MOX sensors the trackers are told the sensor's time constants: a decaying reading is
     # no hit (HitDetector), and a reading is put where the robot was half a rise time before
-    mox = setting.mox_decay_s if setting.mox else None
-    lag = {"reading_lag_s": setting.mox_rise_s / 2 if setting.mox else 0.0}
-    if name == "surge-cast":
-        return SurgeCastController(HIT_THRESHOLD, speed, mox_decay_s=mox)
-    if name == "infotaxis":
-        return InfotaxisController(belief(), HIT_THRESHOLD, speed, mox_decay_s=mox, **lag)
-    if name == "swarm-infotaxis":
-        return InfotaxisController(belief(), HIT_THRESHOLD, speed, share=True, mox_decay_s=mox, **lag)
-    if name == "swarm-belief":
-        return SwarmBeliefController(belief(), HIT_THRESHOLD, speed, mox_decay_s=mox, **lag)
-    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    hit = speed | {"threshold": HIT_THRESHOLD, "mox_decay_s": setting.mox_decay_s if setting.mox else None}
+    if name == "surge_cast":
+        return hit
+    n0, n1, e0, e1 = setting.bounds_m
+    return hit | {"search_area": {"north_m": (n0, n1), "east_m": (e0, e1)},
+                  "reading_lag_s": setting.mox_rise_s / 2 if setting.mox else 0.0}
+
+
+def build_controller(name: str, setting: TurbulentSetting):
+    if name not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    geometry = SensorGeometry.ring(setting.n_sensors, setting.frame_radius_m)
+    return controller_registry.build_controller(name, geometry, **controller_params(name, setting))
 
 
 @dataclass

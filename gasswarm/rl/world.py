@@ -67,7 +67,7 @@ class WorldConfig:
     ranging_max_m: float = Field(5.0, gt=0)
     min_start_distance_m: float = Field(5.0, ge=0)
     remove_on_success: bool = True
-    # the safety shield (sim/action_shield.py): unsafe actions are masked before sampling, and
+    # the safety shield (rl/shield.py): unsafe actions are masked before sampling, and
     # one chosen anyway is replaced by staying put
     shield: bool = False
     # richer observations than Eq. 5, appended to it: free distances along this many evenly

@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 
 from gasswarm.bridge.runner import SwarmRunner
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.config import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -4,7 +4,7 @@ log line lost. `python -m hil_tests.faults.campaign` prints the same cases as a 
 
 import pytest
 
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from hil_tests.conftest import free_base_port
 from hil_tests.faults.campaign import cases, fly
 

@@ -4,7 +4,7 @@ reaches a vehicle, the bridge raises nothing, and the setpoint stream never stal
 
 import pytest
 
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from hil_tests.faults.fuzz import ROUTER, per_drone_flight, relay_flight
 
 SPEEDUP = 5.0

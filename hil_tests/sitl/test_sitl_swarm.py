@@ -10,7 +10,7 @@ import yaml
 from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M
-from gasswarm.bridge.vehicle_run import AT_SOURCE
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from gasswarm.mavlink.tlog import read_tlog

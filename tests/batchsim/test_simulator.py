@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from gasswarm.core.calibration import Eq2Calibration
+from gasswarm.core.response import ARDUCOPTER_SITL, PX4_SIH
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController
@@ -68,32 +69,60 @@ def test_per_episode_source_offsets():
     np.testing.assert_allclose(sim.source_ne_m, [[10.0, 0.0], [0.0, -5.0]])
 
 
-def world(cls, seed, layout):
+def world(cls, seed, layout, **kw):
     rng = np.random.default_rng(seed)
     start = rng.uniform(-30, 30, (4, 3, 2)) + np.array([0.0, 3.0]) * np.arange(3)[None, :, None]
     obstacles = np.concatenate([rng.uniform(-25, 25, (4, 6, 2)), rng.uniform(0.5, 2.0, (4, 6, 1))], axis=-1)
     keep = np.linalg.norm(obstacles[:, None, :, :2] - start[:, :, None], axis=-1).min(axis=1) > obstacles[..., 2] + 1.0
     obstacles[..., 2] *= keep  # radius 0: no obstacle where it would overlap a start
     return cls(SqrtDistancePlume(), start, layout, obstacles, robot_radius_m=0.3, noise_sigma=2.0,
-               rng=np.random.default_rng(seed + 1))
+               rng=np.random.default_rng(seed + 1), **kw)
 
 
-@pytest.mark.parametrize("make", ["vector_sum", "source_estimator"])
-def test_batch_and_per_robot_loop_agree_on_the_same_seeds(make):
-    """Two implementations of one model, batched and scalar controllers: identical flights."""
+EQ1 = {"lead_s": 0.0, "turn_speed_frac": 1.0, "scale_time_s": 0.0}
+
+
+@pytest.mark.parametrize("make, response, dt_s", [("vector_sum: Eq. 1", None, 1.0),
+                                                  ("vector_sum: live law", ARDUCOPTER_SITL, 0.25),
+                                                  ("vector_sum: live law", PX4_SIH, 0.5),
+                                                  ("source_estimator", None, 1.0)])
+def test_batch_and_per_robot_loop_agree_on_the_same_seeds(make, response, dt_s):
+    """One controller driven by the loop (a controller object per robot, decide()) and by the
+    batch (one for all, decide_batch()): identical tracks, the live law behind an autopilot's
+    response included."""
     layout = SensorGeometry.ring(6, 0.3).positions_body_m
-    batch, loop = world(BatchSimulator, 5, layout), world(LoopSimulator, 5, layout)
+    batch = world(BatchSimulator, 5, layout, response=response, dt_s=dt_s)
+    loop = world(LoopSimulator, 5, layout, response=response, dt_s=dt_s)
 
     def controller():
-        if make == "vector_sum":
-            return VectorSumController(SensorGeometry(layout), speed_gain_mps=1.0)
-        return SourceEstimatorController(Eq2Calibration(), speed_mps=1.0, first_dt_s=1.0)
+        if make.startswith("vector_sum"):
+            ctl = VectorSumController(SensorGeometry(layout), speed_mps=1.0, **(EQ1 if response is None else {}))
+        else:
+            ctl = SourceEstimatorController(Eq2Calibration(), speed_mps=1.0)
+        ctl.first_dt_s = dt_s  # the loop's first tick is as long as the batch's
+        return ctl
 
-    traj_batch = rollout(batch, controller(), 40, record=True).trajectory
-    traj_loop = loop_rollout(loop, [[controller() for _ in range(3)] for _ in range(4)], 40)
-    np.testing.assert_allclose(traj_batch, traj_loop, atol=1e-9)
+    steps = int(40 / dt_s)
+    traj_batch = rollout(batch, controller(), steps, record=True).trajectory
+    traj_loop = loop_rollout(loop, [[controller() for _ in range(3)] for _ in range(4)], steps)
+    np.testing.assert_allclose(traj_batch, traj_loop, rtol=0, atol=1e-9)
     np.testing.assert_allclose(batch.ranging()[0], loop.ranging()[0], atol=1e-12)
     np.testing.assert_allclose(batch.ranging()[1], loop.ranging()[1], atol=1e-12)
+    assert np.ptp(traj_batch[..., 0]) > 1.0  # they flew
+
+
+def test_the_response_makes_the_robots_answer_late_and_the_live_law_uses_it():
+    """With ArduCopter's response a robot commanded from rest has moved less than vel x dt after
+    one tick, and the velocity the controller sees is the response's."""
+    layout = SensorGeometry.ring(6, 0.3).positions_body_m
+    sim = BatchSimulator(SqrtDistancePlume(), np.array([[[20.0, 0.0]]]), layout, dt_s=0.5, response=ARDUCOPTER_SITL)
+    sim.step(np.array([[[-2.0, 0.0]]]))
+    moved = 20.0 - sim.pos[0, 0, 0]
+    assert 0.0 < moved < 0.5 * 2.0 * 0.5  # less than half of what an ideal robot flies
+    assert -2.0 < sim.vel[0, 0, 0] < 0.0
+    ideal = BatchSimulator(SqrtDistancePlume(), np.array([[[20.0, 0.0]]]), layout, dt_s=0.5)
+    ideal.step(np.array([[[-2.0, 0.0]]]))
+    assert ideal.pos[0, 0, 0] == pytest.approx(19.0)
 
 
 def test_random_layouts_per_robot_are_supported_by_both():

@@ -13,6 +13,7 @@ import pytest
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.link.settings import LinkCounters
+from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
@@ -48,6 +49,9 @@ class StandInLink:
 
     def command_velocity(self, vel, send_now=False, input_wall_s=None):
         self.sent.append((self.clock.now(), np.asarray(vel, dtype=float).copy()))
+
+    def peers(self):  # one bridge for all: no vehicle heard that it does not fly
+        return {}
 
     def start_setpoints(self):
         self.setpoints_started += 1
@@ -101,10 +105,10 @@ def runner_with(tmp_path, link, array, controller, **flight):
     runner = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None)
     runner.clock.speedup = SPEEDUP  # vehicle time runs SPEEDUP times faster than the wall
     link.clock = array.clock = runner.clock
-    runner.flight_log = FlightLog(tmp_path / "log.jsonl", "jsonl")
+    runner.guidance.flight_log = FlightLog(tmp_path / "log.jsonl", "jsonl")
     run = VehicleRun("alpha", link, array, controller, envelope=SafetyEnvelope(EnvelopeLimits(max_accel_mps2=5.0)))
-    run.phase = "seeking"
-    runner.runs = [run]
+    run.phase = Phase.SEEKING
+    runner.runs.append(run)  # the list the guidance loop and the picture hold
     return runner, run
 
 
@@ -141,7 +145,7 @@ def test_the_acceleration_limit_uses_the_time_that_passed(tmp_path):
         asyncio.run(runner._seek(run))
     finally:
         board.close()
-    runner.flight_log.close()
+    runner.guidance.flight_log.close()
     # the flight log's time is the tick's own (the one the envelope used), to the millisecond
     rows = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
     t = np.array([r["t_s"] for r in rows])
@@ -160,8 +164,8 @@ def supervise(runner, run, now):
 def test_a_px4_hold_the_bridge_did_not_cause_is_a_hand_over(tmp_path):
     link = StandInLink(None, PX4, mode="HOLD")
     runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
-    assert supervise(runner, run, runner.clock.now()) is False
-    assert run.outcome == "mode_changed" and link.setpoints_started == 0  # before: forced into OFFBOARD
+    assert supervise(runner, run, runner.clock.now()) == "mode_changed"
+    assert link.setpoints_started == 0  # before: forced into OFFBOARD
 
 
 def test_a_px4_hold_after_a_recorded_outage_is_taken_back(tmp_path):
@@ -172,10 +176,10 @@ def test_a_px4_hold_after_a_recorded_outage_is_taken_back(tmp_path):
     assert supervise(runner, run, now) is False and run.link_lost_since_s is not None
     link.seconds_since_position, link.mode = 0.05, "HOLD"  # back, in PX4's offboard-loss HOLD
     assert supervise(runner, run, now + 3.0) is False  # this tick re-enters OFFBOARD
-    assert link.setpoints_started == 1 and run.outcome == ""
+    assert link.setpoints_started == 1
     assert supervise(runner, run, now + 3.1) is True  # and flies on
     link.mode = "HOLD"  # a later HOLD, with no outage since the one taken back: a hand-over
-    assert supervise(runner, run, now + 4.0) is False and run.outcome == "mode_changed"
+    assert supervise(runner, run, now + 4.0) == "mode_changed"
     assert link.setpoints_started == 1
 
 
@@ -183,8 +187,8 @@ def test_a_setpoint_stream_gap_counts_as_an_outage(tmp_path):
     link = StandInLink(None, PX4, mode="HOLD")
     runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
     link.counters.stream_gaps = 1  # the link found its stream silent past COM_OF_LOSS_T
-    supervise(runner, run, runner.clock.now())
-    assert link.setpoints_started == 1 and run.outcome == ""
+    assert supervise(runner, run, runner.clock.now()) is False  # re-entering OFFBOARD, not a hand-over
+    assert link.setpoints_started == 1
 
 
 @pytest.mark.parametrize("yaw,yaw_time_s,ok", [(math.nan, -math.inf, False),  # no ATTITUDE yet

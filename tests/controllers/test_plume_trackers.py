@@ -6,7 +6,7 @@ import pytest
 
 from gasswarm.controllers.infotaxis import InfotaxisController
 from gasswarm.controllers.source_belief import SourceBelief
-from gasswarm.controllers.stopping import Stopped, StoppingRule
+from gasswarm.controllers.stopping import UntilStoppingRule, StoppingRule
 from gasswarm.controllers.surge_cast import SurgeCastController
 from gasswarm.controllers.swarm_belief import SwarmBeliefController
 from gasswarm.core.batch import BatchObservation, SharedReadings
@@ -83,7 +83,7 @@ def test_the_swarm_method_spreads_across_the_wind_by_rank():
 
 
 def test_one_vehicle_decide_hears_peers_and_stops_by_its_rule():
-    ctl = Stopped(SwarmBeliefController(belief(), 5.0), StoppingRule(threshold=500.0, confirm_ticks=2))
+    ctl = UntilStoppingRule(SwarmBeliefController(belief(), 5.0), StoppingRule(threshold=500.0, confirm_ticks=2))
     frame = lambda t, v: SensorFrame(t, np.full(4, v), np.full(4, v), np.ones(4, bool), GEOM,  # noqa: E731
                                      wind_ne_mps=np.array([0.0, 1.0]))
     for k in range(10):

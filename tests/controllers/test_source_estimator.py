@@ -65,7 +65,7 @@ def test_scalar_decide_flies_one_vehicle_and_finishes():
     plume = SqrtDistancePlume(source_ne_m=(0.0, 0.0))
     g = SensorGeometry.ring(3, 0.1)
     arr = SimulatedSensorArray(g, plume, 2.0, np.random.default_rng(2))
-    ctl = SourceEstimatorController(plume.fit, speed_mps=2.0, approach_gain_per_s=1.0, arrive_m=0.2, geometry=g)
+    ctl = SourceEstimatorController(plume.fit, speed_mps=2.0, approach_gain_per_s=1.0, arrive_m=0.2)
     pos, t = np.array([20.0, -25.0]), 0.0
     for _ in range(600):
         state = state_at(*pos, yaw_rad=0.4)

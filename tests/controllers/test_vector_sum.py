@@ -3,7 +3,7 @@ import pytest
 
 from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
-from gasswarm.controllers.stopping import StoppingRule
+from gasswarm.controllers.stopping import StoppingRule, UntilStoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry, vector_sum
 from gasswarm.fields.plumes import GaussianPlume, SqrtDistancePlume
 from tests.helpers import state_at
@@ -48,13 +48,14 @@ def test_fewer_than_three_sensors_is_rejected():
         check_geometry(SensorGeometry([[1.0, 0.0], [-1.0, 0.0]]))
 
 
-def test_speed_is_gain_times_unit_heading_capped():
+def test_the_speed_is_the_cruise_speed_along_the_unit_heading():
+    """M is normalised: speed_mps is the speed, whatever |M| (far out, hovering: nothing slows it)."""
     g = SensorGeometry.ring(6, 0.25)
     arr = SimulatedSensorArray(g, SqrtDistancePlume())
-    for gain, cap, expected in ((1.5, 3.0, 1.5), (5.0, 2.0, 2.0)):
-        ctl = VectorSumController(g, speed_gain_mps=gain, max_speed_mps=cap)
+    for speed in (1.5, 2.0, 5.0):
+        ctl = VectorSumController(g, speed_mps=speed)
         cmd = ctl.decide(arr.read(state_at(30, 0), 0), state_at(30, 0))
-        assert cmd.speed_mps == pytest.approx(expected)
+        assert cmd.speed_mps == pytest.approx(speed)
         np.testing.assert_allclose(np.array(cmd.vel_ne_mps) / cmd.speed_mps, [-1.0, 0.0], atol=1e-6)
 
 
@@ -84,7 +85,7 @@ def test_holds_with_too_few_valid_sensors_or_no_gradient():
 
 def test_stopping_rule_ends_the_search_and_stays_ended():
     g = SensorGeometry.ring(6, 0.25)
-    ctl = VectorSumController(g, stopping=StoppingRule(threshold=900.0, confirm_ticks=2))
+    ctl = UntilStoppingRule(VectorSumController(g), StoppingRule(threshold=900.0, confirm_ticks=2))
     arr = SimulatedSensorArray(g, SqrtDistancePlume())
     near = state_at(1.0, 0.0)
     assert not ctl.decide(arr.read(near, 0), near).done
@@ -130,7 +131,7 @@ def test_noise_free_flight_is_a_straight_line_to_the_source(n):
 def test_converges_on_a_gaussian_plume_from_off_axis():
     g = SensorGeometry.ring(6, 0.25)
     plume = GaussianPlume()
-    ctl = VectorSumController(g, stopping=StoppingRule(threshold=230.0))
+    ctl = UntilStoppingRule(VectorSumController(g), StoppingRule(threshold=230.0))
     path = fly_kinematic(ctl, SimulatedSensorArray(g, plume), (5.0, 30.0), steps=400, step_m=0.2)
     assert np.linalg.norm(path[-1]) < 1.5
 
@@ -211,17 +212,26 @@ def _fly_lagging(ctl, start, steps=900, dt=0.1):
     return path, float(np.linalg.norm(dyn.pos_ned_m[:2]))
 
 
-@pytest.mark.parametrize("start", [(-6.0, 35.0), (6.0, 30.0)])
-def test_looking_ahead_flies_straight_where_eq1_weaves_behind_a_lagging_autopilot(start):
+LAGGING_STARTS = [(-6.0, 35.0), (6.0, 30.0), (-3.0, 25.0), (8.0, 40.0), (0.0, 30.0), (-10.0, 32.0)]
+
+
+def test_looking_ahead_flies_straight_where_eq1_weaves_behind_a_lagging_autopilot():
+    """Over six starts downwind (one start's efficiency moves by +-0.1 with small changes: the
+    weave is chaotic), the live law flies far straighter than Eq. 1 behind ArduCopter's response."""
     g = SensorGeometry.ring(6, 0.25)
     stop = lambda: StoppingRule(threshold=230.0, confirm_ticks=3)  # noqa: E731
-    straight = float(np.hypot(*start))
-    eq1 = VectorSumController(g, 2.0, 3.0, stop(), lead_s=0.0, turn_speed_frac=1.0, scale_time_s=0.0)
-    ahead = VectorSumController(g, 2.0, 3.0, stop())
-    path_eq1, _ = _fly_lagging(eq1, start)
-    path_ahead, final = _fly_lagging(ahead, start)
-    assert straight / path_eq1 < 0.75  # the weave (0.53-0.70 on SITL)
-    assert straight / path_ahead > 0.85 and final < 2.0
+    eff_eq1, eff_ahead, finals = [], [], []
+    for start in LAGGING_STARTS:
+        straight = float(np.hypot(*start))
+        eq1 = UntilStoppingRule(VectorSumController(g, 2.0, lead_s=0.0, turn_speed_frac=1.0, scale_time_s=0.0), stop())
+        path_eq1, _ = _fly_lagging(eq1, start)
+        path_ahead, final = _fly_lagging(UntilStoppingRule(VectorSumController(g, 2.0), stop()), start)
+        eff_eq1.append(straight / path_eq1)
+        eff_ahead.append(straight / path_ahead)
+        finals.append(final)
+    assert np.mean(eff_eq1) < 0.65  # the weave (0.53-0.70 on SITL)
+    assert np.mean(eff_ahead) > max(0.78, np.mean(eff_eq1) + 0.15)
+    assert max(finals) < 2.0
 
 
 def test_all_valid_fast_path_equals_the_least_squares_fit():

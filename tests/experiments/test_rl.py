@@ -66,8 +66,8 @@ def test_evaluate_shields_a_policy_trained_with_the_shield_unless_told(capsys):
 
 
 def test_evaluate_cli_json_and_bad_controller(capsys):
-    assert main(["evaluate", "--controller", "vector-sum", "--episodes", "20", "--json"]) == 0
+    assert main(["evaluate", "--controller", "vector_sum", "--episodes", "20", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["episodes"] == 20 and 0.0 <= out["success_rate"] <= 1.0
     assert main(["evaluate", "--controller", "magic", "--episodes", "5"]) == 2
-    assert "policy, policy:PATH, vector-sum or source-estimator" in capsys.readouterr().err
+    assert "policy, policy:PATH, vector_sum or source_estimator" in capsys.readouterr().err

@@ -3,7 +3,7 @@ import json
 import pytest
 
 from gasswarm.cli import main
-from gasswarm.experiments.sensor_count import PAPER_REMAINING_M, Settings, fit_for_beta, run
+from gasswarm.experiments.sensor_count import EQ1_ROW, LIVE_ROW, PAPER_REMAINING_M, Settings, fit_for_beta, run
 
 
 def test_cli_runs_on_a_tiny_budget(tmp_path, capsys):
@@ -13,7 +13,7 @@ def test_cli_runs_on_a_tiny_budget(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     rows = out["rows"]
     assert {(r["controller"], r["sensors"]) for r in rows} == {
-        ("vector_sum", 3), ("vector_sum", 30), ("source_estimator", 3), ("source_estimator", 30)}
+        (row, n) for row in (EQ1_ROW, LIVE_ROW, "source_estimator") for n in (3, 30)}
     assert next(r for r in rows if r["sensors"] == 3)["paper_m"] == PAPER_REMAINING_M[3]
     for key in ("csv", "markdown", "plot"):
         assert (tmp_path / out["files"][key].split("/")[-1]).stat().st_size > 100
@@ -28,8 +28,17 @@ def test_cli_rejects_bad_settings_without_traceback(capsys):
 
 def test_more_sensors_end_closer_at_the_defaults():
     rows = run(Settings(counts=(3, 30, 300), episodes=30, controllers=("vector_sum",)))
-    means = [r.mean_m for r in rows]
+    means = [r.mean_m for r in rows if r.controller == EQ1_ROW]
     assert means[0] > means[1] > means[2]
+
+
+def test_the_live_row_flies_the_live_law_behind_the_sitl_response():
+    """The two vector-sum rows meet the same noise: the live law behind ArduCopter's response
+    flies other tracks from Eq. 1's (its lead, turn and scale speed act on the response)."""
+    rows = run(Settings(counts=(30,), episodes=10, steps=40, controllers=("vector_sum",)))
+    eq1, live = (next(r for r in rows if r.controller == name) for name in (EQ1_ROW, LIVE_ROW))
+    assert eq1.distances_m != live.distances_m
+    assert live.mean_m < 50.0
 
 
 def test_fit_for_beta_spans_the_papers_range():

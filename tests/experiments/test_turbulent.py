@@ -8,14 +8,14 @@ from gasswarm.experiments import turbulent as tb
 
 def test_cli_scores_every_controller_asked_and_writes_table_and_plots(tmp_path, capsys):
     code = main(["experiment", "turbulent", "--runs", "3", "--settings", "wind 1.0 m/s",
-                 "--controllers", "vector-sum,surge-cast", "--out", str(tmp_path), "--json"])
+                 "--controllers", "vector_sum,surge_cast", "--out", str(tmp_path), "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert [(r["setting"], r["controller"], r["runs"]) for r in out["results"]] == [
-        ("wind 1.0 m/s", "vector-sum", 3), ("wind 1.0 m/s", "surge-cast", 3)]
+        ("wind 1.0 m/s", "vector_sum", 3), ("wind 1.0 m/s", "surge_cast", 3)]
     for r in out["results"]:
         assert 0.0 <= r["success_rate"] <= 1.0
-    assert "| wind 1.0 m/s | surge-cast |" in (tmp_path / "results.md").read_text()
+    assert "| wind 1.0 m/s | surge_cast |" in (tmp_path / "results.md").read_text()
     assert len(out["plots"]) == 1 and (tmp_path / out["plots"][0].split("/")[-1]).stat().st_size > 10_000
 
 
@@ -26,27 +26,27 @@ def test_cli_names_an_unknown_setting_or_controller_without_traceback(capsys):
     assert main(["experiment", "turbulent", "--controllers", "magic"]) == 2
     assert "'magic'" in capsys.readouterr().err
     assert main(["experiment", "turbulent", "--list"]) == 0
-    assert "swarm-belief" in capsys.readouterr().out
+    assert "swarm_belief" in capsys.readouterr().out
 
 
 def test_every_controller_flies_the_same_maps():
-    a, wa = tb.fly(tb.BASE, "vector-sum", 3, seed=5)
-    b, wb = tb.fly(tb.BASE, "surge-cast", 3, seed=5)
+    a, wa = tb.fly(tb.BASE, "vector_sum", 3, seed=5)
+    b, wb = tb.fly(tb.BASE, "surge_cast", 3, seed=5)
     np.testing.assert_array_equal(wa.sources, wb.sources)
     np.testing.assert_array_equal(wa.trajectory[0], wb.trajectory[0])
 
 
 def test_the_swarm_method_finds_the_source_where_vector_sum_cannot():
     """A small sample of the experiment's default setting (docs/turbulent.md has the 50-run table)."""
-    vs, _ = tb.fly(tb.BASE, "vector-sum", 12, seed=11)
-    sw, _ = tb.fly(tb.BASE, "swarm-belief", 12, seed=11)
+    vs, _ = tb.fly(tb.BASE, "vector_sum", 12, seed=11)
+    sw, _ = tb.fly(tb.BASE, "swarm_belief", 12, seed=11)
     assert vs.success_rate <= 0.2
     assert sw.success_rate >= 0.75 and sw.path_efficiency > 0.6
 
 
 def test_a_run_of_one_setting_repeats_what_the_full_run_gives_for_it():
-    (one,) = tb.run(settings=[tb.SETTINGS[2]], controllers=("surge-cast",), runs=3, seed=10)
-    alone, _ = tb.fly(tb.SETTINGS[2], "surge-cast", 3, seed=12)  # the setting's own seed: 10 + its index
+    (one,) = tb.run(settings=[tb.SETTINGS[2]], controllers=("surge_cast",), runs=3, seed=10)
+    alone, _ = tb.fly(tb.SETTINGS[2], "surge_cast", 3, seed=12)  # the setting's own seed: 10 + its index
     assert (one.success_rate, one.time_to_source_s) == (alone.success_rate, alone.time_to_source_s) or \
         np.isnan(one.time_to_source_s) and np.isnan(alone.time_to_source_s)
     np.testing.assert_array_equal(one.per_run["success"], alone.per_run["success"])

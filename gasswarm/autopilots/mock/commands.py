@@ -2,7 +2,7 @@
 take-off, message intervals), each answered by a COMMAND_ACK, and SET_POSITION_TARGET_LOCAL_NED
 honouring its type_mask and frame.
 
-A part of MockVehicle (sim/mock_vehicle.py), whose __init__ holds the state every part
+A part of MockVehicle (autopilots/mock/vehicle.py), whose __init__ holds the state every part
 shares."""
 
 from __future__ import annotations

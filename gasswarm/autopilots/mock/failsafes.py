@@ -1,7 +1,7 @@
 """MockFailsafes: the mock vehicle's faults and failsafes: a reboot, GPS loss and the EKF failsafe, the GCS
 (datalink-loss) failsafe.
 
-A part of MockVehicle (sim/mock_vehicle.py), whose __init__ holds the state every part
+A part of MockVehicle (autopilots/mock/vehicle.py), whose __init__ holds the state every part
 shares."""
 
 from __future__ import annotations

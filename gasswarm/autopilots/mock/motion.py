@@ -1,7 +1,7 @@
 """MockMotion: how the mock vehicle moves: each step, the mode's velocity (land, RTL, take-off, the
 setpoint, the setpoint timeouts) through the vehicle dynamics.
 
-A part of MockVehicle (sim/mock_vehicle.py), whose __init__ holds the state every part
+A part of MockVehicle (autopilots/mock/vehicle.py), whose __init__ holds the state every part
 shares."""
 
 from __future__ import annotations

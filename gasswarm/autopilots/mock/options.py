@@ -36,8 +36,8 @@ class MockOptions(BaseModel):
                                             "COM_DL_LOSS_T 10)")
     response: Literal["ideal", "sitl"] = Field(
         _VEHICLE.response, description="how vehicles answer a velocity setpoint: ideally (quick, no dead time), or "
-                                       "as the flavour's SITL does (fitted: sim/vehicle_dynamics.py)")
-    faults: LinkFaults = LinkFaults()  # fault injection (sim/link_faults.py)
+                                       "as the flavour's SITL does (fitted: autopilots/dynamics.py)")
+    faults: LinkFaults = LinkFaults()  # fault injection (autopilots/link_faults.py)
 
     def vehicle_params(self) -> MockVehicleParams:
         """The vehicles' parameters: MockVehicleParams with these options."""

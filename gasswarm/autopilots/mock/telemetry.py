@@ -1,7 +1,7 @@
 """MockTelemetry: what the mock vehicle sends: HEARTBEAT and the streams at the intervals asked for (or the
 flavour's defaults), STATUSTEXT.
 
-A part of MockVehicle (sim/mock_vehicle.py), whose __init__ holds the state every part
+A part of MockVehicle (autopilots/mock/vehicle.py), whose __init__ holds the state every part
 shares."""
 
 from __future__ import annotations

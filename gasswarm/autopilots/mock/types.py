@@ -56,7 +56,7 @@ class MockVehicleParams:
     rtl_speed_mps: float = 3.0
     position_gain_per_s: float = 1.0
     yaw_rate_max_dps: float = 90.0
-    # how the vehicle answers a velocity setpoint (sim/vehicle_dynamics.py RESPONSES): "ideal"
+    # how the vehicle answers a velocity setpoint (core/response.py RESPONSES): "ideal"
     # (quick, no dead time), or "sitl": as the flavour's SITL does (fitted to it)
     response: str = "ideal"
     # the autopilot's horizontal velocity estimate less the truth, in flight (PX4 SIH: 0.2-0.4

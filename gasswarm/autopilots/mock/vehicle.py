@@ -37,7 +37,7 @@ class MockVehicle(MockCommands, MockFailsafes, MockMotion, MockTelemetry):
         # the home altitude it reports (AMSL): set at boot on the true ground, and again at arming
         self.home_alt_reported_m = home.alt_amsl_m
         self.params = params or MockVehicleParams()
-        # as the flavour's SITL answers a velocity setpoint (sim/vehicle_dynamics.py)
+        # as the flavour's SITL answers a velocity setpoint (autopilots/dynamics.py)
         response = RESPONSES[flavour.name if self.params.response == "sitl" else self.params.response]
         self.dynamics = dynamics or MultirotorDynamics.responding_like(response)
         self.stats = MockStats()

@@ -1,0 +1,176 @@
+"""GuidanceLoop: the one loop that flies a vehicle under a controller, on the control loop.
+
+A seek and the flight home are both a Leg: a controller flown tick by tick until it is done,
+the time is up, the run is aborted, the link is lost or the vehicle handed over. Each tick: the
+link supervised, the state extrapolated to now, the sensors read (a seek), the controller asked,
+the altitude held (here, once), the command passed through the safety envelope and sent. No
+wait is longer than one control period, so an abort, the flight time and the link are checked
+at least at the control rate whatever the sensors do.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from gasswarm.bridge.link_supervision import LinkSupervisor
+from gasswarm.bridge.outputs.flight_log import FlightLog
+from gasswarm.bridge.reading_sharing import exchange_readings
+from gasswarm.bridge.swarm_picture import SwarmPicture
+from gasswarm.bridge.vehicle_run import VehicleRun
+from gasswarm.config.flight import FlightConfig
+from gasswarm.controllers.base import Controller
+from gasswarm.core.clock import ScaledClock
+from gasswarm.core.vehicle_state import VehicleState
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One controlled flight: `what` for messages ("the seek", "the way home"); `seeking`: its
+    sensors are read, readings shared, every tick logged and the source estimate kept (the flight
+    home needs the position only)."""
+
+    what: str
+    controller: Controller
+    seeking: bool
+
+
+class GuidanceLoop:
+    def __init__(self, flight: FlightConfig, clock: ScaledClock, supervisor: LinkSupervisor, picture: SwarmPicture,
+                 runs: list[VehicleRun], abort: threading.Event, log: Callable[[str], None]) -> None:
+        self.flight, self.clock, self.supervisor, self.picture = flight, clock, supervisor, picture
+        self.runs, self.abort, self.log = runs, abort, log
+        self.flight_log: FlightLog | None = None  # every seek tick, while a run has one
+        self.t0 = 0.0  # the run's start (the flight log's time counts from it)
+
+    async def fly(self, r: VehicleRun, leg: Leg) -> str:
+        """Fly `r` under leg's controller; returns how it ended: the controller's outcome (a
+        seek's held_off if a finished vehicle holds the spot ahead), 'aborted', 'timeout', or
+        the supervisor's (link_lost, a hand-over)."""
+        f = self.flight
+        period = 1.0 / f.control_rate_hz
+        wall = self.clock.wall
+        # on-demand arrays (simulated) have no frame events: they run on the timer
+        frame_ready = self._frame_event(r) if leg.seeking and f.control_trigger == "sensor" else None
+        first = r.link.state()  # the envelope's acceleration limit counts from the measured velocity
+        r.envelope.reset(None if first is None else first.vel_ned_mps)
+        start = next_tick = self.clock.now()
+        prev = None
+        last_sent_s: float | None = None  # when the envelope last passed a command
+        while True:
+            now = self.clock.now()
+            over = self._over(r, now - start, leg)
+            if over:
+                return over
+            state = r.link.state()
+            verdict = await self.supervisor.supervise(r, state, now)
+            if isinstance(verdict, str):
+                return verdict
+            if not verdict or (leg.seeking and not self.supervisor.heading_known(r, state, now)):
+                last_sent_s = None
+                next_tick = self.clock.now() + period
+                await asyncio.sleep(wall(period))
+                continue
+            # telemetry is a link latency old when it arrives: the sensors (on board) and the
+            # safety layers work with where the vehicle is now
+            here = state.extrapolated(now, r.link.latency_s)
+            read_wall_s = time.perf_counter()
+            frame = None
+            if leg.seeking:
+                frame = r.array.read(here, now)
+                exchange_readings(r, self.runs, frame, now)
+            cmd = leg.controller.decide(frame, here)
+            climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
+            wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
+            # the acceleration limit over the time that really passed (sensor-triggered ticks
+            # come faster than the control period)
+            dt_s = period if last_sent_s is None else max(now - last_sent_s, 0.0)
+            vel, limits = self._envelope(r, wanted, here, now, dt_s)
+            if r.abandoned:  # a hung controller came back after its vehicle was sent away
+                return ""
+            r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s)
+            last_sent_s = now
+            if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
+                r.holding = cmd.hold
+                if not cmd.done:
+                    self.log(f"{r.name}: {'holding: ' + cmd.reason if cmd.hold else 'resuming: ' + cmd.reason}")
+            r.track.append(state.pos_ne_m)
+            if leg.seeking:
+                if prev is not None:
+                    r.path_length_m += float(np.linalg.norm(state.pos_ne_m - prev))
+                prev = state.pos_ne_m
+                r.last_state, r.last_level, r.last_reason = state, frame.mean_valid(), cmd.reason
+                if r.last_level > r.best_level:
+                    r.best_level, r.best_ne_m = r.last_level, here.pos_ne_m
+                r.seek_time_s = now - start
+                self.flight_log.write(r.log_row(now - self.t0, state, frame, vel, cmd, limits))
+            if cmd.done:
+                return self._ended(r, leg, cmd, here, now) if leg.seeking else cmd.outcome
+            if frame_ready is not None:
+                # the next complete sensor frame, or one control period from this decision,
+                # whichever comes first (a fixed schedule advanced per frame ran ahead of the
+                # clock at 50 Hz frames and then slept through a silent board and an abort)
+                try:
+                    await asyncio.wait_for(frame_ready.wait(), wall(max(now + period - self.clock.now(), 0.0)))
+                except asyncio.TimeoutError:
+                    pass
+                frame_ready.clear()
+            else:
+                next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
+                await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _over(self, r: VehicleRun, elapsed_s: float, leg: Leg) -> str:
+        """'aborted', 'timeout' (out of max_flight_time_s), or '' to fly on."""
+        if self.abort.is_set():
+            return "aborted"
+        if elapsed_s > self.flight.max_flight_time_s:
+            self.log(f"{r.name}: no result within max_flight_time_s = {self.flight.max_flight_time_s:g} s {leg.what}")
+            return "timeout"
+        return ""
+
+    def _ended(self, r: VehicleRun, leg: Leg, cmd, here: VehicleState, now: float) -> str:
+        """A seek's controller is done: its outcome, unless it got no closer because a vehicle
+        that is done holds the spot ahead (held_off)."""
+        blocker = self.picture.held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
+        if blocker:
+            self.log(f"{r.name}: held off by {blocker}, which holds the spot ahead: stopping "
+                     f"after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+            return "held_off"
+        self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+        return cmd.outcome
+
+    def _frame_event(self, r: VehicleRun) -> asyncio.Event | None:
+        """An event the array's reader sets on each complete frame; None for arrays sampled on
+        demand (simulated), which run on the timer."""
+        if not r.array.supports_frame_events:
+            return None
+        event, loop = asyncio.Event(), asyncio.get_running_loop()
+        r.array.add_frame_listener(lambda: loop.call_soon_threadsafe(event.set))
+        return event
+
+    def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
+        """The command through r's safety envelope, and the bookkeeping of what it did: which
+        layers acted, the nearest vehicle, each breach (logged on its first tick)."""
+        neighbours, give_way, ids, radii = self.picture.neighbours(r, now)
+        result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids, radii)
+        for layer in result.acted:
+            r.interventions[layer] = r.interventions.get(layer, 0) + 1
+        if "separation" in result.acted:
+            r.separation_acted_s = now
+        known = neighbours[radii == 0]  # where they are, not a silent peer's disc of where it may be
+        if len(known):  # as the envelope saw it: the log shows what the layer worked from
+            r.nearest_m = float(np.min(np.hypot(*(known[:, :2] - state.pos_ned_m[:2]).T)))
+            r.closest_m = min(r.closest_m, r.nearest_m)
+        now_breaching = set()
+        for kind, text in r.envelope.violations(state.pos_ned_m, state.alt_rel_m, known):
+            now_breaching.add(kind)
+            if kind not in r.breaching:  # log the first tick of each breach, count them all
+                self.log(f"{r.name}: SAFETY VIOLATION: {text}")
+            r.violations[kind] = r.violations.get(kind, 0) + 1
+        r.breaching = now_breaching
+        return result.vel_ned_mps, result.acted

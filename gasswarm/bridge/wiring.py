@@ -1,0 +1,97 @@
+"""Wiring: a scenario's config made into what the runner flies.
+
+What the vehicles fly on (the mock in its own process, SITL instances, or external autopilots),
+and per vehicle its link (signing, peers, the setpoint stream's bounds, its tlog, the GCS relay),
+its sensor array (simulated from the plume, or read over CAN), its controller and its safety
+envelope. Config flows one way: the validated model in, constructed parts out.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from gasswarm.autopilots.mock.process import MockAutopilotProcess
+from gasswarm.bridge.gcs.relay import GcsRelay, RelaySettings
+from gasswarm.bridge.link.loop_thread import LoopThread
+from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import LinkSettings, PeerPolicy
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
+from gasswarm.bridge.sensors.can_array import CanSensorArray
+from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
+from gasswarm.bridge.vehicle_run import VehicleRun
+from gasswarm.config import ScenarioConfig
+from gasswarm.core.clock import ScaledClock
+from gasswarm.core.local_frame import LocalFrame
+from gasswarm.mavlink.tlog import TlogWriter
+
+
+def autopilots_for(cfg: ScenarioConfig, run_dir: Path, frame: LocalFrame):
+    """What the runner starts for the vehicles to fly on: SITL instances, the mock, or None
+    (external autopilots). Anything returned has start() -> connections, and stop()."""
+    ap = cfg.autopilot
+    if ap.kind == "sitl":
+        return cfg.sitl_swarm(run_dir / "sitl")
+    if ap.kind != "mock":
+        return None
+    keys = {v.sysid: v.signing.key() for v in cfg.vehicles if v.signing is not None}
+    return MockAutopilotProcess(ap.options(), [v.start_ne_m for v in cfg.vehicles], [v.sysid for v in cfg.vehicles],
+                                frame, keys)
+
+
+def connections(cfg: ScenarioConfig, autopilots) -> list[tuple[str, int]]:
+    """(connection string, sysid) per vehicle: the started autopilots', or the config's."""
+    if autopilots is None:
+        return [(v.connection, v.sysid) for v in cfg.vehicles]
+    return [(p["connection"], p["sysid"]) for p in autopilots.start()]
+
+
+def relay_settings(cfg: ScenarioConfig) -> RelaySettings:
+    g = cfg.gcs
+    signed = g.resolved_auth(any(v.signing is not None for v in cfg.vehicles)) == "signed"
+    return RelaySettings(tuple(g.outputs), g.signing.key() if signed else None, tuple(g.allow_from),
+                         tuple(g.forward), g.max_clients, g.client_timeout_s, g.rate_hz,
+                         frozenset(v.sysid for v in cfg.vehicles) | frozenset(p.sysid for p in cfg.peers))
+
+
+def sensor_array(cfg: ScenarioConfig, vcfg, geometry, plume, seed, clock: ScaledClock,
+                 log: Callable[[str], None]) -> SensorArray:
+    sens = cfg.sensors
+    if sens.kind == "can":
+        return CanSensorArray(sens.bus.kwargs(vcfg.can_channel), sens.protocol(vcfg.can_node_id),
+                              [s.build() for s in sens.sensors], clock, sens.stale_s, sens.stuck_s,
+                              sens.board_timeout_s, log=log, name=f"{vcfg.name} sensors")
+    dynamics = sens.dynamics.build() if sens.dynamics else None
+    return SimulatedSensorArray(geometry, plume, sens.noise_sigma, np.random.default_rng(seed), dynamics,
+                                sens.anemometer_sigma_mps)
+
+
+def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: LocalFrame, clock: ScaledClock, plume,
+                 run_dir: Path, io_loop: LoopThread, gcs: GcsRelay | None,
+                 log: Callable[[str], None]) -> tuple[list[VehicleRun], dict[str, str]]:
+    """Every vehicle's parts, and the tlog each link writes (vehicle name -> path)."""
+    geometry = cfg.sensors.build_geometry()
+    seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
+    limits = cfg.safety.build()
+    peers = PeerPolicy(frozenset(p.sysid for p in cfg.peers),
+                       {p.sysid: p.signing.key() for p in cfg.peers if p.signing is not None},
+                       speed_bound_mps=cfg.safety.max_speed_mps)
+    runs, tlogs = [], {}
+    for vcfg, (conn, sysid), seed in zip(cfg.vehicles, conns, seeds):
+        settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
+                                velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
+                                signing_key=vcfg.signing.key() if vcfg.signing else None, peers=peers,
+                                max_speed_mps=cfg.safety.max_speed_mps, max_climb_mps=cfg.safety.max_climb_mps)
+        tlog = TlogWriter(run_dir / f"{vcfg.name}.tlog") if cfg.output.tlog else None
+        if tlog is not None:
+            tlogs[vcfg.name] = str(tlog.path)
+        link = MavlinkVehicle(vcfg.name, conn, sysid, frame, clock, settings, log=log, io_loop=io_loop, tlog=tlog,
+                              forward=gcs.from_vehicle if gcs else None)
+        if gcs is not None:
+            gcs.attach(sysid, link)
+        runs.append(VehicleRun(vcfg.name, link, sensor_array(cfg, vcfg, geometry, plume, seed, clock, log),
+                               cfg.controller.build(geometry), envelope=SafetyEnvelope(limits, sysid)))
+    return runs, tlogs
