@@ -1,8 +1,18 @@
 """Small builders shared by the unit tests."""
 
+from pathlib import Path
+
 import numpy as np
+import yaml
 
 from gasswarm.core.vehicle_state import VehicleState
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def demo_dict() -> dict:
+    """configs/demo.yaml as the dict a user's YAML file would load to."""
+    return yaml.safe_load((CONFIGS / "demo.yaml").read_text())
 
 
 def state_at(north: float, east: float, yaw_rad: float = 0.0, alt_m: float = 5.0) -> VehicleState:

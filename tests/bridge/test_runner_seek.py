@@ -23,7 +23,7 @@ from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.config import parse_scenario
 from gasswarm.core.command import Command
-from tests.test_config import demo_dict
+from tests.helpers import demo_dict
 
 SPEEDUP = 2.0  # 43 Hz frames stay 86 Hz of wall time: a loaded machine keeps up
 

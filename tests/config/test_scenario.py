@@ -1,4 +1,3 @@
-from pathlib import Path
 
 import pytest
 import yaml
@@ -6,11 +5,7 @@ import yaml
 from gasswarm.cli import main
 from gasswarm.config import ConfigError, load_scenario, parse_scenario
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-
-
-def demo_dict() -> dict:
-    return yaml.safe_load((CONFIGS / "demo.yaml").read_text())
+from tests.helpers import CONFIGS, demo_dict
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("train_")))
