@@ -60,6 +60,7 @@ class GuidanceLoop:
         first = r.link.state()  # the envelope's acceleration limit counts from the measured velocity
         r.envelope.reset(None if first is None else first.vel_ned_mps)
         start = next_tick = self.clock.now()
+        r.holding = False  # a leg starts on its own: the last one's final stop is not a hold to resume from
         prev = None
         last_sent_s: float | None = None  # when the envelope last passed a command
         while True:
@@ -93,7 +94,8 @@ class GuidanceLoop:
             vel, limits = self._envelope(r, wanted, here, now, dt_s)
             if r.abandoned:  # a hung controller came back after its vehicle was sent away
                 return ""
-            r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s)
+            # sensor-to-setpoint latency: a tick that read the sensors
+            r.link.command_velocity(vel, send_now=True, input_wall_s=read_wall_s if leg.seeking else None)
             last_sent_s = now
             if cmd.hold != r.holding:  # tell the operator why it stopped, and when it goes on
                 r.holding = cmd.hold

@@ -3,7 +3,8 @@
 A vehicle shares its level (its highest valid reading) every SHARE_PERIOD_S as a
 NAMED_VALUE_FLOAT; its controller hears what the others shared, with where each of them was
 (its position report: heard on the link with one bridge per drone, from its own run with one
-bridge for all). Only a controller that listens (`listens`: it uses obs.shared) takes part.
+bridge for all). Only a controller that listens (`listens`: it uses obs.shared, their readings
+or their positions) takes part.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge import wiring
-from gasswarm.bridge.control_watch import ControlWatch
+from gasswarm.bridge.control_watch import ControlStalled, ControlWatch
 from gasswarm.bridge.gcs.relay import GcsRelay
 from gasswarm.bridge.guidance import GuidanceLoop, Leg
 from gasswarm.bridge.link.loop_thread import LoopThread
@@ -90,9 +90,11 @@ class SwarmRunner:
         if cfg.gcs.outputs:
             self.gcs = GcsRelay(wiring.relay_settings(cfg), log=self.log)
             self.gcs.open()
-        runs, self.tlogs = wiring.vehicle_runs(cfg, conns, self.frame, self.clock, self.plume, self.run_dir, self.io,
-                                               self.gcs, self.log)
-        self.runs.extend(runs)  # the list the picture and the guidance loop hold
+        for run, tlog in wiring.vehicle_runs(cfg, conns, self.frame, self.clock, self.plume, self.run_dir, self.io,
+                                             self.gcs, self.log):
+            self.runs.append(run)  # at once: the list the picture, the guidance loop and the close hold
+            if tlog is not None:
+                self.tlogs[run.name] = tlog
 
     # ------------------------------------------------------------------ flight
     def run(self) -> dict:
@@ -257,8 +259,14 @@ class SwarmRunner:
         f = self.cfg.flight
         home = Leg("on the way home", FlyHome(r.launch_ne_m, f.return_speed_mps, f.altitude_gain_per_s), seeking=False)
         r.phase = Phase.RETURNING
-        r.returned = "stalled"  # unless the flight home comes back
-        r.returned = self.control_watch.run(r, self.guidance.fly(r, home))
+        try:
+            r.returned = self.control_watch.run(r, self.guidance.fly(r, home))
+        except ControlStalled:
+            r.returned = "stalled"
+            raise
+        except BaseException:
+            r.returned = "failed"
+            raise
         self.log(f"{r.name}: return {'home' if r.returned == 'home' else 'ended: ' + r.returned}")
         if r.returned in HANDED_OVER:
             return None

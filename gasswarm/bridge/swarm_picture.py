@@ -9,7 +9,7 @@ import numpy as np
 
 from gasswarm.bridge.link.peers import PeerView
 from gasswarm.bridge.link_supervision import HEARTBEAT_LOST_S
-from gasswarm.bridge.mission import AT_SOURCE, BEFORE_FLIGHT, FLOWN_BY_US
+from gasswarm.bridge.mission import AT_SOURCE, BEFORE_FLIGHT, FLOWN_BY_US, Phase
 from gasswarm.bridge.vehicle_run import VehicleRun, level
 from gasswarm.core.vehicle_state import VehicleState
 
@@ -100,7 +100,9 @@ class SwarmPicture:
             # to be near while both are lost. (Readings alone: on PX4 SIH the second of a queue,
             # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
             # third's 57 at 10.2 m, and the third ended no_progress.)
-            ahead = other.outcome in AT_SOURCE or level(other) >= level(r)
+            # (a finder flying home is no longer at the source: it is a peer passing by)
+            at_source = other.outcome in AT_SOURCE and other.phase is not Phase.RETURNING
+            ahead = at_source or level(other) >= level(r)
             if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name

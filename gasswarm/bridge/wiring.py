@@ -9,7 +9,7 @@ envelope. Config flows one way: the validated model in, constructed parts out.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -71,27 +71,30 @@ def sensor_array(cfg: ScenarioConfig, vcfg, geometry, plume, seed, clock: Scaled
 
 def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: LocalFrame, clock: ScaledClock, plume,
                  run_dir: Path, io_loop: LoopThread, gcs: GcsRelay | None,
-                 log: Callable[[str], None]) -> tuple[list[VehicleRun], dict[str, str]]:
-    """Every vehicle's parts, and the tlog each link writes (vehicle name -> path)."""
+                 log: Callable[[str], None]) -> Iterator[tuple[VehicleRun, str | None]]:
+    """Every vehicle's parts, one vehicle at a time, with the tlog its link writes: the caller
+    keeps each as it comes, so what was built before a vehicle that fails is closed too."""
     geometry = cfg.sensors.build_geometry()
     seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
     limits = cfg.safety.build()
     peers = PeerPolicy(frozenset(p.sysid for p in cfg.peers),
                        {p.sysid: p.signing.key() for p in cfg.peers if p.signing is not None},
                        speed_bound_mps=cfg.safety.max_speed_mps)
-    runs, tlogs = [], {}
     for vcfg, (conn, sysid), seed in zip(cfg.vehicles, conns, seeds):
+        controller = cfg.controller.build(geometry)  # first: it opens nothing
         settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                 velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
                                 signing_key=vcfg.signing.key() if vcfg.signing else None, peers=peers,
                                 max_speed_mps=cfg.safety.max_speed_mps, max_climb_mps=cfg.safety.max_climb_mps)
         tlog = TlogWriter(run_dir / f"{vcfg.name}.tlog") if cfg.output.tlog else None
-        if tlog is not None:
-            tlogs[vcfg.name] = str(tlog.path)
         link = MavlinkVehicle(vcfg.name, conn, sysid, frame, clock, settings, log=log, io_loop=io_loop, tlog=tlog,
                               forward=gcs.from_vehicle if gcs else None)
         if gcs is not None:
             gcs.attach(sysid, link)
-        runs.append(VehicleRun(vcfg.name, link, sensor_array(cfg, vcfg, geometry, plume, seed, clock, log),
-                               cfg.controller.build(geometry), envelope=SafetyEnvelope(limits, sysid)))
-    return runs, tlogs
+        try:
+            array = sensor_array(cfg, vcfg, geometry, plume, seed, clock, log)
+        except BaseException:
+            link.close()
+            raise
+        yield (VehicleRun(vcfg.name, link, array, controller, envelope=SafetyEnvelope(limits, sysid)),
+               None if tlog is None else str(tlog.path))

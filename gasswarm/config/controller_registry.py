@@ -10,7 +10,7 @@ from typing import Annotated, Union
 
 from pydantic import BaseModel, Field, ValidationError
 
-from gasswarm.config.base import ConfigError
+from gasswarm.config.base import ConfigError, error_lines
 from gasswarm.config.controllers import (InfotaxisConfig, PolicyConfig, SourceEstimatorConfig, SurgeCastConfig,
                                          SwarmBeliefConfig, VectorSumConfig)
 from gasswarm.controllers.base import Controller
@@ -51,9 +51,7 @@ def controller_config(name: str, **params) -> BaseModel:
     try:
         return kind.model.model_validate({**params, "kind": name})
     except ValidationError as e:
-        problems = "; ".join(f"{'.'.join(str(p) for p in err['loc']) or name}: {err['msg']}"
-                             for err in e.errors(include_url=False))
-        raise ConfigError(f"controller {name}: {problems}") from None
+        raise ConfigError(f"controller {name}: {'; '.join(error_lines(e, model=kind.model))}") from None
 
 
 def build_controller(name: str, geometry: SensorGeometry, **params) -> Controller:

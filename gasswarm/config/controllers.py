@@ -48,12 +48,13 @@ class VectorSumConfig(Strict):
     @classmethod
     def _renamed(cls, data):
         if isinstance(data, dict):
-            for old, new in (("speed_gain_mps", "speed_mps (the cruise speed, m/s: M is normalised)"),
-                             ("max_speed_mps", "speed_mps (the cruise speed; safety.max_speed_mps bounds it)"),
-                             ("response_dead_s", "response: ardupilot|px4|ideal (core/response.py)"),
-                             ("response_tau_s", "response: ardupilot|px4|ideal (core/response.py)")):
-                if old in data:
-                    raise ValueError(f"controller.{old} is gone: use {new}")
+            gone = [f"controller.{old} is gone: use {new}" for old, new in (
+                ("speed_gain_mps", "speed_mps (the cruise speed, m/s: M is normalised)"),
+                ("max_speed_mps", "speed_mps (the cruise speed; safety.max_speed_mps bounds it)"),
+                ("response_dead_s", "response: ardupilot|px4|ideal (core/response.py)"),
+                ("response_tau_s", "response: ardupilot|px4|ideal (core/response.py)")) if old in data]
+            if gone:
+                raise ValueError("; ".join(gone))
         return data
 
     def build(self, geometry: SensorGeometry) -> Controller:
@@ -177,6 +178,14 @@ class InfotaxisConfig(_BeliefConfig):
     neighbours share (NAMED_VALUE_FLOAT "GAS") folded in too."""
 
     kind: Literal["infotaxis", "swarm_infotaxis"]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        if isinstance(data, dict) and "share" in data:
+            raise ValueError("controller.share is gone for infotaxis: kind infotaxis flies on its own hits and "
+                             "misses, kind swarm_infotaxis folds in the readings the others share")
+        return data
 
     def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.infotaxis import InfotaxisController

@@ -10,7 +10,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from gasswarm.can.protocol import DEFAULT_DBC
-from gasswarm.config.base import ConfigError
+from gasswarm.config.base import ConfigError, error_lines
 from gasswarm.config.controller_registry import KINDS
 from gasswarm.config.scenario import ScenarioConfig
 from gasswarm.core.sensor_frame import SensorGeometry
@@ -22,21 +22,9 @@ UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "si
               "circle", "polygon", *KINDS}
 
 
-def _format_loc(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(top level)"
-
-
 def format_validation_error(path: Path, err: ValidationError) -> str:
     lines = [f"{path}: invalid configuration ({err.error_count()} problem{'s' if err.error_count() > 1 else ''})"]
-    for e in err.errors(include_url=False):
-        loc = tuple(p for p in e["loc"] if p not in UNION_TAGS)
-        value = e.get("input")
-        shown = "" if e["type"] in ("missing",) or isinstance(value, dict) else f" (got {value!r})"
-        lines.append(f"  {_format_loc(loc)}: {e['msg']}{shown}")
-    return "\n".join(lines)
+    return "\n".join(lines + [f"  {line}" for line in error_lines(err, UNION_TAGS)])
 
 
 def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfig:

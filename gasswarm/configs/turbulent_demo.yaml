@@ -1,7 +1,8 @@
 # Three vehicles seek the source of a turbulent puff plume (intermittent: bursts, then nothing)
 # with gasswarm's swarm method: each keeps a posterior over the source from its own hits and
 # misses and the readings the others share (NAMED_VALUE_FLOAT "GAS", every 0.5 s).
-# `gasswarm experiment turbulent` scores this method against vector-sum, surge-cast and infotaxis.
+# `gasswarm experiment turbulent` scores this method (swarm_belief) against vector_sum, surge_cast
+# and infotaxis.
 name: turbulent
 seed: 3
 origin: {lat_deg: -35.363261, lon_deg: 149.165230, alt_amsl_m: 584.0}

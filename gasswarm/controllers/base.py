@@ -18,3 +18,9 @@ class Controller(ABC):
 
     def reset(self) -> None:
         """Forget per-flight memory."""
+
+    def senses(self, frame: SensorFrame, state: VehicleState) -> bool:
+        """Whether this frame is one the controller can steer by (enough valid sensors, a
+        heading): the stopping rule reads only such frames, so a degraded array holds instead
+        of ending its search on a reading it cannot follow."""
+        return True

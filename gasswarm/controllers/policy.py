@@ -17,6 +17,8 @@ from gasswarm.controllers.batch_controller import BatchController
 from gasswarm.core.batch import BatchCommand, BatchObservation
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.core.rotation import ring_directions
+from gasswarm.core.sensor_frame import SensorFrame
+from gasswarm.core.vehicle_state import VehicleState
 
 DEFAULT_POLICY = Path(__file__).resolve().parents[1] / "policies" / "default.npz"
 
@@ -124,6 +126,11 @@ class PolicyController(BatchController):
             self._why = (f"policy needs all {expected} sensors valid: holding" if hold[0, 0]
                          else f"policy action {int(a[0, 0])}")
         return BatchCommand(vel, hold)
+
+    def senses(self, frame: SensorFrame, state: VehicleState) -> bool:
+        """Every sensor valid, as many as it was trained on: its input is every reading."""
+        expected = int(self.policy.meta.get("n_sensors", frame.geometry.count))
+        return frame.geometry.count == expected and bool(frame.valid.all())
 
     def describe(self) -> str:
         return self._why

@@ -55,6 +55,7 @@ class UntilStoppingRule(Controller):
     def __init__(self, inner, rule: StoppingRule) -> None:
         self.inner, self.rule = inner, rule
         self._done = None
+        self._last_time_s = float("-inf")
 
     def __getattr__(self, name):
         return getattr(self.inner, name)
@@ -63,11 +64,16 @@ class UntilStoppingRule(Controller):
         self.inner.reset()
         self.rule.reset()
         self._done = None
+        self._last_time_s = float("-inf")
 
     def decide(self, frame, state):
+        if frame.time_s < self._last_time_s:
+            self.reset()  # time ran backwards: a new flight, as BatchController takes it
+        self._last_time_s = frame.time_s
         if self._done is not None:
             return self._done
-        outcome = self.rule.update(frame.time_s, frame.mean_valid())
+        # only frames the controller can steer by: with too few sensors it holds, not stops
+        outcome = self.rule.update(frame.time_s, frame.mean_valid()) if self.inner.senses(frame, state) else None
         if outcome is not None:
             self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
             return self._done

@@ -41,6 +41,7 @@ class SwarmBeliefController(InfotaxisController):
         super().__init__(belief, threshold, speed_mps, share=share, mox_decay_s=mox_decay_s,
                          reading_lag_s=reading_lag_s)
         self.spacing_m, self.surge_s, self.commit_m = spacing_m, surge_s, commit_m
+        self.listens = True  # the others' positions place it (its rank, the leader), whatever `share` says
         self.approach_gain_per_s = approach_gain_per_s
         self.spiral_growth_mps, self.max_spiral_m = spiral_growth_mps, max_spiral_m
         self.declare_m, self.standoff_m = declare_m, standoff_m

@@ -7,7 +7,8 @@ import numpy as np
 from gasswarm.controllers.batch_controller import BatchController
 from gasswarm.core.batch import BatchCommand, BatchObservation
 from gasswarm.core.response import ARDUCOPTER_SITL, ResponseModel, predicted_displacement
-from gasswarm.core.sensor_frame import SensorGeometry
+from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
+from gasswarm.core.vehicle_state import VehicleState
 
 MIN_SENSORS = 3
 # |sum v_k| below this fraction of sum |v_k| counts as zero (sensor positions are measured).
@@ -213,6 +214,10 @@ class VectorSumController(BatchController):
         self._t = 0.0
         self._last_cmd: np.ndarray | None = None  # (E, R, 2) NE m/s: what each vehicle converges on
         self._why = ""
+
+    def senses(self, frame: SensorFrame, state: VehicleState) -> bool:
+        """At least 3 valid sensors, not in a line, and a heading: what M needs."""
+        return bool(np.isfinite(state.yaw_rad)) and valid_sensors_span(frame.valid, self.geometry.positions_body_m)
 
     @property
     def is_eq1(self) -> bool:

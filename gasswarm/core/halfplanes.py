@@ -54,7 +54,7 @@ def closest_in_halfplanes(wanted: np.ndarray, normals: np.ndarray, caps: np.ndar
         size = float(np.hypot(*w))
         candidates.append((w * (r / size) if size > 0 else np.array([r, 0.0]))[None, :])
         # each line n . h = c meets the circle at c n +- sqrt(r^2 - c^2) t, t along the line
-        cross = np.abs(c) <= r
+        cross = np.abs(c) <= r + TOLERANCE  # a line just touching the circle touches it
         foot = c[cross, None] * n[cross]
         along = np.sqrt(np.maximum(r * r - c[cross] ** 2, 0.0))[:, None] * np.stack([-n[cross, 1], n[cross, 0]], axis=-1)
         candidates += [foot + along, foot - along]
