@@ -199,6 +199,7 @@ class VectorSumController(BatchController):
         if not scale_time_s >= 0:
             raise ValueError(f"scale_time_s must be >= 0 s, got {scale_time_s}")
         self.geometry = geometry
+        self._all_span = valid_sensors_span(np.ones(geometry.count, dtype=bool), geometry.positions_body_m)
         self.speed_mps = float(speed_mps)
         self.min_gradient = min_gradient
         self.lead_s, self.response = lead_s, response
@@ -217,7 +218,11 @@ class VectorSumController(BatchController):
 
     def senses(self, frame: SensorFrame, state: VehicleState) -> bool:
         """At least 3 valid sensors, not in a line, and a heading: what M needs."""
-        return bool(np.isfinite(state.yaw_rad)) and valid_sensors_span(frame.valid, self.geometry.positions_body_m)
+        if not np.isfinite(state.yaw_rad):
+            return False
+        if frame.valid.all():  # the common case, known since the controller was built
+            return self._all_span
+        return valid_sensors_span(frame.valid, self.geometry.positions_body_m)
 
     @property
     def is_eq1(self) -> bool:

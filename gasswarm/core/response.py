@@ -13,6 +13,7 @@ mock and ten thousand in the batch simulator run the same arithmetic.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -117,10 +118,35 @@ def predicted_displacement(vel_ne_mps: np.ndarray, cmd_ne_mps: np.ndarray, horiz
     c = np.asarray(cmd_ne_mps, dtype=float)
     a = np.zeros_like(v) if accel_ne_mps2 is None else np.asarray(accel_ne_mps2, dtype=float)
     dead = min(model.dead_s, horizon_s)
-    moved = v * dead
     rest = horizon_s - dead
     n = int(np.ceil(rest / RESPONSE_STEP_S - 1e-9))
+    if v.size == 2 and c.size == 2:  # one vehicle, as the bridge asks every tick: floats, not arrays
+        return np.asarray(_one_displacement(*v.ravel(), *c.ravel(), *a.ravel(), model, dead, rest, n)).reshape(v.shape)
+    moved = v * dead
     for _ in range(n):
         v, a = accelerate(v, a, c, model, rest / n)
         moved = moved + v * (rest / n)
     return moved
+
+
+def _one_displacement(vn: float, ve: float, cn: float, ce: float, an: float, ae: float, model: ResponseModel,
+                      dead: float, rest: float, n: int) -> tuple[float, float]:
+    """predicted_displacement for one vehicle, with accelerate's arithmetic on floats: numpy
+    costs about 20 us a call on arrays of two, and the look-ahead makes 14 of them a tick
+    (tests/core/test_response.py holds the two equal to the bit)."""
+    mn, me = vn * dead, ve * dead
+    dt = rest / n if n else 0.0
+    gain = 1.0 / max(model.tau_s, dt)
+    jerk = None if model.max_jerk_mps3 is None else model.max_jerk_mps3 * dt
+    for _ in range(n):
+        wn, we = (cn - vn) * gain, (ce - ve) * gain
+        f = min(1.0, model.max_accel_mps2 / max(math.sqrt(wn * wn + we * we), 1e-12))  # as the einsum sums
+        wn, we = wn * f, we * f
+        if jerk is not None:
+            dn, de = wn - an, we - ae
+            f = min(1.0, jerk / max(math.sqrt(dn * dn + de * de), 1e-12))
+            wn, we = an + dn * f, ae + de * f
+        an, ae = wn, we
+        vn, ve = vn + an * dt, ve + ae * dt
+        mn, me = mn + vn * dt, me + ve * dt
+    return mn, me
