@@ -151,3 +151,32 @@ def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
     data["autopilot"].update(autopilot)
     data["output"]["dir"] = str(tmp_path)
     return data
+
+
+CHROMIUM = shutil.which("chromium")
+# the flags a root CI machine with no network needs (the machine's notes: background
+# networking refused, no sandbox as root)
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+
+
+def render_in_chromium(page: Path, out_dir: Path, width: int = 1000, height: int = 4000) -> tuple[str, Path]:
+    """Debian's Chromium, headless, opens `page`: (the DOM it built, a screenshot of it). Skips
+    where no Chromium is installed, unless GASSWARM_REQUIRE_BROWSER is set (.ci/run installs it)."""
+    import os
+
+    import pytest
+
+    if CHROMIUM is None:
+        if os.environ.get("GASSWARM_REQUIRE_BROWSER"):
+            pytest.fail("chromium is not installed, and GASSWARM_REQUIRE_BROWSER asks for it")
+        pytest.skip("no chromium: apt-get install chromium (.ci/run does)")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    base = [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={out_dir / 'profile'}", f"--window-size={width},{height}"]
+    dom = subprocess.run([*base, "--dump-dom", page.resolve().as_uri()], capture_output=True, text=True, timeout=120)
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    shot = out_dir / "page.png"
+    run = subprocess.run([*base, f"--screenshot={shot}", page.resolve().as_uri()], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0 and shot.is_file(), run.stderr[-2000:]
+    return dom.stdout, shot

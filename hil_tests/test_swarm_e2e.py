@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from matplotlib.image import imread
 import numpy as np
 import pytest
 import yaml
@@ -19,7 +20,7 @@ from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import write_report
 from hil_tests.conftest import free_base_port
-from hil_tests.helpers import demo_config
+from hil_tests.helpers import demo_config, render_in_chromium
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
@@ -72,6 +73,12 @@ def check_tlogs_and_report(summary: dict, cfg) -> None:
     # the figures read off the logs are a table, a row per vehicle and per pair, not a JSON line
     assert page.count("<td>worst setpoint gap, ") == 3 and page.count("<td>closest approach, ") == 3
     assert '{"worst_setpoint_gap_s"' not in page
+    # and a browser shows it: both tables, every plot decoded, the page drawn
+    dom, shot = render_in_chromium(Path(report["html"]), Path(summary["run_dir"]) / "browser")
+    assert dom.count("<table>") == 2 and dom.count("<img") == 5 and dom.count("<tr>") == 1 + 3 + 1 + 6
+    drawn = (imread(shot)[..., :3] < 0.9).any(axis=-1)  # not white (a blank page: 0 and 0)
+    # what was seen drawn: 11 % of the pixels, on 78 % of the rows of a 1000 x 4000 window
+    assert drawn.mean() > 0.05 and drawn.any(axis=1).mean() > 0.5, (drawn.mean(), drawn.any(axis=1).mean())
     assert all(Path(p).stat().st_size > 10_000 for p in report["pngs"].values())
     assert min(report["closest_approach_m"].values()) == pytest.approx(
         summary["autopilot"]["min_separation"]["distance_m"], abs=0.15)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from gasswarm.config.autopilot import ExternalAutopilotConfig, MockAutopilotConfig, SitlAutopilotConfig
@@ -93,6 +94,7 @@ class ScenarioConfig(Strict):
                 if self.safety.geofence is not None and not self.safety.geofence.build().inside(v.start_ne_m):
                     raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is outside "
                                      "safety.geofence")
+        self._starts_apart()
         if self.autopilot.kind == "sitl":
             sysids = [v.sysid for v in self.vehicles]
             if len(set(sysids)) != len(sysids):
@@ -102,3 +104,21 @@ class ScenarioConfig(Strict):
             raise ValueError(f"flight.altitude_m ({self.flight.altitude_m:g}) is above safety.alt_max_m "
                              f"({self.safety.alt_max_m:g})")
         return self
+
+    def _starts_apart(self) -> None:
+        """Vehicles that start closer than min_separation_m are a mistake: the separation layer
+        would push them apart at take-off, into each other's neighbours (40 SITL vehicles on an
+        arc 1.4 m apart, min_separation_m 2: 469 violation ticks)."""
+        keep = self.safety.min_separation_m
+        placed = [v for v in self.vehicles if v.start_ne_m is not None]
+        if not keep or len(placed) < 2:
+            return
+        pos = np.array([v.start_ne_m for v in placed], dtype=float)
+        d = np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
+        d[np.tril_indices(len(placed))] = np.inf
+        i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+        if d[i, j] < keep:
+            a, b = placed[i], placed[j]
+            raise ValueError(f"vehicles {a.name} and {b.name} start {d[i, j]:.2f} m apart (start_ne_m "
+                             f"{list(a.start_ne_m)} and {list(b.start_ne_m)}), closer than safety.min_separation_m "
+                             f"{keep:g}: place every two at least that far apart")

@@ -280,3 +280,14 @@ def test_a_polygon_fence_that_crosses_itself_is_named(tmp_path):
     bow_tie = {"kind": "polygon", "vertices_ne_m": [[0, 0], [10, 0], [0, 10], [10, 10]]}
     msg = errors_for(lambda d: d["safety"].update(geofence=bow_tie), tmp_path)
     assert "safety.geofence" in msg and "must not cross itself" in msg and "edge 1" in msg
+
+
+def test_vehicles_that_start_closer_than_min_separation_are_a_config_error_naming_both():
+    data = demo_dict()
+    data["vehicles"][2]["start_ne_m"] = [data["vehicles"][0]["start_ne_m"][0] + 1.5, data["vehicles"][0]["start_ne_m"][1]]
+    with pytest.raises(ConfigError) as e:
+        parse_scenario(data)
+    assert "vehicles alpha and charlie start 1.50 m apart" in str(e.value)
+    assert "closer than safety.min_separation_m 2" in str(e.value)
+    data["safety"]["min_separation_m"] = 1.0  # what the scenario asks for is what is checked
+    assert parse_scenario(data).vehicles[2].start_ne_m == (-4.5, 35.0)
