@@ -36,6 +36,9 @@ def test_three_vehicles_reach_the_source(tmp_path, flavour):
         assert v["final_distance_m"] < (1.5 if v["outcome"] == "source_found" else 1.5 + 2 * keep), v
         assert v["path_length_m"] > 20.0
         assert v["landed"]
+        # a held-off vehicle names the one it queued behind, another of the swarm
+        names = {w["vehicle"] for w in summary["vehicles"]} - {v["vehicle"]}
+        assert (v["held_off_by"] in names) if v["outcome"] == "held_off" else v["held_off_by"] is None, v
     assert sum(v["outcome"] == "source_found" for v in summary["vehicles"]) >= 1
     # no vehicle ends on another: the mock's ground truth, every pair, ground included
     assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m

@@ -140,6 +140,7 @@ class GuidanceLoop:
         that is done holds the spot ahead (held_off)."""
         blocker = self.picture.held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
         if blocker:
+            r.held_off_by = blocker
             self.log(f"{r.name}: held off by {blocker}, which holds the spot ahead: stopping "
                      f"after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
             return "held_off"

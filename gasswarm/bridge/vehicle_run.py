@@ -58,6 +58,7 @@ class VehicleRun:
     heard_s: dict = field(default_factory=dict)  # peer sysid -> when its last reading handed over was heard
     readings_shared: int = 0
     readings_heard: dict = field(default_factory=dict)  # peer sysid -> readings handed to the controller
+    held_off_by: str | None = None  # held_off: the vehicle ahead that held the spot
 
     def summary(self, source_ne_m: np.ndarray) -> dict:
         s = self.last_state
@@ -80,7 +81,7 @@ class VehicleRun:
                 "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
                 "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
-                "returned": self.returned,
+                "returned": self.returned, "held_off_by": self.held_off_by,
                 "readings_shared": self.readings_shared, "readings_heard": {str(k): n for k, n in self.readings_heard.items()},
                 "link_counters": self.link.counters.public(),
                 "error": self.error or None}
