@@ -123,9 +123,12 @@ class GcsRelay:
         self._links[sysid] = link
 
     def close(self) -> None:
+        """What is queued still goes out (the HEARTBEAT that told the bridge of a hand-over is
+        the one that tells the GCS), then the sockets close."""
         if self._loop is not None:
             try:
                 self._loop.call(self._unwatch)
+                self._loop.call(self._send_queued)
             except LoopError as e:  # the loop is gone already: nothing left to unwatch
                 self.log(f"GCS relay: {e}")
             self._loop.close()
@@ -153,24 +156,27 @@ class GcsRelay:
 
     def _flush(self) -> None:
         try:
-            targets = []
-            for out in self._outputs:
-                out.clients.expire()
-                targets += [(out, addr) for addr in out.clients.addresses()]
-            while self._queue:
-                msg = self._queue.popleft()
-                if not targets:
-                    continue
-                buf = self._signed(msg) if self._signer is not None else msg.get_msgbuf()
-                for out, addr in targets:
-                    try:
-                        out.sock.send(buf) if out.fixed is not None else out.sock.sendto(buf, addr)
-                        self.to_gcs += 1
-                    except OSError:  # no GCS there yet (udpout to a closed port): the next one tries again
-                        pass
+            self._send_queued()
         finally:
             if self._loop is not None:
                 self._loop.call_later(FLUSH_S, self._flush)
+
+    def _send_queued(self) -> None:
+        targets = []
+        for out in self._outputs:
+            out.clients.expire()
+            targets += [(out, addr) for addr in out.clients.addresses()]
+        while self._queue:
+            msg = self._queue.popleft()
+            if not targets:
+                continue
+            buf = self._signed(msg) if self._signer is not None else msg.get_msgbuf()
+            for out, addr in targets:
+                try:
+                    out.sock.send(buf) if out.fixed is not None else out.sock.sendto(buf, addr)
+                    self.to_gcs += 1
+                except OSError:  # no GCS there yet (udpout to a closed port): the next one tries again
+                    pass
 
     def _signed(self, msg) -> bytes:
         """The vehicle's message signed with the GCS key, under the vehicle's own ids."""

@@ -377,3 +377,25 @@ def test_the_rate_cap_counts_frames_not_datagrams():
     finally:
         relay.close()
         gcs.close()
+
+
+def test_what_is_queued_when_the_relay_closes_still_reaches_the_gcs():
+    """The HEARTBEAT that tells the bridge of a hand-over is queued for the GCS at the same
+    moment; the bridge then shuts down at once: closing sends it first (a loaded run's MAVProxy
+    never saw the LOITER it had asked for)."""
+    gcs = udp()
+    relay, doors = relay_with(outputs=(f"udpout:127.0.0.1:{gcs.getsockname()[1]}",))
+    try:
+        relay._loop.call(lambda: [relay.from_vehicle(vehicle_message()) for _ in range(50)])  # no flush between
+    finally:
+        relay.close()
+    got = 0
+    try:
+        while True:
+            gcs.recvfrom(4096)
+            got += 1
+    except socket.timeout:
+        pass
+    finally:
+        gcs.close()
+    assert got == 50 and relay.to_gcs == 50
