@@ -20,7 +20,7 @@ import time
 import can
 import numpy as np
 
-from gasswarm.bridge.sensors.can_array import CanSensorArray
+from gasswarm.sensors.can_array import CanSensorArray
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import GasArrayProtocol, Measurement
 from gasswarm.can.validation import SensorValidator

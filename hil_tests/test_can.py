@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from gasswarm.bridge.sensors.can_array import CanSensorArray
+from gasswarm.sensors.can_array import CanSensorArray
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.protocol import GasArrayProtocol
 from gasswarm.bridge.outputs.flight_log import read_log

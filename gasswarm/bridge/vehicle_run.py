@@ -11,7 +11,7 @@ import numpy as np
 from gasswarm.bridge.link.vehicle_link import VehicleLink
 from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
-from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.controllers.base import Controller
 from gasswarm.core.vehicle_state import VehicleState
 

@@ -19,11 +19,10 @@ from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
 from gasswarm.bridge.link.settings import LinkSettings, PeerPolicy
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
-from gasswarm.bridge.sensors.can_array import CanSensorArray
-from gasswarm.bridge.sensors.sensor_array import SensorArray
-from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
+from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config import ScenarioConfig
+from gasswarm.config.sensors import ArrayContext
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.tlog import TlogWriter
@@ -59,14 +58,8 @@ def relay_settings(cfg: ScenarioConfig) -> RelaySettings:
 
 def sensor_array(cfg: ScenarioConfig, vcfg, geometry, plume, seed, clock: ScaledClock,
                  log: Callable[[str], None]) -> SensorArray:
-    sens = cfg.sensors
-    if sens.kind == "can":
-        return CanSensorArray(sens.bus.kwargs(vcfg.can_channel), sens.protocol(vcfg.can_node_id),
-                              [s.build() for s in sens.sensors], clock, sens.stale_s, sens.stuck_s,
-                              sens.board_timeout_s, log=log, name=f"{vcfg.name} sensors")
-    dynamics = sens.dynamics.build() if sens.dynamics else None
-    return SimulatedSensorArray(geometry, plume, sens.noise_sigma, np.random.default_rng(seed), dynamics,
-                                sens.anemometer_sigma_mps)
+    """The vehicle's array, as its kind builds it (simulated, CAN, a plugin's board)."""
+    return cfg.sensors.build_array(ArrayContext(vcfg, geometry, plume, np.random.default_rng(seed), clock, log))
 
 
 def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: LocalFrame, clock: ScaledClock, plume,
@@ -82,6 +75,8 @@ def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: Local
                        speed_bound_mps=cfg.safety.max_speed_mps)
     for vcfg, (conn, sysid), seed in zip(cfg.vehicles, conns, seeds):
         controller = cfg.controller.build(geometry)  # first: it opens nothing
+        if hasattr(controller, "log"):  # a plugin's guard: its slow decisions are logged
+            controller.log = log
         settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                 velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
                                 signing_key=vcfg.signing.key() if vcfg.signing else None, peers=peers,

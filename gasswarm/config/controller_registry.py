@@ -1,59 +1,168 @@
-"""The one registry of controllers: each kind's name (one spelling: the config's `kind`, the
-CLI's and every experiment's), its config model (its parameters, their defaults and checks)
-and a line on what it is. A scenario's `controller:` section, `gasswarm evaluate --controller`,
-`gasswarm experiment ... --controllers` and the experiments' own tables all build through it."""
+"""The one registry of controllers: every kind's name (one spelling: the config's `kind`, the
+CLI's and every experiment's), found in the entry-point group `gasswarm.controllers`, ours
+(pyproject.toml) and any installed plugin's alike, and `kind: plugin` for a class path.
+
+A scenario's `controller:` section, `gasswarm evaluate --controller`, `gasswarm experiment ...
+--controllers`, the gym envs' ControllerAgent and the experiments' own tables all build
+through it. Ours register their config models; a plugin registers its Controller class,
+whose `Params` (a pydantic model) checks its parameters as ours are checked.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Annotated, Union
+from typing import Annotated, Any
 
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, ValidationError, field_validator,
+                      model_validator)
 
+from gasswarm.config import plugins
 from gasswarm.config.base import ConfigError, error_lines
-from gasswarm.config.controllers import (InfotaxisConfig, PolicyConfig, SourceEstimatorConfig, SurgeCastConfig,
-                                         SwarmBeliefConfig, VectorSumConfig)
+from gasswarm.config.controllers import StoppingConfig, VectorSumConfig, _with_stopping
 from gasswarm.controllers.base import Controller
+from gasswarm.controllers.one_at_a_time import OneAtATime
+from gasswarm.controllers.plugin_guard import PluginGuard
 from gasswarm.core.sensor_frame import SensorGeometry
 
-
-@dataclass(frozen=True)
-class ControllerKind:
-    name: str
-    model: type[BaseModel]
-    summary: str
+GROUP = "gasswarm.controllers"
+RESERVED = ("kind", "stopping")  # a plugin kind's keys that are not its params
 
 
-KINDS: dict[str, ControllerKind] = {k.name: k for k in (
-    ControllerKind("vector_sum", VectorSumConfig, "the paper's vector sum (Eq. 1), with the live law on top"),
-    ControllerKind("source_estimator", SourceEstimatorConfig, "fits Eq. 2 to the readings along the path, flies there"),
-    ControllerKind("policy", PolicyConfig, "the learned policy (PPO or REINFORCE), numpy inference"),
-    ControllerKind("surge_cast", SurgeCastConfig, "surge upwind on a hit, cast crosswind (an anemometer)"),
-    ControllerKind("infotaxis", InfotaxisConfig, "infotaxis: the source posterior's entropy, alone"),
-    ControllerKind("swarm_infotaxis", InfotaxisConfig, "infotaxis with the neighbours' shared readings"),
-    ControllerKind("swarm_belief", SwarmBeliefConfig, "gasswarm's swarm method for intermittent plumes"),
-)}
+class PluginControllerConfig(BaseModel):
+    """A controller from outside gasswarm: `kind: plugin` with `class: "package.module:Class"`
+    and `params`, or an installed package's kind (its params beside `kind`). Built as
+    `Class(geometry, **params)` behind PluginGuard; `stopping:` as for ours."""
 
-# the scenario's `controller:` section: one of the registered models, by `kind`
-ControllerConfig = Annotated[Union[tuple(dict.fromkeys(k.model for k in KINDS.values()))],  # noqa: UP007
-                             Field(discriminator="kind")]
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+    kind: str = "plugin"
+    class_path: str = Field(alias="class", min_length=1)
+    params: dict = Field(default_factory=dict)
+    stopping: StoppingConfig | None = None
+    _cls: Any = PrivateAttr(None)
+    _kwargs: dict = PrivateAttr(default_factory=dict)
+
+    @field_validator("class_path")
+    @classmethod
+    def _loads(cls, path: str) -> str:
+        _plugin_class(path)
+        return path
+
+    @field_validator("params")
+    @classmethod
+    def _params_fit(cls, params: dict, info) -> dict:
+        path = info.data.get("class_path")
+        if path is not None:  # else the class's own error is the one to read
+            plugins.checked_params(_plugin_class(path), params, f"controller plugin ({path})")
+        return params
+
+    @model_validator(mode="after")
+    def _built_from(self):
+        self._cls = _plugin_class(self.class_path)
+        self._kwargs = plugins.checked_params(self._cls, self.params, self.label)
+        return self
+
+    @property
+    def label(self) -> str:
+        name = f"controller plugin {self.kind!r}" if self.kind != "plugin" else "controller plugin"
+        return f"{name} ({self.class_path})"
+
+    @property
+    def batched(self) -> bool:
+        return callable(getattr(self._cls, "decide_batch", None))
+
+    def build(self, geometry: SensorGeometry) -> Controller:
+        try:
+            inner = self._cls(geometry, **self._kwargs)
+        except Exception as e:  # noqa: BLE001 - the plugin's constructor is the plugin's
+            raise ConfigError(f"{self.label}: building it failed: {type(e).__name__}: {e}") from None
+        return _with_stopping(PluginGuard(inner, self.label), self.stopping)
+
+    def build_batch(self, geometry: SensorGeometry):
+        """What the simulators fly: its own decide_batch, or one instance per robot."""
+        if self.batched:
+            return self._cls(geometry, **self._kwargs)
+        return OneAtATime(self.build)
+
+
+def _plugin_class(path: str):
+    target = plugins.load(path, f"controller plugin class {path!r}")
+    plugins.check_class(target, Controller, f"controller plugin ({path})", ("decide",))
+    return target
+
+
+def _validate(value):
+    """A `controller:` mapping -> its kind's validated model (pydantic locates nested errors)."""
+    if isinstance(value, BaseModel):
+        return value
+    if not isinstance(value, dict):
+        raise ValueError(f"must be a mapping with a kind, got {type(value).__name__}")
+    kind = value.get("kind", "vector_sum")
+    if not isinstance(kind, str):
+        raise ValueError(f"kind must be a name, got {kind!r}")
+    if kind == "plugin":
+        return PluginControllerConfig.model_validate(value)
+    try:
+        target = plugins.resolve(GROUP, kind)
+    except plugins.PluginError as e:
+        raise ValueError(str(e)) from None
+    if plugins.is_config_model(target):
+        return target.model_validate({**value, "kind": kind})
+    params = {k: v for k, v in value.items() if k not in RESERVED}
+    entry = plugins.registered(GROUP)[kind][0]
+    plugins.check_class(target, Controller, f"controller plugin {kind!r} ({entry.target})", ("decide",))
+    plugins.checked_params(target, params, kind)  # located here: controller.<field>
+    return PluginControllerConfig.model_validate({"kind": kind, "class": entry.target, "params": params,
+                                                  "stopping": value.get("stopping")})
+
+
+# the scenario's `controller:` section: any registered kind, or kind plugin
+ControllerConfig = Annotated[Any, BeforeValidator(_validate)]
+DEFAULT = VectorSumConfig()
 
 
 def names() -> list[str]:
-    return list(KINDS)
+    """Every registered kind (not imported: listing them loads nothing)."""
+    return list(plugins.registered(GROUP))
 
 
 def controller_config(name: str, **params) -> BaseModel:
     """The validated config of `name` with `params` (ConfigError naming the field and the value)."""
-    kind = KINDS.get(name)
-    if kind is None:
-        raise ConfigError(f"controller {name!r} unknown; one of: {', '.join(KINDS)}")
     try:
-        return kind.model.model_validate({**params, "kind": name})
+        return _validate({**params, "kind": name})
     except ValidationError as e:
-        raise ConfigError(f"controller {name}: {'; '.join(error_lines(e, model=kind.model))}") from None
+        target = None if name == "plugin" else plugins.resolve(GROUP, name)
+        model = target if plugins.is_config_model(target) else plugins.params_model(target)
+        raise ConfigError(f"controller {name}: {'; '.join(error_lines(e, model=model))}") from None
+    except ValueError as e:
+        raise ConfigError(f"controller {name}: {e}") from None
+
+
+def accepted_params(name: str, params: dict) -> dict:
+    """The experiment's standard parameters `name` takes: all of them for ours (each
+    experiment knows ours), those its Params declares for a plugin."""
+    target = _target(name)
+    return params if plugins.is_config_model(target) else plugins.accepted(target, params)
+
+
+def is_batched(name: str) -> bool:
+    """Whether `name` decides for a whole batch at once (else one robot at a time)."""
+    target = _target(name)
+    return plugins.is_config_model(target) or callable(getattr(target, "decide_batch", None))
+
+
+def _target(name: str):
+    try:
+        return plugins.resolve(GROUP, name)
+    except plugins.PluginError as e:
+        raise ConfigError(str(e)) from None
 
 
 def build_controller(name: str, geometry: SensorGeometry, **params) -> Controller:
-    """The controller `name` for a vehicle with this sensor geometry."""
+    """The controller `name` for a vehicle with this sensor geometry, as the bridge flies it."""
     return controller_config(name, **params).build(geometry)
+
+
+def build_batch_controller(name: str, geometry: SensorGeometry, **params):
+    """`name` as the simulators fly it: with decide_batch (a plugin without one, one robot at a time)."""
+    cfg = controller_config(name, **params)
+    return cfg.build_batch(geometry) if isinstance(cfg, PluginControllerConfig) else cfg.build(geometry)

@@ -31,6 +31,8 @@ class StoppingConfig(Strict):
 
 
 class VectorSumConfig(Strict):
+    """The paper's vector sum (Eq. 1), with the live law on top (look-ahead, turn slowing)."""
+
     kind: Literal["vector_sum"] = "vector_sum"
     speed_mps: float = Field(DEFAULT_SPEED_MPS, gt=0, le=20)  # the cruise speed along M / |M|
     allow_unbalanced_geometry: bool = False

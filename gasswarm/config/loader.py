@@ -10,8 +10,9 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from gasswarm.can.protocol import DEFAULT_DBC
+from gasswarm.config import plugins
 from gasswarm.config.base import ConfigError, error_lines
-from gasswarm.config.controller_registry import KINDS
+from gasswarm.config.sensor_registry import PluginSensorsConfig
 from gasswarm.config.scenario import ScenarioConfig
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import GeometryError, check_geometry
@@ -19,7 +20,7 @@ from gasswarm.controllers.vector_sum import GeometryError, check_geometry
 
 # the discriminator tags pydantic puts in the location of a tagged union
 UNION_TAGS = {"gaussian", "sqrt_distance", "puff", "ring", "custom", "mock", "sitl", "external", "simulated", "can",
-              "circle", "polygon", *KINDS}
+              "circle", "polygon"}
 
 
 def format_validation_error(path: Path, err: ValidationError) -> str:
@@ -41,6 +42,7 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
         indices = [s.index for s in cfg.sensors.sensors]
         if len(set(indices)) != len(indices):
             raise ConfigError(f"{path}: sensors.sensors: sensor indices must be unique, got {indices}")
+    _check_sensor_params(path, cfg)
     if cfg.controller.kind == "policy":
         from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
 
@@ -61,6 +63,24 @@ def parse_scenario(data: dict, source: str | Path = "<config>") -> ScenarioConfi
     except (GeometryError, ValueError) as e:
         raise ConfigError(f"{path}: sensors.geometry: {e}") from None
     return cfg
+
+
+def _check_sensor_params(path: Path, cfg: ScenarioConfig) -> None:
+    """A vehicle's sensor_params: for a plugin board only, and they must fit its params."""
+    given = [v.name for v in cfg.vehicles if v.sensor_params]
+    if not given:
+        return
+    if not isinstance(cfg.sensors, PluginSensorsConfig):
+        raise ConfigError(f"{path}: vehicles {given}: sensor_params are for a plugin sensor board; sensors.kind "
+                          f"is {cfg.sensors.kind!r}")
+    cls = plugins.load(cfg.sensors.class_path)
+    for v in cfg.vehicles:
+        try:
+            plugins.checked_params(cls, {**cfg.sensors.params, **v.sensor_params}, cfg.sensors.label)
+        except ValidationError as e:
+            raise ConfigError(f"{path}: vehicles {v.name}: sensor_params: {'; '.join(error_lines(e))}") from None
+        except plugins.PluginError as e:
+            raise ConfigError(f"{path}: vehicles {v.name}: sensor_params: {e}") from None
 
 
 def _check_formation(path: Path, seen: dict, body_m: np.ndarray) -> None:

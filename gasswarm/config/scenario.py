@@ -9,13 +9,12 @@ from pydantic import Field, model_validator
 
 from gasswarm.config.autopilot import ExternalAutopilotConfig, MockAutopilotConfig, SitlAutopilotConfig
 from gasswarm.config.base import Strict
-from gasswarm.config.controller_registry import ControllerConfig
-from gasswarm.config.controllers import VectorSumConfig
+from gasswarm.config.controller_registry import DEFAULT as DEFAULT_CONTROLLER, ControllerConfig
 from gasswarm.config.flight import FlightConfig
 from gasswarm.config.gcs import GcsConfig
 from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlumeConfig
 from gasswarm.config.safety import SafetyConfig
-from gasswarm.config.sensors import CanSensorsConfig, SimulatedSensorsConfig
+from gasswarm.config.sensor_registry import DEFAULT as DEFAULT_SENSORS, SensorsConfig
 from gasswarm.config.vehicle import PeerConfig, VehicleConfig
 from gasswarm.core.local_frame import LocalFrame
 
@@ -43,9 +42,8 @@ class ScenarioConfig(Strict):
     seed: int = 0
     origin: OriginConfig
     plume: Annotated[Union[GaussianPlumeConfig, SqrtPlumeConfig, PuffPlumeConfig], Field(discriminator="kind")]
-    sensors: Annotated[Union[SimulatedSensorsConfig, CanSensorsConfig], Field(discriminator="kind")] = \
-        SimulatedSensorsConfig()
-    controller: ControllerConfig = VectorSumConfig()  # any registered kind (config/controller_registry.py)
+    sensors: SensorsConfig = DEFAULT_SENSORS  # simulated, can, or a plugin's board (sensor_registry.py)
+    controller: ControllerConfig = DEFAULT_CONTROLLER  # any registered kind, or a plugin (controller_registry.py)
     autopilot: Annotated[Union[MockAutopilotConfig, SitlAutopilotConfig, ExternalAutopilotConfig],
                          Field(discriminator="kind")]
     vehicles: list[VehicleConfig] = Field(min_length=1)

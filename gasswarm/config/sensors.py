@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from dataclasses import dataclass
+from typing import Annotated, Callable, Literal, Union
+
+import numpy as np
 
 from pydantic import Field
 
@@ -11,8 +14,14 @@ from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.validation import DEFAULT_STALE_S
 from gasswarm.config.base import BodyPoint, PositiveFloat, Strict
 from gasswarm.config.controllers import CalibrationConfig
+from gasswarm.config.vehicle import VehicleConfig
+from gasswarm.core.clock import ScaledClock
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
+from gasswarm.fields.plumes import PlumeModel
+from gasswarm.sensors.can_array import CanSensorArray
+from gasswarm.sensors.sensor_array import SensorArray
+from gasswarm.sensors.simulated_array import SimulatedSensorArray
 
 
 class RingGeometryConfig(Strict):
@@ -37,6 +46,22 @@ class CustomGeometryConfig(Strict):
         return SensorGeometry(self.positions_body_m)
 
 
+GeometryConfig = Annotated[Union[RingGeometryConfig, CustomGeometryConfig], Field(discriminator="kind")]
+
+
+@dataclass(frozen=True)
+class ArrayContext:
+    """What a vehicle's array is built with, beyond its config section: the vehicle's config,
+    the array's geometry, the plume (simulated arrays sample it), a seeded RNG, the clock, the log."""
+
+    vehicle: VehicleConfig
+    geometry: SensorGeometry
+    plume: PlumeModel
+    rng: np.random.Generator
+    clock: ScaledClock
+    log: Callable[[str], None]
+
+
 class MoxDynamicsConfig(Strict):
     """Metal-oxide sensor response: first-order lag, separate rise and decay (TGS2620 defaults)."""
 
@@ -49,15 +74,20 @@ class MoxDynamicsConfig(Strict):
 
 
 class SimulatedSensorsConfig(Strict):
+    """Sensors that sample the scenario's plume at the vehicle's pose (noise, MOX lag, anemometer)."""
+
     kind: Literal["simulated"] = "simulated"
-    geometry: Annotated[Union[RingGeometryConfig, CustomGeometryConfig], Field(discriminator="kind")] = \
-        RingGeometryConfig(kind="ring")
+    geometry: GeometryConfig = RingGeometryConfig(kind="ring")
     noise_sigma: float = Field(0.0, ge=0)
     dynamics: MoxDynamicsConfig | None = None  # None: the sensors read the field instantly
     anemometer_sigma_mps: float = Field(0.0, ge=0)  # noise on the simulated anemometer's wind
 
     def build_geometry(self) -> SensorGeometry:
         return self.geometry.build()
+
+    def build_array(self, ctx: ArrayContext) -> SensorArray:
+        return SimulatedSensorArray(ctx.geometry, ctx.plume, self.noise_sigma, ctx.rng,
+                                    self.dynamics.build() if self.dynamics else None, self.anemometer_sigma_mps)
 
 
 class CanBusConfig(Strict):
@@ -118,6 +148,12 @@ class CanSensorsConfig(Strict):
     def protocol(self, node_id: int | None = None) -> GasArrayProtocol:
         return GasArrayProtocol(self.dbc, self.node_id if node_id is None else node_id,
                                 self.measurement_base_id, self.status_base_id)
+
+    def build_array(self, ctx: ArrayContext) -> SensorArray:
+        v = ctx.vehicle
+        return CanSensorArray(self.bus.kwargs(v.can_channel), self.protocol(v.can_node_id),
+                              [s.build() for s in self.sensors], ctx.clock, self.stale_s, self.stuck_s,
+                              self.board_timeout_s, log=ctx.log, name=f"{v.name} sensors")
 
 
 CanSensorConfig.model_rebuild()

@@ -33,6 +33,8 @@ class VehicleConfig(Strict):
     can_node_id: int | None = Field(None, ge=0, le=127)  # this vehicle's sensor board, if not sensors.node_id
     can_channel: str | int | None = None  # this vehicle's CAN channel, if not sensors.bus.channel
     signing: SigningConfig | None = None
+    # a plugin sensor board's params for this vehicle (its port, its address), over sensors.params
+    sensor_params: dict = Field(default_factory=dict)
 
 
 class PeerConfig(Strict):

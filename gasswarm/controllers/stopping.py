@@ -60,6 +60,14 @@ class UntilStoppingRule(Controller):
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
+    # Controller defines these two, so __getattr__ would not reach the inner controller's
+    @property
+    def listens(self) -> bool:
+        return self.inner.listens
+
+    def hear(self, peer_id, pos_ne_m, value) -> None:
+        self.inner.hear(peer_id, pos_ne_m, value)
+
     def reset(self) -> None:
         self.inner.reset()
         self.rule.reset()

@@ -18,7 +18,7 @@ from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.core.envelope_limits import EnvelopeLimits
-from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.config import parse_scenario

@@ -130,7 +130,7 @@ def test_puff_plume_and_mox_dynamics_build():
 
 def test_unknown_controller_kind_lists_the_choices(tmp_path):
     msg = errors_for(lambda d: d.update(controller={"kind": "magic"}), tmp_path)
-    assert "controller" in msg and "'vector_sum', 'source_estimator'" in msg
+    assert "controller: controller kind 'magic' unknown; one of: " in msg and "source_estimator" in msg and "kind plugin" in msg
 
 
 def can_dict() -> dict:

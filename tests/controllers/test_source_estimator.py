@@ -3,7 +3,7 @@ import pytest
 
 from gasswarm.core.calibration import Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
+from gasswarm.sensors.simulated_array import SimulatedSensorArray
 from gasswarm.core.batch import BatchObservation
 from gasswarm.controllers.source_estimator import SourceEstimatorController
 from gasswarm.controllers.vector_sum import VectorSumController

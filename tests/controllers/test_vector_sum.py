@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
-from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
+from gasswarm.sensors.simulated_array import SimulatedSensorArray
 from gasswarm.controllers.stopping import StoppingRule, UntilStoppingRule
 from gasswarm.controllers.vector_sum import GeometryError, VectorSumController, check_geometry, vector_sum
 from gasswarm.fields.plumes import GaussianPlume, SqrtDistancePlume

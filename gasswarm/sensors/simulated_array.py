@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.fields.mox_sensor import MoxSensorModel

@@ -14,7 +14,7 @@ from pathlib import Path
 import can
 import numpy as np
 
-from gasswarm.bridge.sensors.can_array import CanSensorArray
+from gasswarm.sensors.can_array import CanSensorArray
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
 from gasswarm.config import ConfigError, ScenarioConfig

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.bridge.sensors.simulated_array import SimulatedSensorArray
+from gasswarm.sensors.simulated_array import SimulatedSensorArray
 from gasswarm.fields.plumes import SqrtDistancePlume
 from tests.helpers import state_at
 

@@ -20,7 +20,7 @@ import numpy as np
 from gasswarm.can.protocol import GasArrayProtocol, Measurement
 from gasswarm.can.sensor_spec import CanSensorSpec
 from gasswarm.can.validation import DEFAULT_STALE_S, SensorValidator, Snapshot
-from gasswarm.bridge.sensors.sensor_array import SensorArray
+from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.core.clock import ScaledClock
