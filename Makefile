@@ -27,12 +27,17 @@ $(CORE): pyproject.toml | $(BIN)/python
 #   make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-$(FULL): pyproject.toml | $(BIN)/python
+# the example plugin (examples/plugin_controller): installed as a user installs theirs, so the
+# suite flies it by its entry points
+PLUGIN := examples/plugin_controller
+
+$(FULL): pyproject.toml $(PLUGIN)/pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/pip install --quiet -e '.[dev,rl]'
 	# MAVProxy, the GCS and router the tests fly beside: without its wheel's map and 3-D
 	# dependencies (vtk, opencv: hundreds of MB); its console and router need none of them
 	$(BIN)/pip install --quiet --no-deps 'mavproxy>=1.8.70,<2'
+	$(BIN)/pip install --quiet -e $(PLUGIN)
 	touch $(CORE) $(FULL)
 
 # pompy, the puff-plume model tests/fields/test_puff_plume_vs_pompy.py checks ours against, in its

@@ -22,8 +22,8 @@ class ControlStalled(RuntimeError):
 
 
 class ControlWatch:
-    def __init__(self, loop: LoopThread, clock: ScaledClock, stall_s: float) -> None:
-        self.loop, self.clock, self.stall_s = loop, clock, stall_s
+    def __init__(self, loop: LoopThread, clock: ScaledClock, stall_s: float, runs: list[VehicleRun] = ()) -> None:
+        self.loop, self.clock, self.stall_s, self.runs = loop, clock, stall_s, runs
         self._alive_s = clock.now()
         loop.call_soon(self._beat)
 
@@ -45,4 +45,12 @@ class ControlWatch:
                     r.abandoned = True
                     future.cancel()
                     raise ControlStalled(f"the control loop has not run for {silent_s:.1f} s "
-                                         f"(control_stall_s = {self.stall_s:g}): a controller hangs") from None
+                                         f"(control_stall_s = {self.stall_s:g}): {self.hung()}") from None
+
+    def hung(self) -> str:
+        """Which controller hangs: a plugin's guard knows how long its decide has been running."""
+        busy = [(o.name, o.controller) for o in self.runs if getattr(o.controller, "busy_s", lambda: 0.0)() > 0]
+        if not busy:
+            return "a controller hangs"
+        return "; ".join(f"{name}'s {ctl.label} has been in decide for {ctl.busy_s():.1f} s (wall)"
+                         for name, ctl in busy)

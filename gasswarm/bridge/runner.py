@@ -86,7 +86,7 @@ class SwarmRunner:
         conns = wiring.connections(cfg, autopilots)
         self.io = LoopThread(f"{cfg.name}-io", log=self.log)
         self.control = LoopThread(f"{cfg.name}-control", log=self.log)
-        self.control_watch = ControlWatch(self.control, self.clock, cfg.flight.control_stall_s)
+        self.control_watch = ControlWatch(self.control, self.clock, cfg.flight.control_stall_s, self.runs)
         if cfg.gcs.outputs:
             self.gcs = GcsRelay(wiring.relay_settings(cfg), log=self.log)
             self.gcs.open()

@@ -1,6 +1,6 @@
 """The `gasswarm` command line: one module per group of subcommands (`fly`: fly, demo, examples,
 sitl up; `logs`: report, replay; `mock`: mock-autopilot; `experiments`: experiment, train,
-evaluate; `can`: can-bench, can-sim). A user's mistake is one line on stderr and exit code 2, never a traceback."""
+evaluate; `can`: can-bench, can-sim; `plugins`: plugins). A user's mistake is one line on stderr and exit code 2, never a traceback."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import sys
 from can import CanError
 
 from gasswarm.bridge.link.vehicle_link import LinkError
-from gasswarm.cli import can, experiments, fly, logs, mock
+from gasswarm.cli import can, experiments, fly, logs, mock, plugins
 from gasswarm.config import ConfigError
 from gasswarm.autopilots.mock.process import MockProcessError
 from gasswarm.autopilots.sitl import SitlError
@@ -22,7 +22,7 @@ RL_MODULES = ("torch", "gymnasium", "pettingzoo", "tensorboard")
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gasswarm", description="Gas-sensing drone swarms on MAVLink autopilots.")
     sub = p.add_subparsers(dest="command", required=True)
-    for group in (fly, logs, experiments, can, mock):
+    for group in (fly, logs, experiments, can, mock, plugins):
         group.add_parsers(sub)
     return p
 

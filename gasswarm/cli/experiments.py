@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from gasswarm.config import controller_registry
+
 
 def add_parsers(sub) -> None:
     exp = sub.add_parser("experiment", help="reproduce an experiment of the paper")
@@ -83,6 +85,14 @@ def add_parsers(sub) -> None:
     ev.set_defaults(run=_evaluate)
 
 
+def one_at_a_time(controllers, quiet: bool) -> None:
+    """Say which controllers the simulator flies one robot at a time (no decide_batch)."""
+    for name in controllers:
+        if not controller_registry.is_batched(name) and not quiet:
+            print(f"{name}: no decide_batch, so the simulator flies it one robot at a time (slower, the same "
+                  "decisions)", file=sys.stderr)
+
+
 def _experiment_sensors(args) -> int:
     import time
 
@@ -100,6 +110,7 @@ def _experiment_sensors(args) -> int:
         print(f"gasswarm experiment sensors: {e}", file=sys.stderr)
         return 2
     say = (lambda *a: None) if args.json else (lambda text: print(text, file=sys.stderr, flush=True))
+    one_at_a_time(settings.controllers, args.json)
     rows = sc.run(settings, progress=lambda r: say(f"  {r.controller:>16} N={r.sensors:<4} mean {r.mean_m:7.2f} m"))
     sweep_rows = None
     if args.sweep:
@@ -146,7 +157,8 @@ def _experiment_turbulent(args) -> int:
 
     by_name = {s.name: s for s in tb.SETTINGS}
     if args.list:
-        print("settings:\n  " + "\n  ".join(by_name) + "\ncontrollers:\n  " + "\n  ".join(tb.CONTROLLERS))
+        print("settings:\n  " + "\n  ".join(by_name) + "\ncontrollers (default):\n  " + "\n  ".join(tb.CONTROLLERS)
+              + "\nany registered kind (gasswarm plugins):\n  " + "\n  ".join(controller_registry.names()))
         return 0
     settings = list(by_name.values())
     if args.settings:
@@ -158,12 +170,14 @@ def _experiment_turbulent(args) -> int:
             return 2
         settings = [by_name[n] for n in wanted]
     controllers = tb.CONTROLLERS if not args.controllers else tuple(c.strip() for c in args.controllers.split(","))
-    unknown = [c for c in controllers if c not in tb.CONTROLLERS]
+    unknown = [c for c in controllers if c not in controller_registry.names()]
     if unknown or args.runs < 1:
-        what = f"--controllers {','.join(unknown)!r} unknown; one of: {', '.join(tb.CONTROLLERS)}" if unknown \
+        what = f"--controllers {','.join(unknown)!r} unknown; one of: {', '.join(controller_registry.names())}" \
+            if unknown \
             else f"--runs must be >= 1, got {args.runs}"
         print(f"gasswarm experiment turbulent: {what}", file=sys.stderr)
         return 2
+    one_at_a_time(controllers, args.json)
     out = Path(args.out or f"runs/experiment-turbulent-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     progress = None if args.json else (lambda r: print(f"{r.setting} / {r.controller}: {100 * r.success_rate:.0f} % "

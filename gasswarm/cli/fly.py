@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from gasswarm.cli.args import interrupt
-from gasswarm.config import ConfigError, ScenarioConfig, load_scenario, parse_scenario
+from gasswarm.config import ConfigError, ScenarioConfig, load_scenario, parse_scenario, read_yaml
 
 
 def add_parsers(sub) -> None:
@@ -25,6 +25,11 @@ def add_parsers(sub) -> None:
         sp.add_argument("--json", action="store_true", help="print a machine-readable summary on stdout")
         sp.add_argument("--no-live", action="store_true", help="no live terminal view")
         sp.add_argument("--out", help="directory for run outputs (default: the config's output.dir)")
+        sp.add_argument("--controller", metavar="KIND", default=None,
+                        help="fly this controller kind instead of the config's (any of `gasswarm plugins`); the "
+                             "config's stopping rule is kept")
+        sp.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
+                        help="a parameter of --controller (VALUE read as YAML); repeatable")
 
     ex = sub.add_parser("examples", help="list the shipped example scenarios, or copy one out to edit")
     ex.add_argument("name", nargs="?", help="an example (demo, sitl_px4, ...); without --to its path is printed")
@@ -42,7 +47,8 @@ def add_parsers(sub) -> None:
 def fly_scenario(config_path: Path, args: argparse.Namespace) -> int:
     from gasswarm.bridge.runner import SwarmRunner
 
-    cfg = load_scenario(config_path)
+    cfg = load_scenario(config_path) if not args.controller else \
+        parse_scenario(with_controller(read_yaml(config_path), args.controller, args.param), config_path)
     if getattr(args, "vehicle", None):
         cfg = one_vehicle(cfg, args.vehicle, config_path)
     live = not args.no_live and sys.stderr.isatty()
@@ -60,6 +66,22 @@ def fly_scenario(config_path: Path, args: argparse.Namespace) -> int:
     if runner.interrupted:
         return 130
     return 0 if all(v["error"] is None for v in summary["vehicles"]) else 1
+
+
+def with_controller(data: dict, kind: str, params: list[str]) -> dict:
+    """The scenario's mapping with its controller replaced by `kind` and `params` (NAME=VALUE,
+    VALUE as YAML); the scenario's stopping rule stays (it is what ends the seek)."""
+    import yaml
+
+    given = {}
+    for item in params:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            raise ConfigError(f"--param {item!r}: write NAME=VALUE, e.g. --param speed_mps=1.5")
+        given[name.strip()] = yaml.safe_load(value)
+    old = data.get("controller") or {}
+    stopping = old.get("stopping") if isinstance(old, dict) else None
+    return {**data, "controller": {"kind": kind, **given, **({"stopping": stopping} if stopping else {})}}
 
 
 def one_vehicle(cfg: ScenarioConfig, name: str, config_path: Path) -> ScenarioConfig:

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, ValidationError, field_validator,
-                      model_validator)
+                      model_serializer, model_validator)
 
 from gasswarm.config import plugins
 from gasswarm.config.base import ConfigError, error_lines
@@ -60,6 +60,14 @@ class PluginControllerConfig(BaseModel):
         self._cls = _plugin_class(self.class_path)
         self._kwargs = plugins.checked_params(self._cls, self.params, self.label)
         return self
+
+    @model_serializer
+    def _as_written(self) -> dict:
+        """As a scenario writes it (model_dump round-trips through the scenario's validation)."""
+        stopping = None if self.stopping is None else self.stopping.model_dump()
+        if self.kind == "plugin":
+            return {"kind": "plugin", "class": self.class_path, "params": dict(self.params), "stopping": stopping}
+        return {"kind": self.kind, **self.params, "stopping": stopping}
 
     @property
     def label(self) -> str:

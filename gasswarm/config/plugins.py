@@ -137,8 +137,9 @@ def accepted(cls, params: dict) -> dict:
 
 
 def summary(obj) -> str:
-    """A kind's line for `gasswarm plugins`: its `summary` attribute, or its docstring's first line."""
-    text = getattr(obj, "summary", None)
-    if not isinstance(text, str):
-        text = inspect.getdoc(obj) or ""
-    return text.strip().splitlines()[0] if text.strip() else ""
+    """A kind's line for `gasswarm plugins`: its own docstring's first sentence, else its module's."""
+    text = obj.__dict__.get("__doc__") if isinstance(obj, type) else getattr(obj, "__doc__", None)
+    if not text:
+        text = inspect.getmodule(obj).__doc__ if inspect.getmodule(obj) else ""
+    first = " ".join((text or "").strip().split("\n\n")[0].split())
+    return first.split(". ")[0].rstrip(".")

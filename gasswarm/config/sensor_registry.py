@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_serializer
 
 from gasswarm.config import plugins
 from gasswarm.config.base import ConfigError
@@ -56,6 +56,13 @@ class PluginSensorsConfig(BaseModel):
         if path is not None:
             plugins.checked_params(_board_class(path), params, f"sensors plugin ({path})")
         return params
+
+    @model_serializer
+    def _as_written(self) -> dict:
+        geometry = self.geometry.model_dump()
+        if self.kind == "plugin":
+            return {"kind": "plugin", "class": self.class_path, "geometry": geometry, "params": dict(self.params)}
+        return {"kind": self.kind, "geometry": geometry, **self.params}
 
     @property
     def label(self) -> str:

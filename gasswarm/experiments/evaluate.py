@@ -1,7 +1,9 @@
 """Evaluate a controller on a seeded set of held-out maps of the RL world (GasWorld).
 
 Controllers (config/controller_registry.py names): `policy` (the shipped policy), `policy:PATH`,
-`vector_sum` (Eq. 1: these robots move at their command at once), `source_estimator`.
+`vector_sum` (Eq. 1: these robots move at their command at once), `source_estimator`, and any
+other registered kind, a plugin's too (given the world's speed_mps if it takes one; one without
+decide_batch flies one robot at a time).
 The batched controllers of the live bridge fly their own headings at the world's speed; the
 policy flies its discrete actions. Held-out: map seeds are drawn from `seed` + 1,000,003, so they
 never coincide with a training run's seed stream.
@@ -15,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from gasswarm.config import controller_registry
+from gasswarm.config.base import ConfigError
 from gasswarm.config.controller_registry import build_controller
 from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.controllers.policy import DEFAULT_POLICY, NumpyPolicy
@@ -44,18 +48,15 @@ class Evaluation:
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()}
 
 
-EVALUATED = ("policy", "vector_sum", "source_estimator")
-
-
 def load_controller(spec: str):
-    """'policy' | 'policy:PATH' | 'vector_sum' | 'source_estimator' -> (name, the policy or None)."""
+    """'policy' | 'policy:PATH' | a registered kind -> (name, the policy or None)."""
     if spec == "policy" or spec.startswith("policy:"):
         path = DEFAULT_POLICY if spec == "policy" else Path(spec.split(":", 1)[1])
         return "policy", NumpyPolicy.load(path)
-    if spec in EVALUATED:
-        return spec, None
-    hint = f" (the registry spells it {spec.replace('-', '_')})" if spec.replace("-", "_") in EVALUATED else ""
-    raise ValueError(f"controller must be policy, policy:PATH, vector_sum or source_estimator, got {spec!r}{hint}")
+    if spec not in controller_registry.names():
+        raise ValueError(f"controller must be policy, policy:PATH or a registered kind "
+                         f"({', '.join(controller_registry.names())}), got {spec!r}")
+    return spec, None
 
 
 def evaluate(spec: str, world: WorldConfig, episodes: int = 1000, seed: int = 0, batch: int = 250,
@@ -137,7 +138,13 @@ def _batched(kind: str, w: GasWorld):
     if kind == "source_estimator":
         return build_controller("source_estimator", geometry, speed_mps=w.cfg.speed_mps,
                                 calibration=CalibrationConfig.of(w.cfg.calibration), approach_gain_per_s=1.0 / w.sim.dt_s)
-    return None
+    if kind == "policy":
+        return None
+    try:  # any other kind with the world's speed, if it takes one (a tracker needs its threshold)
+        params = controller_registry.accepted_params(kind, {"speed_mps": w.cfg.speed_mps})
+        return controller_registry.build_batch_controller(kind, geometry, **params)
+    except ConfigError as e:
+        raise ValueError(f"{kind} cannot fly the RL world with its defaults: {e}") from None
 
 
 def plot_trajectories(ev: Evaluation, path: Path, title: str) -> Path:

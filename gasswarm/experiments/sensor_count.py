@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gasswarm.config import controller_registry
 from gasswarm.config.controller_registry import build_controller
 from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.core.calibration import STUDY_BETA_M, Eq2Calibration
@@ -67,9 +68,10 @@ class Settings:
     controllers: tuple[str, ...] = CONTROLLERS
 
     def __post_init__(self) -> None:
-        bad = [c for c in self.controllers if c not in CONTROLLERS]
+        bad = [c for c in self.controllers if c not in controller_registry.names()]
         if bad:
-            raise ValueError(f"controllers must be among {list(CONTROLLERS)}, got {bad}")
+            raise ValueError(f"controllers must be registered kinds ({', '.join(controller_registry.names())}), "
+                             f"got {bad}")
         if min(self.counts) < 3:
             raise ValueError(f"sensor counts must be >= 3 (vector-sum's minimum), got {list(self.counts)}")
         for name in ("episodes", "steps"):
@@ -103,7 +105,15 @@ def study_controller(name: str, params: dict, layout: np.ndarray, fit: Eq2Calibr
     study's Eq. 2 fit and an arrival in one step (1 m steps of 1 s)."""
     if name == "source_estimator":
         params = {**params, "calibration": CalibrationConfig.of(fit), "approach_gain_per_s": 1.0}
+    if name not in ROWS:  # another kind (a plugin's): its speed if it takes one, one robot at a time without decide_batch
+        given = controller_registry.accepted_params(name, {"speed_mps": speed_mps, **params})
+        return controller_registry.build_batch_controller(name, SensorGeometry(layout), **given)
     return build_controller(name, SensorGeometry(layout), speed_mps=speed_mps, **params)
+
+
+def rows_of(name: str):
+    """The rows `name` gives: ours as ROWS says, any other kind one row of the paper's 1 m steps."""
+    return ROWS.get(name, ((name, {}, None, 1.0),))
 
 
 def run(settings: Settings, progress=None, labels: frozenset[str] | None = None) -> list[Row]:
@@ -117,7 +127,7 @@ def run(settings: Settings, progress=None, labels: frozenset[str] | None = None)
     for n, seed in zip(settings.counts, seeds):
         layout = SensorGeometry.ring(n, settings.radius_m).positions_body_m
         for name in settings.controllers:
-            for label, params, response, dt_s in ROWS[name]:
+            for label, params, response, dt_s in rows_of(name):
                 if labels is not None and label not in labels:
                     continue
                 # the same seed for every controller: they meet the same noise draws

@@ -53,10 +53,17 @@ def controller_params(name: str, setting: TurbulentSetting) -> dict:
 
 
 def build_controller(name: str, setting: TurbulentSetting):
-    if name not in CONTROLLERS:
-        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    """`name` as this experiment flies it: ours with controller_params(); another registered kind
+    (a plugin's) with those of the trackers' parameters it takes, one robot at a time if it has
+    no decide_batch."""
     geometry = SensorGeometry.ring(setting.n_sensors, setting.frame_radius_m)
-    return controller_registry.build_controller(name, geometry, **controller_params(name, setting))
+    if name in CONTROLLERS:
+        return controller_registry.build_controller(name, geometry, **controller_params(name, setting))
+    if name not in controller_registry.names():
+        raise ValueError(f"controller must be a registered kind ({', '.join(controller_registry.names())}), "
+                         f"got {name!r}")
+    given = controller_registry.accepted_params(name, controller_params("swarm_belief", setting))
+    return controller_registry.build_batch_controller(name, geometry, **given)
 
 
 @dataclass

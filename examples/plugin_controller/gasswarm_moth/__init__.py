@@ -1,0 +1,1 @@
+"""gasswarm-moth: an example gasswarm plugin (docs/plugins.md)."""
