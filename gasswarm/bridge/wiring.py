@@ -23,6 +23,7 @@ from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config import ScenarioConfig
 from gasswarm.config.sensors import ArrayContext
+from gasswarm.controllers.plugin_guard import guard_of
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.local_frame import LocalFrame
 from gasswarm.mavlink.tlog import TlogWriter
@@ -75,8 +76,9 @@ def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: Local
                        speed_bound_mps=cfg.safety.max_speed_mps)
     for vcfg, (conn, sysid), seed in zip(cfg.vehicles, conns, seeds):
         controller = cfg.controller.build(geometry)  # first: it opens nothing
-        if hasattr(controller, "log"):  # a plugin's guard: its slow decisions are logged
-            controller.log = log
+        guard = guard_of(controller)
+        if guard is not None:  # a plugin's (under a stopping rule too): its slow decisions are logged
+            guard.log = log
         settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                 velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
                                 signing_key=vcfg.signing.key() if vcfg.signing else None, peers=peers,

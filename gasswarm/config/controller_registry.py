@@ -113,8 +113,8 @@ def _validate(value):
         target = plugins.resolve(GROUP, kind)
     except plugins.PluginError as e:
         raise ValueError(str(e)) from None
-    if plugins.is_config_model(target):
-        return target.model_validate({**value, "kind": kind})
+    if plugins.is_config_model(target) and plugins.registered(GROUP)[kind][0].distribution == "gasswarm":
+        return target.model_validate({**value, "kind": kind})  # ours; another package's is a plugin class
     params = {k: v for k, v in value.items() if k not in RESERVED}
     entry = plugins.registered(GROUP)[kind][0]
     plugins.check_class(target, Controller, f"controller plugin {kind!r} ({entry.target})", ("decide",))

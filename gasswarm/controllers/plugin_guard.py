@@ -18,6 +18,12 @@ from gasswarm.controllers.base import Controller
 from gasswarm.core.command import Command
 
 
+# the outcomes a plugin may end a seek with as they are; any other is prefixed "plugin:", so a
+# plugin cannot end with one of the runner's own (mode_changed, link_lost, ...: a hand-over
+# would leave its vehicle armed and uncommanded); the runner lands a vehicle on any other end
+OUTCOMES = frozenset({"source_found", "no_progress"})
+
+
 class PluginFault(RuntimeError):
     """A plugin broke the Controller contract (raised, or returned no Command)."""
 
@@ -61,19 +67,31 @@ class PluginGuard(Controller):
         if not isinstance(cmd, Command):
             raise PluginFault(f"{self.label}: decide returned {type(cmd).__name__} {cmd!r:.80}, not a Command")
         v = cmd.vel_ne_mps
-        try:
-            ok = len(v) == 2 and all(isinstance(x, (int, float)) or hasattr(x, "__float__") for x in v)
-            finite = ok and all(math.isfinite(float(x)) for x in v)
-        except TypeError:
-            ok = finite = False
-        if not ok:
-            raise PluginFault(f"{self.label}: decide returned vel_ne_mps={v!r:.80}: it must be (north, east) in m/s")
-        if not finite and not cmd.hold:
-            return Command.stop(f"{self.label} returned a non-finite velocity {tuple(v)}: holding")
-        return cmd
+        try:  # rebuilt of plain Python values: numpy scalars, Decimals, huge ints all checked here
+            if len(v) != 2:
+                raise ValueError("not two values")
+            vn, ve = float(v[0]), float(v[1])
+            hold, done, outcome, reason = bool(cmd.hold), bool(cmd.done), str(cmd.outcome), str(cmd.reason)
+        except Exception:  # noqa: BLE001 - whatever the plugin put there
+            raise PluginFault(f"{self.label}: decide returned vel_ne_mps={v!r:.80}: it must be (north, east) "
+                              "in m/s") from None
+        if done and outcome not in OUTCOMES:
+            outcome = f"plugin:{outcome or 'done'}"
+        if not (math.isfinite(vn) and math.isfinite(ve)) and not hold:
+            return Command.stop(f"{self.label} returned a non-finite velocity {(vn, ve)}: holding")
+        return Command((vn, ve), hold, done, outcome, reason)
 
     def _call(self, what: str, fn, *args):
         try:
             return fn(*args)
         except Exception as e:  # a plugin's bug: named, then the runner's safe state
             raise PluginFault(f"{self.label}: {what} raised {type(e).__name__}: {e}") from e
+
+
+def guard_of(controller) -> PluginGuard | None:
+    """The PluginGuard inside `controller` (under a stopping rule, say), or None: ours."""
+    while not isinstance(controller, PluginGuard):
+        controller = vars(controller).get("inner")
+        if controller is None:
+            return None
+    return controller

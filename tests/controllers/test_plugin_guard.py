@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gasswarm.controllers.one_at_a_time import OneAtATime
-from gasswarm.controllers.plugin_guard import PluginFault, PluginGuard
+from gasswarm.controllers.plugin_guard import PluginFault, PluginGuard, guard_of
 from gasswarm.core.batch import BatchObservation, SharedReadings
 from gasswarm.core.command import Command
 from gasswarm.core.sensor_frame import SensorGeometry
@@ -103,3 +103,31 @@ def test_one_at_a_time_hands_fresh_shared_readings_to_a_listening_plugin():
     shared = SharedReadings(pos, np.array([[[0, 9.0], [8.0, 0]]]), np.array([[[False, True], [True, False]]]))
     batch.decide_batch(BatchObservation(**{**obs.__dict__, "shared": shared}))
     assert batch.listens and sorted(heard) == [(0, (1.0, 1.0), 8.0), (1, (4.0, 5.0), 9.0)]
+
+
+def test_a_plugin_cannot_end_with_one_of_the_runners_own_outcomes_nor_pass_odd_values():
+    class Odd(Northward):
+        def decide(self, frame, state):
+            return Command(vel_ne_mps=(np.float32(1.5), np.int64(2)), hold=np.bool_(False), done=True,
+                           outcome="mode_changed")
+
+    cmd = PluginGuard(Odd(RING), LABEL).decide(None, None)
+    assert cmd.outcome == "plugin:mode_changed" and type(cmd.hold) is bool and type(cmd.vel_ne_mps[0]) is float
+    assert PluginGuard(Northward(RING), LABEL).decide(None, None).outcome == ""
+
+    class Huge(Northward):
+        def decide(self, frame, state):
+            return Command(vel_ne_mps=(10 ** 400, 0))
+
+    with pytest.raises(PluginFault, match="it must be \\(north, east\\) in m/s"):
+        PluginGuard(Huge(RING), LABEL).decide(None, None)
+
+
+def test_the_guard_is_found_under_a_stopping_rule_so_the_bridge_gives_it_its_log():
+    from gasswarm.config.controller_registry import build_controller
+
+    ctl = build_controller("plugin", RING, **{"class": "tests.plugin_samples:Northward",
+                                              "stopping": {"source_threshold": 5.0}})
+    guard = guard_of(ctl)
+    assert isinstance(guard, PluginGuard) and ctl is not guard and isinstance(guard.inner, Northward)
+    assert guard_of(build_controller("vector_sum", RING)) is None
