@@ -18,7 +18,7 @@ def test_every_kind_builds_by_its_one_name():
 
 
 @pytest.mark.parametrize("name, params, says", [
-    ("vector-sum", {}, "controller kind 'vector-sum' unknown (it is spelt vector_sum); one of: infotaxis, policy, "
+    ("vector-sum", {}, "controller kind 'vector-sum' unknown (it is spelt vector_sum); one of: infotaxis, moth_cast, policy, "
                        "source_estimator, surge_cast, swarm_belief, swarm_infotaxis, vector_sum"),
     ("vector_sum", {"speed_mps": -1}, "speed_mps: Input should be greater than 0 (got -1)"),
     ("vector_sum", {"spede": 1}, "spede: Extra inputs are not permitted; the fields are: kind, speed_mps"),
