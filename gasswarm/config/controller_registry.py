@@ -24,7 +24,6 @@ from gasswarm.controllers.plugin_guard import PluginGuard
 from gasswarm.core.sensor_frame import SensorGeometry
 
 GROUP = "gasswarm.controllers"
-RESERVED = ("kind", "stopping")  # a plugin kind's keys that are not its params
 
 
 class PluginControllerConfig(BaseModel):
@@ -100,27 +99,7 @@ def _plugin_class(path: str):
 
 def _validate(value):
     """A `controller:` mapping -> its kind's validated model (pydantic locates nested errors)."""
-    if isinstance(value, BaseModel):
-        return value
-    if not isinstance(value, dict):
-        raise ValueError(f"must be a mapping with a kind, got {type(value).__name__}")
-    kind = value.get("kind", "vector_sum")
-    if not isinstance(kind, str):
-        raise ValueError(f"kind must be a name, got {kind!r}")
-    if kind == "plugin":
-        return PluginControllerConfig.model_validate(value)
-    try:
-        target = plugins.resolve(GROUP, kind)
-    except plugins.PluginError as e:
-        raise ValueError(str(e)) from None
-    if plugins.is_config_model(target) and plugins.registered(GROUP)[kind][0].distribution == "gasswarm":
-        return target.model_validate({**value, "kind": kind})  # ours; another package's is a plugin class
-    params = {k: v for k, v in value.items() if k not in RESERVED}
-    entry = plugins.registered(GROUP)[kind][0]
-    plugins.check_class(target, Controller, f"controller plugin {kind!r} ({entry.target})", ("decide",))
-    plugins.checked_params(target, params, kind)  # located here: controller.<field>
-    return PluginControllerConfig.model_validate({"kind": kind, "class": entry.target, "params": params,
-                                                  "stopping": value.get("stopping")})
+    return plugins.validated_section(value, GROUP, "vector_sum", PluginControllerConfig, _plugin_class, ("stopping",))
 
 
 # the scenario's `controller:` section: any registered kind, or kind plugin

@@ -81,6 +81,34 @@ def load(path: str, what: str = "class"):
     return obj
 
 
+def validated_section(value, group: str, default_kind: str, plugin_model: type[BaseModel], check, carried: tuple):
+    """A scenario's `controller:` or `sensors:` mapping -> its kind's validated model: ours (a
+    config model gasswarm registers) as it is; `kind: plugin` by `plugin_model`; another
+    package's kind as `plugin_model` of its class (checked by `check(class_path)`), its params
+    beside `kind` (located there), the `carried` keys (stopping, geometry) kept as they are."""
+    if isinstance(value, BaseModel):
+        return value
+    if not isinstance(value, dict):
+        raise ValueError(f"must be a mapping with a kind, got {type(value).__name__}")
+    kind = value.get("kind", default_kind)
+    if not isinstance(kind, str):
+        raise ValueError(f"kind must be a name, got {kind!r}")
+    if kind == "plugin":
+        return plugin_model.model_validate(value)
+    try:
+        target = resolve(group, kind)
+    except PluginError as e:
+        raise ValueError(str(e)) from None
+    entry = registered(group)[kind][0]
+    if is_config_model(target) and entry.distribution == "gasswarm":
+        return target.model_validate({**value, "kind": kind})  # ours; another package's is a plugin class
+    check(entry.target)
+    params = {k: v for k, v in value.items() if k != "kind" and k not in carried}
+    checked_params(target, params, kind)  # located here: <section>.<field>
+    return plugin_model.model_validate({"kind": kind, "class": entry.target, "params": params,
+                                        **{k: value[k] for k in carried if k in value}})
+
+
 def is_config_model(obj) -> bool:
     return isinstance(obj, type) and issubclass(obj, BaseModel) and "kind" in obj.model_fields
 

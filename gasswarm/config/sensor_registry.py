@@ -21,7 +21,6 @@ from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.sensors.sensor_array import SensorArray
 
 GROUP = "gasswarm.sensors"
-RESERVED = ("kind", "geometry")
 
 
 def _board_class(path: str):
@@ -92,27 +91,7 @@ class PluginSensorsConfig(BaseModel):
 
 
 def _validate(value):
-    if isinstance(value, BaseModel):
-        return value
-    if not isinstance(value, dict):
-        raise ValueError(f"must be a mapping with a kind, got {type(value).__name__}")
-    kind = value.get("kind", "simulated")
-    if not isinstance(kind, str):
-        raise ValueError(f"kind must be a name, got {kind!r}")
-    if kind == "plugin":
-        return PluginSensorsConfig.model_validate(value)
-    try:
-        target = plugins.resolve(GROUP, kind)
-    except plugins.PluginError as e:
-        raise ValueError(str(e)) from None
-    if plugins.is_config_model(target) and plugins.registered(GROUP)[kind][0].distribution == "gasswarm":
-        return target.model_validate({**value, "kind": kind})  # ours; another package's is a plugin class
-    entry = plugins.registered(GROUP)[kind][0]
-    params = {k: v for k, v in value.items() if k not in RESERVED}
-    _board_class(entry.target)
-    plugins.checked_params(target, params, kind)  # located here: sensors.<field>
-    return PluginSensorsConfig.model_validate({"kind": kind, "class": entry.target, "params": params,
-                                               **({"geometry": value["geometry"]} if "geometry" in value else {})})
+    return plugins.validated_section(value, GROUP, "simulated", PluginSensorsConfig, _board_class, ("geometry",))
 
 
 # the scenario's `sensors:` section
