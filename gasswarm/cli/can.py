@@ -27,14 +27,14 @@ def add_parsers(sub) -> None:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from gasswarm.sensors import can_tools
+    from gasswarm.cli import can_tools
 
     live = not args.no_live and not args.json and sys.stderr.isatty()
     return can_tools.bench(load_scenario(args.config), args.record, args.duration, live, args.json)
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from gasswarm.sensors import can_tools
+    from gasswarm.cli import can_tools
 
     return can_tools.simulate(load_scenario(args.config), _dropouts(args), args.duration)
 

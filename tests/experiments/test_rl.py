@@ -70,4 +70,4 @@ def test_evaluate_cli_json_and_bad_controller(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["episodes"] == 20 and 0.0 <= out["success_rate"] <= 1.0
     assert main(["evaluate", "--controller", "magic", "--episodes", "5"]) == 2
-    assert "policy, policy:PATH, vector_sum or source_estimator" in capsys.readouterr().err
+    assert "controller must be policy, policy:PATH or a registered kind (infotaxis, moth_cast" in capsys.readouterr().err
