@@ -80,6 +80,8 @@ class SerialAsciiBoard(SensorArray):
         return values, np.isfinite(values) & fresh, {"age_s": np.full(values.shape, age_s if fresh else np.inf)}
 
     def close(self) -> None:
+        # the reader first (its read returns within the port's 0.2 s timeout): closing the port
+        # under a read in progress raises inside pyserial's socket handler
         self._closed.set()
-        self.port.close()
         self._thread.join(timeout=1.0)
+        self.port.close()
