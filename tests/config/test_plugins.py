@@ -3,6 +3,9 @@ package, examples/plugin_controller, which `make test` installs), and every way 
 wrong, each a config error naming it."""
 
 import json
+import threading
+
+import numpy as np
 
 import pytest
 import yaml
@@ -132,3 +135,29 @@ def test_sensor_params_need_a_plugin_board(tmp_path):
     data["vehicles"][0]["sensor_params"] = {"port": "x"}
     with pytest.raises(ConfigError, match="sensor_params are for a plugin sensor board; sensors.kind is 'simulated'"):
         parse_scenario(data, "s.yaml")
+
+
+def test_a_strangers_bytes_on_the_example_boards_port_never_raise_and_never_read_as_valid_garbage():
+    """The example board's port is a door too: whatever arrives, a frame holds only finite
+    readings as valid, and nothing raises."""
+    from hypothesis import given, settings, strategies as st
+
+    from gasswarm_moth.serial_board import SerialAsciiBoard
+    from gasswarm.sensors.sensor_array import identity
+
+    board = SerialAsciiBoard.__new__(SerialAsciiBoard)  # its parser and read(), without a port
+    board.geometry, board.calibration, board.stale_s = SensorGeometry.ring(3, 0.25), identity, 1e9
+    board._latest, board._wall_s, board.lines, board.bad_lines = np.full(3, np.nan), 0.0, 0, 0
+    board._lock = threading.Lock()
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.binary(max_size=80))
+    def feed(line):
+        board._parse(line)
+        frame = board.read(None, 0.0)
+        assert np.all(np.isfinite(frame.values[frame.valid]))
+
+    feed()
+    board._parse(b"1.5,inf,x")
+    frame = board.read(None, 0.0)
+    assert frame.values[0] == 1.5 and list(frame.valid) == [True, False, False]
