@@ -159,15 +159,17 @@ class GuidanceLoop:
     def _envelope(self, r: VehicleRun, wanted: np.ndarray, state: VehicleState, now: float, dt_s: float):
         """The command through r's safety envelope, and the bookkeeping of what it did: which
         layers acted, the nearest vehicle, each breach (logged on its first tick)."""
-        neighbours, give_way, ids, radii = self.picture.neighbours(r, now)
+        neighbours, give_way, ids, radii = self.picture.neighbours(r, now, state.pos_ned_m[:2],
+                                                                   r.envelope.separation_range_m)
         result = r.envelope.apply(wanted, state.pos_ned_m, state.alt_rel_m, neighbours, dt_s, give_way, ids, radii)
         for layer in result.acted:
             r.interventions[layer] = r.interventions.get(layer, 0) + 1
         if "separation" in result.acted:
             r.separation_acted_s = now
         known = neighbours[radii == 0]  # where they are, not a silent peer's disc of where it may be
-        if len(known):  # as the envelope saw it: the log shows what the layer worked from
-            r.nearest_m = float(np.min(np.hypot(*(known[:, :2] - state.pos_ned_m[:2]).T)))
+        nearest = self.picture.nearest_m(r, now, state.pos_ned_m[:2])
+        if nearest is not None:  # as the envelope saw it: the log shows what the layer worked from
+            r.nearest_m = nearest
             r.closest_m = min(r.closest_m, r.nearest_m)
         now_breaching = set()
         for kind, text in r.envelope.violations(state.pos_ned_m, state.alt_rel_m, known):

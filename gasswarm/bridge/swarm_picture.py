@@ -5,7 +5,10 @@ its link (their GLOBAL_POSITION_INT through the router that joins the drones' li
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.spatial import cKDTree
 
 from gasswarm.bridge.link.peers import PeerView
 from gasswarm.bridge.link_supervision import HEARTBEAT_LOST_S
@@ -29,14 +32,42 @@ class SwarmPicture:
     def __init__(self, runs: list[VehicleRun]) -> None:
         self.runs = runs  # the runner's list: vehicles added later are seen
         self._cache: tuple | None = None
+        self._index: dict[str, int] = {}  # name -> its row in the cached picture
+        self._tree: tuple = (cKDTree(np.zeros((0, 2))), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
 
-    def neighbours(self, r: VehicleRun, now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def neighbours(self, r: VehicleRun, now: float, near_ne_m: np.ndarray | None = None,
+                   reach_m: float = math.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every other vehicle's shared position now (local NED), in whatever phase it is,
         whether to give way to it (it is not seeking: landing, taking off, handed over), its
-        sysid, and how far from that position it may be (a silent peer's disc, m)."""
+        sysid, and how far from that position it may be (a silent peer's disc, m). With
+        `near_ne_m`: only those within `reach_m` of it horizontally (a disc whose edge is within
+        it, one that cannot be placed), found in a KD-tree: at 250 vehicles every vehicle's
+        envelope measuring all 249 others was most of the bridge's work."""
         names, positions, settled, ids, radii = self.positions(now)
-        others = [k for k, name in enumerate(names) if name != r.name]
+        tree, placed, always = self._tree
+        if near_ne_m is None or not math.isfinite(reach_m) or not np.all(np.isfinite(near_ne_m)):
+            others = np.arange(len(names))
+        else:
+            found = placed[tree.query_ball_point(np.asarray(near_ne_m, dtype=float)[:2], reach_m)]
+            others = np.union1d(found, always)
+        own = self._index.get(r.name)
+        if own is not None:
+            others = others[others != own]
         return positions[others], settled[others], ids[others], radii[others]
+
+    def nearest_m(self, r: VehicleRun, now: float, near_ne_m: np.ndarray) -> float | None:
+        """Horizontal distance from `near_ne_m` to the nearest other vehicle placed (a peer's
+        disc aside); None if there is none."""
+        self.positions(now)
+        tree, placed, _ = self._tree
+        own = self._index.get(r.name)
+        if not len(placed) or not np.all(np.isfinite(near_ne_m)):
+            return None
+        dist, idx = tree.query(np.asarray(near_ne_m, dtype=float)[:2], k=min(2, len(placed)))
+        for d, k in zip(np.atleast_1d(dist), np.atleast_1d(idx)):
+            if k < len(placed) and placed[k] != own:
+                return float(d)
+        return None
 
     def positions(self, now: float) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Each vehicle's last report dead-reckoned by its age and link latency, in the air or on
@@ -71,6 +102,12 @@ class SwarmPicture:
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
         ids, radii = np.array(ids, dtype=int), np.array(radii, dtype=float)
         self._cache = (now, names, positions, settled, ids, radii)
+        self._index = {name: k for k, name in enumerate(names)}
+        # the tree holds the points; a disc (a silent peer) or a position that cannot be placed
+        # is everyone's neighbour (the envelope keeps clear of the one, leaves out the other)
+        point = (radii == 0) & np.all(np.isfinite(positions), axis=1)
+        placed = np.flatnonzero(point)
+        self._tree = (cKDTree(positions[placed, :2].reshape(-1, 2)), placed, np.flatnonzero(~point))
         return names, positions, settled, ids, radii
 
     def heard_peers(self, flown_here: set[int]) -> dict[int, PeerView]:

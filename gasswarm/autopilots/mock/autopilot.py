@@ -2,8 +2,8 @@
 
 Numbering follows SITL: ArduPilot flavour serves TCP 5760 + 10 i (like `sim_vehicle.py -I i`),
 PX4 flavour sends UDP to 14540 + i from 14580 + i (like PX4 multi-instance SITL); vehicle i has
-sysid i + 1. One thread runs every vehicle: a selector for the sockets, then the dynamics,
-stepped on a speed-up clock.
+sysid i + 1. One thread runs every vehicle: a selector for the sockets, then the dynamics of
+all of them at once (mock/fleet.py), stepped on a speed-up clock.
 """
 
 from __future__ import annotations
@@ -14,12 +14,16 @@ import threading
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.local_frame import LocalFrame
+from gasswarm.core.response import RESPONSES
 from gasswarm.mavlink.dialect import enable_signing, mavlink
 from gasswarm.mavlink.flavours import FLAVOURS
 from gasswarm.autopilots.link_faults import FaultyLink
+from gasswarm.autopilots.dynamics import FleetDynamics, MultirotorDynamics
+from gasswarm.autopilots.mock.fleet import MockFleet
 from gasswarm.autopilots.mock.options import MockOptions
 from gasswarm.autopilots.mock.transport import InputGuard, TcpServerEndpoint, UdpEndpoint
 from gasswarm.autopilots.mock.types import MockVehicleParams
@@ -29,7 +33,6 @@ DEFAULT_TRANSPORT = {"ardupilot": "tcp", "px4": "udp"}
 DEFAULT_BASE_PORT = {"tcp": 5760, "udp": 14540}
 PORT_STRIDE = {"tcp": 10, "udp": 1}
 PX4_LOCAL_PORT_OFFSET = 40  # PX4 SITL sends from 14580 + i to 14540 + i
-SEPARATION_SAMPLE_S = 0.01  # sim s: at 6 m/s closing that misses at most 6 cm of the closest approach
 # ArduPilot SITL's default home (CMAC, Canberra).
 DEFAULT_ORIGIN = LocalFrame(-35.363261, 149.165230, 584.0)
 
@@ -66,7 +69,8 @@ class MockAutopilot:
         self.links: list[FaultyLink | None] = []
         self._offsets_ned_m = np.array([[n, e, 0.0] for n, e in spawn])  # each vehicle's home in the shared frame
         self.min_separation = {"distance_m": math.inf, "sysids": None, "time_s": None}
-        self._next_separation_s = -math.inf
+        response = RESPONSES[flavour if params.response == "sitl" else params.response]
+        dynamics = FleetDynamics(response, vehicles)
         rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(self.faults.seed).spawn(vehicles)]
         try:
             for i in range(vehicles):
@@ -85,7 +89,8 @@ class MockAutopilot:
                     send = lambda buf, link=link: link.send(buf, self.clock.now())  # noqa: E731
                 else:
                     send = ep.send
-                vehicle = MockVehicle(sysids[i], self.flavour, home, send, params)
+                vehicle = MockVehicle(sysids[i], self.flavour, home, send, params,
+                                      dynamics=MultirotorDynamics(fleet=dynamics, index=i))
                 if key is not None:
                     enable_signing(vehicle.mav, key)
                 if link is not None:
@@ -97,6 +102,7 @@ class MockAutopilot:
         except OSError:
             self.close()
             raise
+        self.fleet = MockFleet(dynamics, self.vehicles)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -115,12 +121,14 @@ class MockAutopilot:
                 for key, _ in sel.select(timeout=0.002):
                     key.data()
                 now = self.clock.now()
-                for vehicle, link, ep in zip(self.vehicles, self.links, self.endpoints):
-                    self._timed_faults(vehicle, link, ep, now)
-                    if link is not None:
+                if self.faults.per_message:
+                    for link in self.links:
                         link.flush(now)
-                    vehicle.step(now)
-                self._watch_separation(now)
+                if self.fleet.due(now):
+                    for vehicle, link, ep in zip(self.vehicles, self.links, self.endpoints):
+                        self._timed_faults(vehicle, link, ep, now)
+                    self.fleet.step(now)
+                    self._watch_separation(now)
         finally:
             sel.close()
             self.close()
@@ -156,19 +164,18 @@ class MockAutopilot:
 
     def _watch_separation(self, now: float) -> None:
         """Ground truth for the safety layer: the closest two vehicles ever came, horizontally,
-        in the air or on the ground (one landing on another is the worst case there is).
-        Sampled every SEPARATION_SAMPLE_S, not every loop pass (~500 Hz): at 50 vehicles the
-        all-pairs distances every pass were a sizeable share of the mock's CPU."""
-        if len(self.vehicles) < 2 or now < self._next_separation_s:
+        in the air or on the ground (one landing on another is the worst case there is), at
+        every physics step (20 ms: at 6 m/s closing that misses at most 12 cm of the closest
+        approach), from a KD-tree (all pairs were 31,000 distances a step at 250 vehicles)."""
+        if len(self.vehicles) < 2:
             return
-        self._next_separation_s = now + SEPARATION_SAMPLE_S
-        p = (self._offsets_ned_m + np.array([v.dynamics.pos_ned_m for v in self.vehicles]))[:, :2]
-        d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
-        np.fill_diagonal(d, np.inf)
-        i, j = divmod(int(np.argmin(d)), len(p))
-        if d[i, j] < self.min_separation["distance_m"]:
-            self.min_separation = {"distance_m": round(float(d[i, j]), 3), "time_s": round(now, 2),
-                                   "sysids": [self.vehicles[i].sysid, self.vehicles[j].sysid]}
+        p = self.fleet.positions_ne_m(self._offsets_ned_m)
+        dist, nearest = cKDTree(p).query(p, k=2)
+        i = int(np.argmin(dist[:, 1]))
+        j, d = int(nearest[i, 1]), float(dist[i, 1])
+        if d < self.min_separation["distance_m"]:
+            self.min_separation = {"distance_m": round(d, 3), "time_s": round(now, 2),
+                                   "sysids": sorted([self.vehicles[i].sysid, self.vehicles[j].sysid])}
 
     def stats(self) -> dict:
         """What the mock saw, for fault campaigns and benchmarks (JSON-ready)."""

@@ -15,22 +15,30 @@ from gasswarm.autopilots.mock.types import TRACK_YAW_MIN_MPS, Setpoint
 from gasswarm.mavlink.dialect import M
 
 
+PHYSICS_STEP_S = 0.02  # sim s: the dynamics' step (a mock's fleet steps on this grid)
+
+
 class MockMotion:
     def step(self, now_s: float) -> None:
-        """Advance the vehicle to `now_s` in sub-steps of at most 20 ms sim time."""
+        """Advance the vehicle alone to `now_s` in sub-steps of at most PHYSICS_STEP_S, then
+        send what is due. (A MockAutopilot steps its vehicles together: mock/fleet.py.)"""
         while self.last_step_s < now_s:
-            dt = min(0.02, now_s - self.last_step_s)
-            self._physics(dt, self.last_step_s + dt)
+            dt = min(PHYSICS_STEP_S, now_s - self.last_step_s)
+            self.dynamics.step(self.velocity_command(self.last_step_s + dt), dt)
+            self.after_move(dt, self.last_step_s + dt)
             self.last_step_s += dt
+        self.emit(now_s)
+
+    def emit(self, now_s: float) -> None:
+        """The failsafes' checks, then every message due by `now_s`; nothing while rebooting."""
         if now_s < self.silent_until_s:
             return
         self._gps_failsafe(now_s)
         self._gcs_failsafe(now_s)
         self._emit_due(now_s)
 
-    def _physics(self, dt: float, now_s: float) -> None:
-        cmd = self._velocity_command(now_s)
-        self.dynamics.step(cmd, dt)
+    def after_move(self, dt: float, now_s: float) -> None:
+        """After the dynamics moved it dt to `now_s`: the nose turned, a landing disarmed."""
         max_step = math.radians(self.params.yaw_rate_max_dps) * dt
         yaw_before = self.yaw_rad
         target = self.yaw_target_rad
@@ -49,7 +57,8 @@ class MockMotion:
             self.armed = False  # both autopilots disarm on touchdown
             self.statustext(M.MAV_SEVERITY_INFO, "Landed, disarmed")
 
-    def _velocity_command(self, now_s: float) -> np.ndarray:
+    def velocity_command(self, now_s: float) -> np.ndarray:
+        """What the mode flies at `now_s` (NED, m/s): the dynamics' command."""
         p, dyn = self.params, self.dynamics
         zero = np.zeros(3)
         last_sp = -math.inf if self.last_setpoint_s is None else self.last_setpoint_s
