@@ -17,6 +17,7 @@ import yaml
 from gasswarm.bridge.outputs.flight_log import read_log
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.mission import AT_SOURCE
+from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M
 from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import write_report
 from hil_tests.conftest import free_base_port
@@ -33,7 +34,9 @@ def test_three_vehicles_reach_the_source(tmp_path, flavour):
         # the first there finds it; the others stop at the stand-off of the one that holds the
         # spot (before: all three landed within 0.11 m of one another at the source)
         assert v["outcome"] in AT_SOURCE, v
-        assert v["final_distance_m"] < (1.5 if v["outcome"] == "source_found" else 1.5 + 2 * keep), v
+        # (a queue: each within HELD_OFF_MARGIN_M of the separation kept from the one ahead)
+        assert v["final_distance_m"] < (1.5 if v["outcome"] == "source_found" else
+                                        1.5 + 2 * (keep + HELD_OFF_MARGIN_M)), v
         assert v["path_length_m"] > 20.0
         assert v["landed"]
         # a held-off vehicle names the one it queued behind, another of the swarm
@@ -46,6 +49,14 @@ def test_three_vehicles_reach_the_source(tmp_path, flavour):
     rows = read_log(Path(summary["flight_log"]))
     assert len(rows) == summary["log_lines"]
     assert {r["vehicle"] for r in rows} == {"alpha", "bravo", "charlie"}
+    # once the source is found the others end their seeks as they reach their stand-off, each
+    # queued behind the one ahead: seconds after it (the demo: 7 and 12 s), where their
+    # no_progress rule (15 s of no gain, after the approach) took 30-40 s
+    ended_s = {name: max(r["t_s"] for r in rows if r["vehicle"] == name) for name in ("alpha", "bravo", "charlie")}
+    found_s = min(ended_s[v["vehicle"]] for v in summary["vehicles"] if v["outcome"] == "source_found")
+    for v in summary["vehicles"]:
+        if v["outcome"] == "held_off":
+            assert ended_s[v["vehicle"]] - found_s < 22.0, (ended_s, found_s)
     for name in ("alpha", "bravo", "charlie"):
         mine = [r for r in rows if r["vehicle"] == name]
         t = np.array([r["t_s"] for r in mine])

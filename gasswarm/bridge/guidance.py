@@ -19,14 +19,23 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge.link_supervision import LinkSupervisor
+from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.reading_sharing import exchange_readings
-from gasswarm.bridge.swarm_picture import SwarmPicture
+from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M, SwarmPicture
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config.flight import FlightConfig
 from gasswarm.controllers.base import Controller
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.vehicle_state import VehicleState
+
+# A seeking vehicle is queued at its stand-off, and its seek ends held_off, once another has
+# ended at the source (found it, or queued there itself) and it has stood for STANDOFF_SETTLE_S
+# within HELD_OFF_MARGIN_M of the separation it keeps from a vehicle ahead, held back by the
+# separation layer: the demo's two waited 30-40 s for their no_progress rule before this, their
+# commands swinging.
+STANDOFF_SETTLE_S = 1.0
+STANDOFF_ACTED_S = 1.0  # the separation layer changed its command this recently: it is held back
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,7 @@ class GuidanceLoop:
         r.envelope.reset(None if first is None else first.vel_ned_mps)
         start = next_tick = self.clock.now()
         r.holding = False  # a leg starts on its own: the last one's final stop is not a hold to resume from
+        r.queued_since_s = None
         prev = None
         last_sent_s: float | None = None  # when the envelope last passed a command
         while True:
@@ -113,6 +123,13 @@ class GuidanceLoop:
                 self.flight_log.write(r.log_row(now - self.t0, state, frame, vel, cmd, limits))
             if cmd.done:
                 return self._ended(r, leg, cmd, here, now) if leg.seeking else cmd.outcome
+            if leg.seeking:
+                blocker = self._queued_behind(r, here, now)
+                if blocker:
+                    r.held_off_by = blocker
+                    self.log(f"{r.name}: at its stand-off behind {blocker}, which holds the spot ahead (the source "
+                             f"is found): stopping after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
+                    return "held_off"
             if frame_ready is not None:
                 # the next complete sensor frame, or one control period from this decision,
                 # whichever comes first (a fixed schedule advanced per frame ran ahead of the
@@ -146,6 +163,22 @@ class GuidanceLoop:
             return "held_off"
         self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
         return cmd.outcome
+
+    def _queued_behind(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
+        """The vehicle r queues behind at its stand-off once the source is found (a vehicle
+        ended there), after STANDOFF_SETTLE_S there; else None."""
+        limits = r.envelope.limits
+        blocker = None
+        if (limits.min_separation_m and now - r.separation_acted_s <= STANDOFF_ACTED_S
+                and any(o.outcome in AT_SOURCE for o in self.runs if o is not r)):
+            keep = limits.min_separation_m + limits.separation_buffer_m
+            blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M)
+        if blocker is None:
+            r.queued_since_s = None
+            return None
+        if r.queued_since_s is None:
+            r.queued_since_s = now
+        return blocker if now - r.queued_since_s >= STANDOFF_SETTLE_S else None
 
     def _frame_event(self, r: VehicleRun) -> asyncio.Event | None:
         """An event the array's reader sets on each complete frame; None for arrays sampled on

@@ -120,16 +120,17 @@ class SwarmPicture:
                     heard[sysid] = peer
         return dict(sorted(heard.items()))
 
-    def held_off_by(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
-        """The vehicle that stands within the separation layer's reach of this one and further up
-        the field (its reading now is higher), if any: one done with its seek (landed, hovering)
-        or one waiting at a stand-off itself (a queue along the plume)."""
+    def held_off_by(self, r: VehicleRun, here: VehicleState, now: float, reach_m: float | None = None) -> str | None:
+        """The vehicle that stands within the separation layer's reach of this one (or within
+        `reach_m`) and further up the field (its reading now is higher), if any: one done with
+        its seek (landed, hovering) or one waiting at a stand-off itself (a queue along the
+        plume)."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
         keep = limits.min_separation_m + limits.separation_buffer_m
         recent = now - r.separation_acted_s <= HELD_OFF_RECENT_S
-        reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M
+        reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M if reach_m is None else reach_m
         for other in self.runs:
             s = other.link.state() if other is not r else None
             # it ended at the source (found it, or held off there itself), or it stands further

@@ -59,6 +59,7 @@ class VehicleRun:
     readings_shared: int = 0
     readings_heard: dict = field(default_factory=dict)  # peer sysid -> readings handed to the controller
     held_off_by: str | None = None  # held_off: the vehicle ahead that held the spot
+    queued_since_s: float | None = None  # at its stand-off behind a vehicle ahead since (guidance.py)
 
     def summary(self, source_ne_m: np.ndarray) -> dict:
         s = self.last_state
