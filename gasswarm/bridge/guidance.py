@@ -165,14 +165,18 @@ class GuidanceLoop:
         return cmd.outcome
 
     def _queued_behind(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
-        """The vehicle r queues behind at its stand-off once the source is found (a vehicle
-        ended there), after STANDOFF_SETTLE_S there; else None."""
+        """The vehicle r queues behind at its stand-off once the source is found: one that ended
+        its seek at the source (found it, or queued there itself), r within reach of it and held
+        back for STANDOFF_SETTLE_S; else None. (Any neighbour ahead by its reading, as the
+        no_progress end judges it, stopped a cluster of ten 30 m out on ArduCopter SITL: out of
+        the plume they all read alike.)"""
         limits = r.envelope.limits
         blocker = None
         if (limits.min_separation_m and now - r.separation_acted_s <= STANDOFF_ACTED_S
                 and any(o.outcome in AT_SOURCE for o in self.runs if o is not r)):
             keep = limits.min_separation_m + limits.separation_buffer_m
-            blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M)
+            blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M,
+                                                at_source_only=True)
         if blocker is None:
             r.queued_since_s = None
             return None

@@ -120,11 +120,14 @@ class SwarmPicture:
                     heard[sysid] = peer
         return dict(sorted(heard.items()))
 
-    def held_off_by(self, r: VehicleRun, here: VehicleState, now: float, reach_m: float | None = None) -> str | None:
+    def held_off_by(self, r: VehicleRun, here: VehicleState, now: float, reach_m: float | None = None,
+                    at_source_only: bool = False) -> str | None:
         """The vehicle that stands within the separation layer's reach of this one (or within
         `reach_m`) and further up the field (its reading now is higher), if any: one done with
         its seek (landed, hovering) or one waiting at a stand-off itself (a queue along the
-        plume)."""
+        plume). `at_source_only`: only a vehicle this bridge flew that ended its seek at the
+        source (found it, or queued there): neighbours that read alike out of the plume are not
+        a queue."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
@@ -140,12 +143,14 @@ class SwarmPicture:
             # third's 57 at 10.2 m, and the third ended no_progress.)
             # (a finder flying home is no longer at the source: it is a peer passing by)
             at_source = other.outcome in AT_SOURCE and other.phase is not Phase.RETURNING
-            ahead = at_source or level(other) >= level(r)
+            ahead = at_source or (not at_source_only and level(other) >= level(r))
             if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
         # a vehicle another bridge flies: ahead if no bridge flies it any more (landed at the
         # source, hovering after a hand-over); its readings are not heard
+        if at_source_only:
+            return None
         for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
             if not peer.flown and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + peer.radius_m:
                 return peer_name(sysid)
