@@ -2,6 +2,7 @@
 as a router, a link to the mock."""
 
 import json
+import os
 import queue
 import shutil
 import socket
@@ -43,6 +44,39 @@ def router(masters: list[str], outs: list[str], cwd) -> subprocess.Popen:
                             stderr=subprocess.DEVNULL)
 
 
+MAVLINK_ROUTERD = Path(os.environ.get("MAVLINK_ROUTERD") or ROOT.parent / "shared" / "mavlink-router" / "mavlink-routerd")
+
+
+def mavlink_router(drones: list[str], bridge_ports: list[int], cwd: Path,
+                   ground_sysids: tuple[int, ...] = (255,)) -> subprocess.Popen:
+    """mavlink-routerd joining every drone's link and every bridge on one network, as a mesh
+    radio does: it forwards a message with no target (positions, readings, heartbeats) to every
+    endpoint but its own, and a command to the endpoint its target was heard on. `drones`:
+    'tcp:HOST:PORT' (the router connects: ArduCopter SITL serves TCP) or 'udp:HOST:PORT' (it
+    listens: PX4 SITL sends there). Each bridge listens on 127.0.0.1:PORT (udpin), the router
+    sends to it. A drone hears only the ground (`ground_sysids`: the bridges, a GCS), not the
+    other drones: a PX4 takes in every ODOMETRY it hears, and refused the others' at hundreds
+    of STATUSTEXTs a second. Its own TCP server off (5760 is SITL instance 0's). The .conf is
+    kept in `cwd`."""
+    only_ground = f"AllowSrcSysOut = {','.join(str(g) for g in ground_sysids)}"
+    lines = ["[General]", "TcpServerPort = 0", "ReportStats = false", ""]
+    for k, d in enumerate(drones):
+        kind, host, port = d.split(":")
+        if kind == "tcp":
+            lines += [f"[TcpEndpoint drone{k}]", f"Address = {host}", f"Port = {port}", "RetryTimeout = 1",
+                      only_ground, ""]
+        else:
+            lines += [f"[UdpEndpoint drone{k}]", "Mode = Server", f"Address = {host}", f"Port = {port}", only_ground,
+                      ""]
+    for k, p in enumerate(bridge_ports):
+        lines += [f"[UdpEndpoint bridge{k}]", "Mode = Normal", "Address = 127.0.0.1", f"Port = {p}", ""]
+    conf = Path(cwd) / "mavlink-router.conf"
+    conf.write_text("\n".join(lines))
+    log = open(Path(cwd) / "mavlink-router.log", "w")
+    return subprocess.Popen([str(MAVLINK_ROUTERD), "-c", str(conf)], stdin=subprocess.DEVNULL, stdout=log,
+                            stderr=subprocess.STDOUT)
+
+
 def fly_per_drone(data: dict, masters: list[str] | None, tmp_path, speedup: float,
                   ports: list[int] | None = None) -> list[dict]:
     """Each vehicle of `data` flown by its own `gasswarm fly --vehicle` process, its link the
@@ -55,11 +89,17 @@ def fly_per_drone(data: dict, masters: list[str] | None, tmp_path, speedup: floa
     path = tmp_path / "swarm.yaml"
     path.write_text(yaml.safe_dump(data))
     proxy = router(masters, [f"udpout:127.0.0.1:{p}" for p in ports], tmp_path) if masters is not None else None
+    # stderr to a file each: read one bridge at a time, the others' pipes filled and blocked them
+    errs = [open(tmp_path / f"bridge-{v['name']}.log", "w+") for v in data["vehicles"]]
     bridges = [subprocess.Popen([sys.executable, "-m", "gasswarm", "fly", str(path), "--vehicle", v["name"], "--json",
-                                 "--no-live"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-               for v in data["vehicles"]]
+                                 "--no-live"], stdout=subprocess.PIPE, stderr=err, text=True)
+               for v, err in zip(data["vehicles"], errs)]
     try:
-        results = [b.communicate(timeout=300) for b in bridges]
+        results = []
+        for b, err in zip(bridges, errs):
+            out, _ = b.communicate(timeout=300)
+            err.seek(0)
+            results.append((out, err.read()))
     finally:
         for b in bridges:
             if b.poll() is None:
@@ -67,6 +107,8 @@ def fly_per_drone(data: dict, masters: list[str] | None, tmp_path, speedup: floa
         if proxy is not None:
             proxy.terminate()
             proxy.wait(timeout=10)
+        for err in errs:
+            err.close()
     summaries = []
     for b, (out, err) in zip(bridges, results):
         assert b.returncode == 0, err[-2000:]

@@ -17,7 +17,7 @@ from gasswarm.autopilots.mock.process import MockAutopilotProcess
 from gasswarm.bridge.gcs.relay import GcsRelay, RelaySettings
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
-from gasswarm.bridge.link.settings import LinkSettings, PeerPolicy
+from gasswarm.bridge.link.settings import GCS_COMPONENT, LinkSettings, PeerPolicy, per_drone_component
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.bridge.vehicle_run import VehicleRun
@@ -82,7 +82,8 @@ def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: Local
         settings = LinkSettings(setpoint_rate_hz=cfg.flight.setpoint_rate_hz,
                                 velocity_bias_tau_s=cfg.flight.velocity_bias_tau_s,
                                 signing_key=vcfg.signing.key() if vcfg.signing else None, peers=peers,
-                                max_speed_mps=cfg.safety.max_speed_mps, max_climb_mps=cfg.safety.max_climb_mps)
+                                max_speed_mps=cfg.safety.max_speed_mps, max_climb_mps=cfg.safety.max_climb_mps,
+                                gcs_compid=per_drone_component(sysid) if cfg.peers else GCS_COMPONENT)
         tlog = TlogWriter(run_dir / f"{vcfg.name}.tlog") if cfg.output.tlog else None
         link = MavlinkVehicle(vcfg.name, conn, sysid, frame, clock, settings, log=log, io_loop=io_loop, tlog=tlog,
                               forward=gcs.from_vehicle if gcs else None)

@@ -65,13 +65,14 @@ def sitl_factory(tmp_path):
     """Start SITL instances (stopped at the end): sitl_factory(flavour, starts_ne_m, origin)."""
     started = []
 
-    def make(flavour: str, starts=DEMO_STARTS[:1], origin: dict | None = None, names=None) -> SitlSwarm:
+    def make(flavour: str, starts=DEMO_STARTS[:1], origin: dict | None = None, names=None,
+             speedup: float | None = None) -> SitlSwarm:
         frame = _frame(flavour, origin)
         names = names or [f"v{k}" for k in range(len(starts))]
         plan = plan_instances(flavour, names, list(range(1, len(starts) + 1)),
                               [frame.to_geodetic(*s) for s in starts])
         defaults = SHARED["ardupilot"].parent / "copter.parm"
-        swarm = SitlSwarm(flavour, sitl_binary(flavour), plan, SPEEDUP[flavour], tmp_path / "sitl",
+        swarm = SitlSwarm(flavour, sitl_binary(flavour), plan, speedup or SPEEDUP[flavour], tmp_path / "sitl",
                           defaults=defaults if flavour == "ardupilot" and defaults.is_file() else None)
         started.append(swarm)
         swarm.start()

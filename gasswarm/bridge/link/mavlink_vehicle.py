@@ -111,6 +111,7 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._cmd_wall_s: float | None = None  # a decision's input time, cleared when sent
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()
+        self._statustext_logged: dict[str, tuple[float, int]] = {}  # text -> (when logged, repeats since)
         self._own_track = PlausibleTrack()  # its own positions: a spoofed jump is refused
         self.peer_table = PeerTable(self.settings.peers.sysids, self.settings.peers.speed_bound_mps, clock.now,
                                     self.counters, log, name)

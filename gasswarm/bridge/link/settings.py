@@ -10,6 +10,16 @@ from typing import Mapping
 from gasswarm.mavlink.dialect import M
 
 GCS_COMPONENT = M.MAV_COMP_ID_MISSIONPLANNER
+USER_COMPONENTS = range(M.MAV_COMP_ID_USER1, M.MAV_COMP_ID_USER75 + 1)
+
+
+def per_drone_component(sysid: int) -> int:
+    """The component id of the bridge that flies vehicle `sysid` alone (one bridge per drone):
+    its own, from MAVLink's user range, so that a router that joins every bridge and drone
+    sends each COMMAND_ACK to the bridge it answers. Ten bridges all (255, 190) behind
+    mavlink-router: it routed each drone's answers to one of them, and the rest timed out
+    (ArduPilot's GCS failsafe counts sysid 255's heartbeats only: the sysid stays)."""
+    return USER_COMPONENTS[(sysid - 1) % len(USER_COMPONENTS)]
 
 
 @dataclass(frozen=True)
@@ -44,6 +54,7 @@ class LinkSettings:
     command_max_age_s: float = 0.5
     offboard_warmup_s: float = 1.5  # PX4 wants > 2 Hz setpoints for 1 s before OFFBOARD
     gcs_sysid: int = 255
+    gcs_compid: int = GCS_COMPONENT  # per_drone_component(sysid) for one bridge per drone
     signing_key: bytes | None = None  # 32 bytes: sign everything, accept only signed telemetry
     timesync_period_s: float = 1.0  # TIMESYNC round trips measure the link's latency
     # the autopilot's velocity estimate off its own position track (PX4 SIH: 0.29 m/s rms,

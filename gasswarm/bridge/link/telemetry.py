@@ -23,6 +23,7 @@ from gasswarm.mavlink.signing import BAD_SIGNATURE, NO_KEY, REPLAYED, UNSIGNED
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
 GROUND_ALT_MEDIAN_OF = 5  # altitude reports on the ground that home at arming is the median of
 REFUSAL_LOG_S = 60.0  # a sender's refused frames are named in the log once per this long, per reason
+STATUSTEXT_REPEAT_S = 10.0  # vehicle s: the same STATUSTEXT is logged once per this long, its repeats counted
 
 
 def has_fix(msg) -> bool:
@@ -136,6 +137,11 @@ class TelemetryDecoder:
             with self._lock:
                 self._boot_time(msg.time_boot_ms / 1000.0)
         elif kind == "COMMAND_ACK":
+            # an answer to another station on the same network (a GCS, a bridge behind the same
+            # router) is not ours; 0 (unset, MAVLink 1 senders) is anyone's
+            if getattr(msg, "target_system", 0) not in (0, self.settings.gcs_sysid) or \
+                    getattr(msg, "target_component", 0) not in (0, self.settings.gcs_compid):
+                return
             with self._ack_cond:
                 gen = self._acks.get(msg.command, (0, 0))[0] + 1
                 self._acks[msg.command] = (gen, msg.result)
@@ -149,7 +155,21 @@ class TelemetryDecoder:
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             self.counters.statustexts.append((now, msg.severity, text))
-            self.log(f"{self.name}: autopilot says: {text}")
+            self._log_statustext(text, now)
+
+    def _log_statustext(self, text: str, now: float) -> None:
+        """Each text once per STATUSTEXT_REPEAT_S, the repeats counted: a PX4 on a router that
+        relays the others' ODOMETRY said "estimator_type 8 unsupported" hundreds of times a
+        second, and the log of every one of them blocked the bridge's loops on its full stderr."""
+        last = self._statustext_logged.get(text)
+        if last is not None and now - last[0] < STATUSTEXT_REPEAT_S:
+            self._statustext_logged[text] = (last[0], last[1] + 1)
+            return
+        repeats = f" (and {last[1]} times more in the {STATUSTEXT_REPEAT_S:g} s before)" if last and last[1] else ""
+        if len(self._statustext_logged) >= 256:  # bounded: a vehicle may put a counter in its text
+            self._statustext_logged.clear()
+        self._statustext_logged[text] = (now, 0)
+        self.log(f"{self.name}: autopilot says: {text}{repeats}")
 
     def _name_foreign(self, src: tuple[int, int], kind: str, also: str) -> None:
         """Once per sender (at most 64 named): what this link ignores."""

@@ -11,7 +11,6 @@ import threading
 import time
 
 from gasswarm.bridge.link.loop_thread import LoopError, LoopThread
-from gasswarm.bridge.link.settings import GCS_COMPONENT
 from gasswarm.bridge.link.vehicle_link import LinkError, LinkTimeout
 from gasswarm.mavlink.dialect import mavutil
 
@@ -29,7 +28,7 @@ class LinkTransport:
             # no pymavlink autoreconnect: it reconnects inside recv/write, blocking the I/O loop of
             # every link; a TCP autopilot (SITL) that restarts is reconnected by _reconnect
             self._conn = mavutil.mavlink_connection(self.connection, source_system=s.gcs_sysid,
-                                                    source_component=GCS_COMPONENT, retries=s.connect_tries,
+                                                    source_component=s.gcs_compid, retries=s.connect_tries,
                                                     reconnect_delay=s.connect_retry_wall_s, autoreconnect=False)
         except (OSError, ValueError) as e:
             raise LinkError(f"{self.name}: cannot open {self.connection!r}: {e}") from None

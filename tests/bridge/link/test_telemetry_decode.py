@@ -89,3 +89,42 @@ def test_in_flight_the_height_counts_from_the_ground_where_it_armed():
     for k in range(20):
         f.position(alt_m=584.6, rel_m=0.0, boot_ms=9000 + 100 * k)
     assert f.link.state().alt_rel_m == pytest.approx(0.0, abs=0.01)
+
+
+def test_a_flood_of_one_statustext_is_logged_once_per_period_with_its_repeats_counted():
+    """A PX4 on a router that relays the others' ODOMETRY repeats one text hundreds of times a
+    second: logged once per STATUSTEXT_REPEAT_S, not once each (the log's writes blocked a
+    bridge whose stderr pipe was full, and its control loop stalled)."""
+    from gasswarm.bridge.link.telemetry import STATUSTEXT_REPEAT_S
+
+    f, logged = Feed(), []
+    f.link.log = logged.append
+    now = [100.0]
+    f.link.clock.now = lambda: now[0]
+    for _ in range(500):
+        f.send(f._tx.statustext_encode(M.MAV_SEVERITY_WARNING, b"ODOMETRY: estimator_type 8 unsupported"))
+    f.send(f._tx.statustext_encode(M.MAV_SEVERITY_INFO, b"Takeoff detected"))
+    now[0] += STATUSTEXT_REPEAT_S + 0.1
+    f.send(f._tx.statustext_encode(M.MAV_SEVERITY_WARNING, b"ODOMETRY: estimator_type 8 unsupported"))
+    texts = [m for m in logged if "autopilot says" in m]
+    assert texts == ["v: autopilot says: ODOMETRY: estimator_type 8 unsupported",
+                     "v: autopilot says: Takeoff detected",
+                     f"v: autopilot says: ODOMETRY: estimator_type 8 unsupported (and 499 times more in the "
+                     f"{STATUSTEXT_REPEAT_S:g} s before)"]
+    assert len(f.link.counters.statustexts) == 50  # every one kept (bounded) for a refusal's reason
+
+
+def test_a_command_ack_for_another_station_is_not_ours():
+    """Behind a router that joins every bridge and drone, a drone's answer to another bridge
+    (or a GCS) reaches this link too: only one addressed to its own sysid and compid (or to
+    nobody: 0) answers its command."""
+    from gasswarm.bridge.link.settings import per_drone_component
+
+    f = Feed()
+    mine = f.link.settings.gcs_compid
+    for target, counted in [((255, per_drone_component(7)), False), ((254, mine), False), ((255, mine), True),
+                            ((0, 0), True)]:
+        before = f.link._acks.get(M.MAV_CMD_DO_SET_MODE, (0, 0))[0]
+        f.send(f._tx.command_ack_encode(M.MAV_CMD_DO_SET_MODE, M.MAV_RESULT_ACCEPTED, 0, 0, *target))
+        assert f.link._acks.get(M.MAV_CMD_DO_SET_MODE, (0, 0))[0] == before + counted, target
+    assert per_drone_component(1) != per_drone_component(2) and per_drone_component(76) == per_drone_component(1)
