@@ -4,11 +4,12 @@ For each swarm size (default 5 and 50 vehicles, measured side by side in one run
 take off and seek by vector-sum with the safety envelope on (separation included), 10 Hz control
 and 10 Hz setpoints, for `--seek-s` seconds. Reported per size:
 - achieved setpoint rate per vehicle (setpoints the mock received while following them / time),
-- worst setpoint gap the mock saw in flight (target < 500 ms at 50 vehicles),
+- worst setpoint gap the mock saw in flight (issue 26's targets at 250 vehicles: < 300 ms),
 - CPU share of the bridge process and of the mock process (per core: 100 % = one core), and
   of the bridge's two loops (the I/O loop of every link, the control loop of every decision),
 - sensor-to-setpoint latency percentiles: from the sensor read to the setpoint carrying the
-  decision leaving the socket (target p99 < 20 ms at 50 vehicles).
+  decision leaving the socket (target p99 < 20 ms), the bridge and the mock at most 50 % of a
+  core each. One bridge flies at most 254 vehicles: MAVLink's system ids on one network.
 
 Run: `python bench/swarm_load.py [--sizes 5,50] [--seek-s 40] [--tlog on|off|both]`.
 """
@@ -30,6 +31,7 @@ from gasswarm.config import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 TICKS_PER_S = os.sysconf("SC_CLK_TCK")
+MAX_VEHICLES = 254  # MAVLink system ids 1-254 (255: the ground station) on one network
 
 
 def scenario(n: int, seek_s: float, out_dir: str, tlog: bool = True) -> dict:
@@ -45,6 +47,14 @@ def scenario(n: int, seek_s: float, out_dir: str, tlog: bool = True) -> dict:
     data["output"]["dir"] = out_dir
     data["output"]["tlog"] = tlog
     return data
+
+
+def _thread_cpu_s(loop) -> float:
+    """CPU seconds of a LoopThread's thread, from /proc (asking the loop itself waits behind
+    everything it has queued: a saturated loop did not answer in 5 s at 500 vehicles)."""
+    tid = loop._thread.native_id
+    fields = Path(f"/proc/self/task/{tid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
 
 
 def _cpu_s(pid: int | None = None) -> float:
@@ -64,12 +74,12 @@ class _Sampler(SwarmRunner):
             time.sleep(0.05)
         t0, c0 = time.monotonic(), _cpu_s()
         m0 = _cpu_s(mock_pid) if mock_pid else 0.0
-        io0, ctl0 = self.io.call(time.thread_time), self.control.call(time.thread_time)
+        io0, ctl0 = _thread_cpu_s(self.io), _thread_cpu_s(self.control)
         while any(r.phase == "seeking" for r in self.runs):
             time.sleep(0.1)
             t1, c1 = time.monotonic(), _cpu_s()
             m1 = _cpu_s(mock_pid) if mock_pid else 0.0
-            io1, ctl1 = self.io.call(time.thread_time), self.control.call(time.thread_time)
+            io1, ctl1 = _thread_cpu_s(self.io), _thread_cpu_s(self.control)
         dt = t1 - t0
         self.cpu = {"seconds": dt, "bridge": (c1 - c0) / dt, "mock": (m1 - m0) / dt,
                     "io_loop": (io1 - io0) / dt, "control_loop": (ctl1 - ctl0) / dt}
@@ -106,24 +116,34 @@ def main() -> None:
                    help="write the .tlog of every link (output.tlog); both: each size without, then with")
     args = p.parse_args()
     modes = {"on": (True,), "off": (False,), "both": (False, True)}[args.tlog]
-    rows = [measure(int(n), args.seek_s, t) for n in args.sizes.split(",") for t in modes]
+    sizes = [int(n) for n in args.sizes.split(",")]
+    if max(sizes) > MAX_VEHICLES:
+        p.error(f"--sizes: {max(sizes)} vehicles: one bridge flies at most {MAX_VEHICLES} (MAVLink sysids 1-254 on "
+                "one network; a larger swarm is several networks, a bridge each)")
     print(f"{'vehicles':>8} {'tlog':>4} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'I/O':>5} "
           f"{'ctl':>5} {'CPU mock':>9} "
-          f"{'lat p50':>8} {'p99':>7} {'max':>7} {'closest':>8} errors")
-    for r in rows:
-        print(f"{r['vehicles']:>8} {'on' if r['tlog'] else 'off':>4} {r['setpoint_rate_hz']:>10.1f}Hz {r['setpoint_rate_min_hz']:>6.1f} "
-              f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_io_pct']:>4.0f}% "
-              f"{r['cpu_control_pct']:>4.0f}% {r['cpu_mock_pct']:>8.0f}% "
-              f"{r['latency_p50_ms']:>6.2f}ms {r['latency_p99_ms']:>5.2f}ms {r['latency_max_ms']:>5.1f}ms "
-              f"{r['closest_approach_m']:>7}m {r['errors']}" + (f" ({r['first_error']})" if r["errors"] else ""))
+          f"{'lat p50':>8} {'p99':>7} {'max':>7} {'closest':>8} errors", flush=True)
+    rows = []
+    for n in sizes:
+        for t in modes:
+            r = measure(n, args.seek_s, t)  # each row as it comes: a size that fails keeps the ones before
+            rows.append(r)
+            print(f"{r['vehicles']:>8} {'on' if r['tlog'] else 'off':>4} {r['setpoint_rate_hz']:>10.1f}Hz "
+                  f"{r['setpoint_rate_min_hz']:>6.1f} "
+                  f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_io_pct']:>4.0f}% "
+                  f"{r['cpu_control_pct']:>4.0f}% {r['cpu_mock_pct']:>8.0f}% "
+                  f"{r['latency_p50_ms']:>6.2f}ms {r['latency_p99_ms']:>5.2f}ms {r['latency_max_ms']:>5.1f}ms "
+                  f"{r['closest_approach_m']:>7}m {r['errors']}" + (f" ({r['first_error']})" if r["errors"] else ""),
+                  flush=True)
     if len(rows) > 1:
         a, b = rows[0], rows[-1]
         print(f"{b['vehicles']} vs {a['vehicles']} vehicles: bridge CPU x{b['cpu_bridge_pct'] / a['cpu_bridge_pct']:.1f}, "
               f"p99 latency x{b['latency_p99_ms'] / a['latency_p99_ms']:.1f}, "
               f"worst gap x{b['worst_gap_ms'] / a['worst_gap_ms']:.1f}")
     targets = rows[-1]
-    print(f"targets at {targets['vehicles']} vehicles: worst gap {targets['worst_gap_ms']:.0f} ms (< 500), "
-          f"p99 latency {targets['latency_p99_ms']:.1f} ms (< 20)")
+    print(f"targets at {targets['vehicles']} vehicles: worst gap {targets['worst_gap_ms']:.0f} ms (< 300), "
+          f"p99 latency {targets['latency_p99_ms']:.1f} ms (< 20), bridge CPU {targets['cpu_bridge_pct']:.0f} % (<= 50), "
+          f"mock CPU {targets['cpu_mock_pct']:.0f} % (<= 50)")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge.link_supervision import LinkSupervisor
-from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.reading_sharing import exchange_readings
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M, SwarmPicture
@@ -166,14 +165,15 @@ class GuidanceLoop:
 
     def _queued_behind(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
         """The vehicle r queues behind at its stand-off once the source is found: one that ended
-        its seek at the source (found it, or queued there itself), r within reach of it and held
+        its seek at the source (found it, or queued there itself; a peer, by its bridge's
+        announcement), r within reach of it and held
         back for STANDOFF_SETTLE_S; else None. (Any neighbour ahead by its reading, as the
         no_progress end judges it, stopped a cluster of ten 30 m out on ArduCopter SITL: out of
         the plume they all read alike.)"""
         limits = r.envelope.limits
         blocker = None
         if (limits.min_separation_m and now - r.separation_acted_s <= STANDOFF_ACTED_S
-                and any(o.outcome in AT_SOURCE for o in self.runs if o is not r)):
+                and self.picture.source_found(r, now)):
             keep = limits.min_separation_m + limits.separation_buffer_m
             blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M,
                                                 at_source_only=True)

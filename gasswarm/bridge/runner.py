@@ -160,6 +160,7 @@ class SwarmRunner:
                 r.phase = Phase.HANDED_OVER
                 return
             r.link.command_velocity(np.zeros(3))
+            r.link.announce_seek(r.outcome)  # ended at the source: the other drones' bridges queue behind it
             if r.outcome == "link_lost":
                 r.phase = Phase.LOST
                 self._safe_state(r)

@@ -33,6 +33,8 @@ class SwarmPicture:
         self.runs = runs  # the runner's list: vehicles added later are seen
         self._cache: tuple | None = None
         self._index: dict[str, int] = {}  # name -> its row in the cached picture
+        self._done_at_source: set[str] = set()  # vehicles flown here whose seek ended at the source
+        self._peer_at_source = False  # a peer's bridge announced its seek ended at the source
         self._tree: tuple = (cKDTree(np.zeros((0, 2))), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
 
     def neighbours(self, r: VehicleRun, now: float, near_ne_m: np.ndarray | None = None,
@@ -93,7 +95,10 @@ class SwarmPicture:
                 settled.append(other.phase not in FLOWN_BY_US)  # flown by us: a peer
                 ids.append(link.sysid)
                 radii.append(0.0)
-        for sysid, peer in self.heard_peers(set(ids)).items():
+        heard = self.heard_peers(set(ids))
+        self._done_at_source = {o.name for o in self.runs if o.outcome in AT_SOURCE}
+        self._peer_at_source = any(p.at_source for p in heard.values())
+        for sysid, peer in heard.items():
             names.append(peer_name(sysid))
             out.append(peer.state.pos_ned_m)
             settled.append(not peer.flown)  # a bridge flies it: a peer that keeps clear too
@@ -147,14 +152,20 @@ class SwarmPicture:
             if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
-        # a vehicle another bridge flies: ahead if no bridge flies it any more (landed at the
-        # source, hovering after a hand-over); its readings are not heard
-        if at_source_only:
-            return None
+        # a vehicle another bridge flies: ahead if its bridge announced its seek ended at the
+        # source, or (not at_source_only) if no bridge flies it any more (landed, hovering after
+        # a hand-over); its readings are not heard
         for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
-            if not peer.flown and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + peer.radius_m:
+            ahead = peer.at_source or (not at_source_only and not peer.flown)
+            if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + peer.radius_m:
                 return peer_name(sysid)
         return None
+
+    def source_found(self, r: VehicleRun, now: float) -> bool:
+        """Another vehicle's seek ended at the source: one this bridge flew, or a peer whose
+        bridge announced it (one bridge per drone). From the cached picture: asked every tick."""
+        self.positions(now)
+        return bool(self._done_at_source - {r.name}) or self._peer_at_source
 
     def final_separation(self) -> dict | None:
         """The closest two vehicles at the end, horizontally, from their last telemetry."""

@@ -1,2 +1,2 @@
-"""The bottom layer: values and math that every other layer shares (numpy, and pymap3d for the
-geodetic frame). Imports nothing else from gasswarm."""
+"""The bottom layer: values and math that every other layer shares (numpy; the geodetic frame in
+closed form, checked against pymap3d). Imports nothing else from gasswarm."""

@@ -112,6 +112,8 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._next_sp_s = -math.inf  # clock time of the stream's next periodic setpoint
         self._foreign_seen: set[tuple[int, int]] = set()
         self._statustext_logged: dict[str, tuple[float, int]] = {}  # text -> (when logged, repeats since)
+        self._seek_state: int | None = None  # announced to the others once the seek ended at the source
+        self._next_seek_s = math.inf
         self._own_track = PlausibleTrack()  # its own positions: a spoofed jump is refused
         self.peer_table = PeerTable(self.settings.peers.sysids, self.settings.peers.speed_bound_mps, clock.now,
                                     self.counters, log, name)

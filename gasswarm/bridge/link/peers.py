@@ -27,7 +27,7 @@ import numpy as np
 
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, Flavour
-from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
+from gasswarm.mavlink.shared_reading import SEEK_STATES, SHARE_PERIOD_S
 
 PLAUSIBLE_SPEED_MPS = 30.0  # no multicopter of a gas-sensing swarm flies faster
 JUMP_MARGIN_M = 3.0  # GPS noise and a report's latency on top of that speed
@@ -64,6 +64,7 @@ class PeerView:
     state: VehicleState
     flown: bool
     radius_m: float = 0.0
+    at_source: bool = False  # its bridge announced that its seek ended at the source (SEEK)
 
 
 class _Peer:
@@ -76,6 +77,7 @@ class _Peer:
         self.track = PlausibleTrack()
         self.reading: tuple[float, float] | None = None  # (level, when heard)
         self.reading_s = -math.inf
+        self.at_source = False
 
 
 class PeerTable:
@@ -126,6 +128,15 @@ class PeerTable:
         p.reading, p.reading_s = (float(level), now), now
         return True
 
+    def seek_state(self, sysid: int, value: int) -> bool:
+        """A peer's announced seek state (SEEK_STATES' values); False if refused (a stranger,
+        a value no bridge sends). Once at the source, it stays so: it lands there."""
+        if sysid not in self.sysids or value not in SEEK_STATES.values():
+            self.counters.readings_refused += 1
+            return False
+        self._peer(sysid).at_source = True
+        return True
+
     def peers(self) -> dict[int, PeerView]:
         """Every peer with a position: a point while it reports, a growing disc once silent;
         dropped (with a warning) past its autopilot's horizon."""
@@ -143,11 +154,11 @@ class PeerTable:
                 p.state = None
                 continue
             if not s.armed:  # on the ground: where it was
-                out[sysid] = PeerView(s, p.flown)
+                out[sysid] = PeerView(s, p.flown, at_source=p.at_source)
                 continue
             here = s.extrapolated(now, 0.0, max_s=REPORT_GRACE_S)
             speed = max(s.speed_h_mps, self.speed_bound_mps, p.flavour.silent_speed_mps)
-            out[sysid] = PeerView(here, p.flown, speed * max(age - REPORT_GRACE_S, 0.0))
+            out[sysid] = PeerView(here, p.flown, speed * max(age - REPORT_GRACE_S, 0.0), p.at_source)
         return out
 
     def readings(self) -> dict[int, tuple[float, float]]:

@@ -37,6 +37,8 @@ class SetpointStream:
             if now >= self._next_ts_s:
                 self._send("timesync_send", 0, max(int(now * 1e9), 1))
                 self._next_ts_s = max(self._next_ts_s + s.timesync_period_s, now)
+            if self._seek_state is not None and now >= self._next_seek_s:
+                self._send_seek_state(now)
             if self._streaming and now >= self._next_sp_s:
                 self._send_setpoint(now)
                 self._next_sp_s = max(self._next_sp_s + 1.0 / s.setpoint_rate_hz, now)
@@ -45,9 +47,16 @@ class SetpointStream:
         finally:  # whatever failed, the stream goes on: it is what stops a vehicle safely
             # a triggered setpoint (command_velocity(send_now)) moves _next_sp_s on from
             # another thread: the timer then finds nothing due and waits again
-            wake = min(self._next_hb_s, self._next_ts_s, self._next_sp_s if self._streaming else math.inf)
+            wake = min(self._next_hb_s, self._next_ts_s, self._next_sp_s if self._streaming else math.inf,
+                       self._next_seek_s if self._seek_state is not None else math.inf)
             self._tick_handle = self._io.call_later(self.clock.wall(max(wake - self.clock.now(), 0.0005)),
                                                     self._tick)
+
+    def _wake(self) -> None:
+        """The periodic sends now (I/O loop): something new is due; one timer chain, not two."""
+        if self._tick_handle is not None:
+            self._tick_handle.cancel()
+        self._tick()
 
     def _restart_stream(self) -> None:
         """A new stream (I/O loop): its first setpoint goes now."""

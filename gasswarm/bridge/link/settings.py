@@ -91,7 +91,7 @@ class LinkCounters:
     foreign_address: int = 0  # UDP datagrams from another address than the vehicle's (udpin links)
     implausible_position: int = 0  # its own or a peer's position refused: faster than a multicopter, or a jump
     unknown_peer: int = 0  # telemetry from a vehicle the scenario does not name
-    readings_refused: int = 0  # shared readings refused: not a number, too often, or from no known peer
+    readings_refused: int = 0  # shared readings (and seek states) refused: not a number, too often, or from no known peer
     peers_dropped: int = 0  # peers silent past their autopilot's horizon, taken out of the picture
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
     # wall seconds from a decision's sensor read (command_velocity's input_wall_s) to its setpoint

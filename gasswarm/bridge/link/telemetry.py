@@ -17,7 +17,8 @@ from gasswarm.bridge.link.peers import PeerView
 from gasswarm.mavlink.dialect import M
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, flavour_for_autopilot
-from gasswarm.mavlink.shared_reading import COMPANION_COMPID, GAS_NAME, decode, is_gas_reading
+from gasswarm.mavlink.shared_reading import (COMPANION_COMPID, GAS_NAME, SEEK_NAME, SEEK_PERIOD_S, SEEK_STATES, decode,
+                                             is_gas_reading, is_seek_state)
 from gasswarm.mavlink.signing import BAD_SIGNATURE, NO_KEY, REPLAYED, UNSIGNED
 
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
@@ -212,6 +213,9 @@ class TelemetryDecoder:
         elif kind == "NAMED_VALUE_FLOAT" and is_gas_reading(msg):
             with self._lock:
                 table.reading(sysid, float(msg.value))
+        elif kind == "NAMED_VALUE_INT" and is_seek_state(msg):
+            with self._lock:
+                table.seek_state(sysid, int(msg.value))
         elif kind == "GLOBAL_POSITION_INT" and has_fix(msg):
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
@@ -234,6 +238,23 @@ class TelemetryDecoder:
         msg = M.MAVLink_named_value_float_message(int(self.clock.now() * 1000) & 0xFFFFFFFF, GAS_NAME.encode(),
                                                   float(level))
         return self.send_as(msg, self.sysid, COMPANION_COMPID)
+
+    def announce_seek(self, outcome: str) -> None:
+        """Tell the others (one bridge per drone: through the router) that this vehicle's seek
+        ended at the source, as `outcome` (held_off, source_found): NAMED_VALUE_INT "SEEK" from
+        its companion computer now and every SEEK_PERIOD_S until the link closes. Any other
+        outcome is not announced."""
+        value = SEEK_STATES.get(outcome)
+        if value is not None and self._io is not None:
+            self._seek_state = value
+            self._next_seek_s = self.clock.now()
+            self._io.call_soon(self._wake)
+
+    def _send_seek_state(self, now: float) -> None:
+        """On the I/O loop, from the stream's tick."""
+        msg = M.MAVLink_named_value_int_message(int(now * 1000) & 0xFFFFFFFF, SEEK_NAME.encode(), self._seek_state)
+        self.send_as(msg, self.sysid, COMPANION_COMPID)
+        self._next_seek_s = now + SEEK_PERIOD_S
 
     def hear_shared(self, buf: bytes) -> None:
         """A frame another vehicle shared, delivered in-process (one bridge flying them all)."""

@@ -88,6 +88,10 @@ class VehicleLink(ABC):
     def hear_shared(self, buf: bytes) -> None:
         """A reading another vehicle shared, handed over in-process; ignored here."""
 
+    def announce_seek(self, outcome: str) -> None:
+        """Tell the other drones how this vehicle's seek ended, if at the source; a link that
+        cannot says nothing."""
+
     # ---------------------------------------------------------------- procedures
     @abstractmethod
     def connect(self) -> None:

@@ -173,3 +173,33 @@ def test_after_a_silence_a_report_starts_a_new_track():
     clock.t += 0.2  # past TRACK_RESTART_S since the last accepted report
     feed(link, 2, position(100.0, 0.0))
     assert link.peers()[2].state.pos_ne_m == pytest.approx([100.0, 0.0], abs=0.05)
+
+
+def seek(value: int):
+    return lambda tx: tx.named_value_int_encode(1000, b"SEEK", value)
+
+
+def test_a_peer_whose_bridge_announced_it_ended_at_the_source_is_ahead_in_the_queue():
+    """One bridge per drone: a peer still armed and flown (hovering at the source, landing) is
+    ahead once its bridge says its seek ended there (NAMED_VALUE_INT SEEK from its companion
+    computer); before, only a vehicle no bridge flew could be, and the queue ended timeout."""
+    from gasswarm.mavlink.shared_reading import COMPANION_COMPID, SEEK_STATES
+
+    link, clock = link_hearing()
+    feed(link, 3, heartbeat(armed=True))  # flown by its own bridge
+    feed(link, 3, position(0.0, 1.0))
+    me = run_of(link)
+    me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
+    me.separation_acted_s = -math.inf
+    picture = SwarmPicture([me])
+    here = SimpleNamespace(pos_ne_m=np.array([0.0, 4.5]))
+    assert picture.held_off_by(me, here, clock.now()) is None and not picture.source_found(me, clock.now())
+    feed(link, 9, seek(SEEK_STATES["source_found"]), COMPANION_COMPID)  # a stranger: refused
+    feed(link, 3, seek(7), COMPANION_COMPID)  # a value no bridge sends: refused
+    assert link.counters.readings_refused == 1 and not link.peers()[3].at_source  # the stranger: foreign
+    feed(link, 3, seek(SEEK_STATES["source_found"]), COMPANION_COMPID)
+    clock.t += 0.1  # the picture is recomputed
+    assert link.peers()[3].at_source
+    assert picture.source_found(me, clock.now())
+    assert picture.held_off_by(me, here, clock.now(), reach_m=4.0, at_source_only=True) == "sysid 3"
+
