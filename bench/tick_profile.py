@@ -3,9 +3,10 @@ sampled by py-spy (only the thread holding the GIL: the work, not the waits), ea
 to the first part its stack is in.
 
 Run: `python bench/tick_profile.py [--sizes 50,100,250] [--seek-s 30]` (py-spy: the dev extra).
-Prints, per size, each part's share of the bridge process's samples and its CPU per vehicle
-per control tick (us), side by side. The whole run is sampled (take-off and landing too), so
-the shares are of the run; the seek is most of it.
+Prints, per size, the load bench's row, then each part's share of the bridge process's samples
+and its CPU per vehicle per nominal control tick (us: the part's CPU over vehicles x 10 Hz x the
+seek), side by side. The whole run is sampled (take-off and landing too), so the shares are of
+the run; the seek is most of it.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RATE_HZ = 200
+RATE_HZ = 50  # with --nonblocking: py-spy reads the process without pausing its 250+ threads
 # (part, a frame that puts a sample in it): the first that matches, in this order
 PARTS = [
     ("decide (controller)", "UntilStoppingRule.decide"),
@@ -51,9 +52,12 @@ def profile(n: int, seek_s: float) -> tuple[collections.Counter, int]:
         sys.exit("py-spy is not installed: pip install py-spy (the dev extra)")
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "samples.txt"
-        subprocess.run([spy, "record", "--gil", "-r", str(RATE_HZ), "-f", "raw", "-o", str(raw), "--",
-                        sys.executable, str(HERE / "swarm_load.py"), "--sizes", str(n), "--seek-s", str(seek_s)],
-                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        run = subprocess.run([spy, "record", "--gil", "--nonblocking", "-r", str(RATE_HZ), "-f", "raw", "-o", str(raw),
+                              "--", sys.executable, str(HERE / "swarm_load.py"), "--sizes", str(n),
+                              "--seek-s", str(seek_s)], check=True, capture_output=True, text=True)
+        # the load bench's own row: a profile of a flight that failed is no profile
+        rows = [ln for ln in run.stdout.splitlines() if ln.split()[:1] == [str(n)]]
+        print(rows[0] if rows else run.stdout, flush=True)
         parts: collections.Counter = collections.Counter()
         for line in raw.read_text().splitlines():
             stack, count = line.rsplit(" ", 1)

@@ -16,6 +16,7 @@ import yaml
 
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
+from gasswarm.bridge.link.settings import GCS_COMPONENT, per_drone_component
 from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.core.clock import ScaledClock
 from hil_tests.conftest import free_base_port
@@ -47,21 +48,23 @@ def router(masters: list[str], outs: list[str], cwd) -> subprocess.Popen:
 MAVLINK_ROUTERD = Path(os.environ.get("MAVLINK_ROUTERD") or ROOT.parent / "shared" / "mavlink-router" / "mavlink-routerd")
 
 
-def mavlink_router(drones: list[str], bridge_ports: list[int], cwd: Path,
-                   ground_sysids: tuple[int, ...] = (255,)) -> subprocess.Popen:
+def mavlink_router(drones: list[str], bridge_ports: list[int], cwd: Path, sysids: list[int]) -> subprocess.Popen:
     """mavlink-routerd joining every drone's link and every bridge on one network, as a mesh
     radio does: it forwards a message with no target (positions, readings, heartbeats) to every
     endpoint but its own, and a command to the endpoint its target was heard on. `drones`:
     'tcp:HOST:PORT' (the router connects: ArduCopter SITL serves TCP) or 'udp:HOST:PORT' (it
     listens: PX4 SITL sends there). Each bridge listens on 127.0.0.1:PORT (udpin), the router
-    sends to it. A drone hears only the ground (`ground_sysids`: the bridges, a GCS), not the
-    other drones: a PX4 takes in every ODOMETRY it hears, and refused the others' at hundreds
-    of STATUSTEXTs a second. Its own TCP server off (5760 is SITL instance 0's). The .conf is
-    kept in `cwd`."""
-    only_ground = f"AllowSrcSysOut = {','.join(str(g) for g in ground_sysids)}"
+    sends to it. Drone k (sysid `sysids[k]`) hears only its own bridge (sysid 255, its
+    per_drone_component) and a GCS (255, 190), not the other drones (a PX4 takes in every
+    ODOMETRY it hears, and refused the others' at hundreds of STATUSTEXTs a second) nor the
+    other bridges (their heartbeats would keep its GCS failsafe quiet after its own bridge
+    died). Its own TCP server off (5760 is SITL instance 0's). The .conf and the log are kept
+    in `cwd`."""
     lines = ["[General]", "TcpServerPort = 0", "ReportStats = false", ""]
     for k, d in enumerate(drones):
         kind, host, port = d.split(":")
+        only_ground = (f"AllowSrcSysOut = 255\nAllowSrcCompOut = {per_drone_component(sysids[k])},"
+                       f"{GCS_COMPONENT}")
         if kind == "tcp":
             lines += [f"[TcpEndpoint drone{k}]", f"Address = {host}", f"Port = {port}", "RetryTimeout = 1",
                       only_ground, ""]
@@ -72,9 +75,9 @@ def mavlink_router(drones: list[str], bridge_ports: list[int], cwd: Path,
         lines += [f"[UdpEndpoint bridge{k}]", "Mode = Normal", "Address = 127.0.0.1", f"Port = {p}", ""]
     conf = Path(cwd) / "mavlink-router.conf"
     conf.write_text("\n".join(lines))
-    log = open(Path(cwd) / "mavlink-router.log", "w")
-    return subprocess.Popen([str(MAVLINK_ROUTERD), "-c", str(conf)], stdin=subprocess.DEVNULL, stdout=log,
-                            stderr=subprocess.STDOUT)
+    with open(Path(cwd) / "mavlink-router.log", "w") as log:  # the child keeps its own descriptor
+        return subprocess.Popen([str(MAVLINK_ROUTERD), "-c", str(conf)], stdin=subprocess.DEVNULL, stdout=log,
+                                stderr=subprocess.STDOUT)
 
 
 def fly_per_drone(data: dict, masters: list[str] | None, tmp_path, speedup: float,

@@ -4,6 +4,8 @@ and every SEEK_PERIOD_S; an outcome away from the source is not announced."""
 
 import time
 
+import numpy as np
+
 from gasswarm.autopilots.mock.autopilot import DEFAULT_ORIGIN, MockAutopilot
 from gasswarm.autopilots.mock.options import MockOptions
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
@@ -22,12 +24,23 @@ def test_a_seek_that_ended_at_the_source_is_announced_until_the_link_closes(tmp_
         link.connect()
         link.announce_seek("no_progress")  # not at the source: nothing
         time.sleep(3 * SEEK_PERIOD_S / speedup)
+        assert seek_frames(tmp_path / "v.tlog") == []
         link.announce_seek("source_found")
-        time.sleep(3.5 * SEEK_PERIOD_S / speedup)
+        deadline = time.monotonic() + 20.0  # wall: bounded, generous for a loaded machine
+        while len(seek_frames(tmp_path / "v.tlog")) < 4 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        link.announce_seek("")  # flying home: no more
+        time.sleep(0.05)
+        ended = len(seek_frames(tmp_path / "v.tlog"))
+        time.sleep(3 * SEEK_PERIOD_S / speedup)
         link.close()
-    seen = [(m.get_srcSystem(), m.get_srcComponent(), m.value) for m in read_tlog(tmp_path / "v.tlog")
+    seen = seek_frames(tmp_path / "v.tlog")
+    assert len(seen) >= 4 and {m[:3] for m in seen} == {(1, COMPANION_COMPID, SEEK_STATES["source_found"])}, seen
+    assert len(seen) <= ended + 1  # none after the announcement ended (one in flight at most)
+    gaps_s = np.diff([m[3] for m in seen]) * speedup  # the tlog's wall times, in the vehicle's seconds
+    assert np.all(gaps_s > 0.8 * SEEK_PERIOD_S), gaps_s  # never faster than every SEEK_PERIOD_S
+
+
+def seek_frames(path):
+    return [(m.get_srcSystem(), m.get_srcComponent(), m.value, m._timestamp) for m in read_tlog(path)
             if m.get_type() == "NAMED_VALUE_INT" and is_seek_state(m)]
-    # at once, then every second of the vehicle's time (3.5 s: 4, a loaded machine's timer may
-    # be late for the last)
-    assert seen[0] == (1, COMPANION_COMPID, SEEK_STATES["source_found"]) and 3 <= len(seen) <= 5, seen
-    assert len(set(seen)) == 1

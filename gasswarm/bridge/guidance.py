@@ -34,6 +34,7 @@ from gasswarm.core.vehicle_state import VehicleState
 # separation layer: the demo's two waited 30-40 s for their no_progress rule before this, their
 # commands swinging.
 STANDOFF_SETTLE_S = 1.0
+STANDOFF_SPEED_MPS = 0.5  # slower than this: it has stopped there, not passing through or pushed out
 STANDOFF_ACTED_S = 1.0  # the separation layer changed its command this recently: it is held back
 
 
@@ -123,9 +124,9 @@ class GuidanceLoop:
             if cmd.done:
                 return self._ended(r, leg, cmd, here, now) if leg.seeking else cmd.outcome
             if leg.seeking:
-                blocker = self._queued_behind(r, here, now)
+                blocker = self._queued_behind(r, here, state, now)
                 if blocker:
-                    r.held_off_by = blocker
+                    r.held_off_by, r.at_source = blocker, True
                     self.log(f"{r.name}: at its stand-off behind {blocker}, which holds the spot ahead (the source "
                              f"is found): stopping after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
                     return "held_off"
@@ -154,25 +155,29 @@ class GuidanceLoop:
     def _ended(self, r: VehicleRun, leg: Leg, cmd, here: VehicleState, now: float) -> str:
         """A seek's controller is done: its outcome, unless it got no closer because a vehicle
         that is done holds the spot ahead (held_off)."""
+        r.at_source = cmd.outcome == "source_found"
         blocker = self.picture.held_off_by(r, here, now) if cmd.outcome == "no_progress" else None
         if blocker:
-            r.held_off_by = blocker
+            r.held_off_by, r.at_source = blocker, self.picture.is_at_source(blocker)
             self.log(f"{r.name}: held off by {blocker}, which holds the spot ahead: stopping "
                      f"after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
             return "held_off"
         self.log(f"{r.name}: {cmd.reason} after {r.seek_time_s:.1f} s, {r.path_length_m:.1f} m flown")
         return cmd.outcome
 
-    def _queued_behind(self, r: VehicleRun, here: VehicleState, now: float) -> str | None:
+    def _queued_behind(self, r: VehicleRun, here: VehicleState, state: VehicleState, now: float) -> str | None:
         """The vehicle r queues behind at its stand-off once the source is found: one that ended
         its seek at the source (found it, or queued there itself; a peer, by its bridge's
         announcement), r within reach of it and held
-        back for STANDOFF_SETTLE_S; else None. (Any neighbour ahead by its reading, as the
-        no_progress end judges it, stopped a cluster of ten 30 m out on ArduCopter SITL: out of
-        the plume they all read alike.)"""
+        back for STANDOFF_SETTLE_S, no longer pushed out (at least min_separation_m plus half
+        the buffer from every vehicle, slower than STANDOFF_SPEED_MPS); else None. (Any neighbour
+        ahead by its reading, as the no_progress end judges it, stopped a cluster of ten 30 m out
+        on ArduCopter SITL: out of the plume they all read alike.)"""
         limits = r.envelope.limits
         blocker = None
         if (limits.min_separation_m and now - r.separation_acted_s <= STANDOFF_ACTED_S
+                and float(np.hypot(*state.vel_ned_mps[:2])) < STANDOFF_SPEED_MPS
+                and (r.nearest_m is None or r.nearest_m >= limits.min_separation_m + 0.5 * limits.separation_buffer_m)
                 and self.picture.source_found(r, now)):
             keep = limits.min_separation_m + limits.separation_buffer_m
             blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M,

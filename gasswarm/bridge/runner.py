@@ -160,7 +160,8 @@ class SwarmRunner:
                 r.phase = Phase.HANDED_OVER
                 return
             r.link.command_velocity(np.zeros(3))
-            r.link.announce_seek(r.outcome)  # ended at the source: the other drones' bridges queue behind it
+            if r.at_source:  # the other drones' bridges queue behind it
+                r.link.announce_seek(r.outcome)
             if r.outcome == "link_lost":
                 r.phase = Phase.LOST
                 self._safe_state(r)
@@ -260,6 +261,7 @@ class SwarmRunner:
         f = self.cfg.flight
         home = Leg("on the way home", FlyHome(r.launch_ne_m, f.return_speed_mps, f.altitude_gain_per_s), seeking=False)
         r.phase = Phase.RETURNING
+        r.link.announce_seek("")  # no longer at the source: a peer passing by, not one to queue behind
         try:
             r.returned = self.control_watch.run(r, self.guidance.fly(r, home))
         except ControlStalled:

@@ -33,7 +33,7 @@ class SwarmPicture:
         self.runs = runs  # the runner's list: vehicles added later are seen
         self._cache: tuple | None = None
         self._index: dict[str, int] = {}  # name -> its row in the cached picture
-        self._done_at_source: set[str] = set()  # vehicles flown here whose seek ended at the source
+        self._done_at_source: set[str] = set()  # vehicles flown here at the source (VehicleRun.at_source)
         self._peer_at_source = False  # a peer's bridge announced its seek ended at the source
         self._tree: tuple = (cKDTree(np.zeros((0, 2))), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
 
@@ -96,7 +96,7 @@ class SwarmPicture:
                 ids.append(link.sysid)
                 radii.append(0.0)
         heard = self.heard_peers(set(ids))
-        self._done_at_source = {o.name for o in self.runs if o.outcome in AT_SOURCE}
+        self._done_at_source = {o.name for o in self.runs if o.at_source and o.phase is not Phase.RETURNING}
         self._peer_at_source = any(p.at_source for p in heard.values())
         for sysid, peer in heard.items():
             names.append(peer_name(sysid))
@@ -147,7 +147,8 @@ class SwarmPicture:
             # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
             # third's 57 at 10.2 m, and the third ended no_progress.)
             # (a finder flying home is no longer at the source: it is a peer passing by)
-            at_source = other.outcome in AT_SOURCE and other.phase is not Phase.RETURNING
+            at_source = (other.at_source if at_source_only else other.outcome in AT_SOURCE) \
+                and other.phase is not Phase.RETURNING
             ahead = at_source or (not at_source_only and level(other) >= level(r))
             if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
@@ -156,10 +157,24 @@ class SwarmPicture:
         # source, or (not at_source_only) if no bridge flies it any more (landed, hovering after
         # a hand-over); its readings are not heard
         for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
-            ahead = peer.at_source or (not at_source_only and not peer.flown)
-            if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + peer.radius_m:
+            if at_source_only:  # a placed peer at the source only: a silent one's disc may be anywhere
+                ahead, radius = peer.at_source and peer.radius_m == 0, 0.0
+            else:
+                ahead, radius = peer.at_source or not peer.flown, peer.radius_m
+            if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + radius:
                 return peer_name(sysid)
         return None
+
+    def is_at_source(self, name: str) -> bool:
+        """Whether the vehicle named (one of ours, or a peer `sysid N`) ended its seek at the
+        source: a held-off vehicle queued behind it is at the source too."""
+        for o in self.runs:
+            if o.name == name:
+                return o.at_source
+        for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
+            if peer_name(sysid) == name:
+                return peer.at_source
+        return False
 
     def source_found(self, r: VehicleRun, now: float) -> bool:
         """Another vehicle's seek ended at the source: one this bridge flew, or a peer whose

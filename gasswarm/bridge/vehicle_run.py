@@ -60,6 +60,9 @@ class VehicleRun:
     readings_heard: dict = field(default_factory=dict)  # peer sysid -> readings handed to the controller
     held_off_by: str | None = None  # held_off: the vehicle ahead that held the spot
     queued_since_s: float | None = None  # at its stand-off behind a vehicle ahead since (guidance.py)
+    # its seek ended at the source: it found it, or queued behind one that is at the source (a
+    # held_off judged by readings alone, out of the plume, is not); what it announces per drone
+    at_source: bool = False
 
     def summary(self, source_ne_m: np.ndarray) -> dict:
         s = self.last_state

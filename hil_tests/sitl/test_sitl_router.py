@@ -28,7 +28,7 @@ def fly_through_router(data: dict, flavour: str, sitl_factory, tmp_path: Path,
     # the router's side of each drone's link: it connects to ArduCopter's TCP port, PX4 sends to it
     drones = [("tcp:" if flavour == "ardupilot" else "udp:") + i.connection.split(":", 1)[1] for i in swarm.instances]
     ports = [free_udp_port() for _ in cfg.vehicles]
-    router = mavlink_router(drones, ports, tmp_path)
+    router = mavlink_router(drones, ports, tmp_path, [v.sysid for v in cfg.vehicles])
     try:
         summaries = fly_per_drone(data, None, tmp_path, swarm.speedup, ports)
     finally:
@@ -91,8 +91,11 @@ def test_ten_bridges_through_mavlink_router_on_ardupilot(sitl_factory, tmp_path)
     for v in vehicles:
         assert v["error"] is None and v["landed"], v
         assert not v["safety_violations"], v
-        # a bridge knows no more of the others than their telemetry: without their seek state
-        # (not announced yet), one waiting behind a peer ends no_progress or at its flight time
-        assert v["outcome"] in ("source_found", "held_off", "no_progress", "timeout"), v
+        # the finder's bridge announces it (SEEK) and those behind queue at their stand-off; one
+        # that never reached the queue (out of the plume) ends no_progress
+        assert v["outcome"] in ("source_found", "held_off", "no_progress"), v
     assert sum(v["outcome"] == "source_found" for v in vehicles) >= 1
+    # queued behind the finder through the router: its announcement was heard (ten bridges on
+    # de757ae's code: every one but the finder ended no_progress or timeout)
+    assert sum(v["outcome"] == "held_off" for v in vehicles) >= 3, vehicles
     print(f"closest pair {apart_by_every_bridge(summaries, cfg, 1.0):.2f} m")

@@ -38,27 +38,66 @@ def test_ground_stops_sinking_and_sliding():
     assert not d.on_ground
 
 
-def test_fleet_moves_each_vehicle_as_it_moves_alone():
-    """One FleetDynamics step for all is each vehicle's own step (ground, limits, touch-down)."""
+class _OneVehicle:
+    """MultirotorDynamics as it was before the fleet (6853401), one vehicle of numpy 3-vectors:
+    the reference the fleet's arithmetic must reproduce."""
+
+    def __init__(self, model, max_speed_h_mps=6.0, max_climb_mps=2.5, max_descent_mps=1.5):
+        from gasswarm.core.response import VelocityResponse
+
+        self.model, self.max_speed_h_mps = model, max_speed_h_mps
+        self.max_climb_mps, self.max_descent_mps = max_climb_mps, max_descent_mps
+        self.pos_ned_m, self.vel_ned_mps = np.zeros(3), np.zeros(3)
+        self._horizontal = VelocityResponse(model)
+
+    def step(self, vel_cmd_ned_mps, dt_s):
+        cmd = np.asarray(vel_cmd_ned_mps, dtype=float).copy()
+        h = self._horizontal
+        if self.pos_ned_m[2] >= -1e-3 and cmd[2] >= 0.0:
+            self.vel_ned_mps = np.zeros(3)
+            h.idle(dt_s)
+            return
+        speed_h = np.hypot(cmd[0], cmd[1])
+        if speed_h > self.max_speed_h_mps:
+            cmd[:2] *= self.max_speed_h_mps / speed_h
+        cmd[2] = np.clip(cmd[2], -self.max_climb_mps, self.max_descent_mps)
+        h.vel = self.vel_ned_mps[:2].copy()
+        vel_h = h.step(cmd[:2], dt_s)
+        accel_d = np.clip((cmd[2] - self.vel_ned_mps[2]) / max(0.3, dt_s), -self.model.max_accel_mps2,
+                          self.model.max_accel_mps2)
+        self.vel_ned_mps = np.array([vel_h[0], vel_h[1], self.vel_ned_mps[2] + accel_d * dt_s])
+        self.pos_ned_m = self.pos_ned_m + self.vel_ned_mps * dt_s
+        if self.pos_ned_m[2] >= 0.0:
+            self.pos_ned_m[2] = 0.0
+            self.vel_ned_mps = np.zeros(3)
+            h.hold()
+
+
+def test_fleet_moves_each_vehicle_as_it_moved_alone_before():
+    """One FleetDynamics step for all is each vehicle's step as the per-vehicle dynamics took
+    it before the fleet (ground, limits, dead time and jerk, touch-down), to 1e-9."""
     from gasswarm.autopilots.dynamics import FleetDynamics
     from gasswarm.core.response import ARDUCOPTER_SITL
 
     rng = np.random.default_rng(3)
     n = 7
     fleet = FleetDynamics(ARDUCOPTER_SITL, n)
-    alone = [MultirotorDynamics(ARDUCOPTER_SITL) for _ in range(n)]
+    alone = [_OneVehicle(ARDUCOPTER_SITL) for _ in range(n)]
     start = np.column_stack([rng.uniform(-5, 5, (n, 2)), -rng.uniform(0, 3, n)])
     start[0, 2] = 0.0  # one on the ground
     fleet.pos_ned_m[...] = start
     for d, p in zip(alone, start):
-        d.pos_ned_m = p
+        d.pos_ned_m = p.copy()
+    grounded = 0
     for _ in range(300):
         cmd = rng.uniform([-8, -8, -2], [8, 8, 2], (n, 3))
         fleet.step(cmd, 0.02)
         for d, c in zip(alone, cmd):
             d.step(c, 0.02)
-    np.testing.assert_allclose(fleet.pos_ned_m, [d.pos_ned_m for d in alone], atol=1e-9)
-    np.testing.assert_allclose(fleet.vel_ned_mps, [d.vel_ned_mps for d in alone], atol=1e-9)
+        grounded += int(fleet.on_ground().sum())
+        np.testing.assert_allclose(fleet.pos_ned_m, [d.pos_ned_m for d in alone], atol=1e-9)
+        np.testing.assert_allclose(fleet.vel_ned_mps, [d.vel_ned_mps for d in alone], atol=1e-9)
+    assert 0 < grounded < 300 * n  # on the ground and in the air, both flown
     member = MultirotorDynamics(fleet=fleet, index=2)
     member.pos_ned_m[2] = -4.0  # a view: written in place, the fleet's row changes
     assert fleet.pos_ned_m[2, 2] == -4.0

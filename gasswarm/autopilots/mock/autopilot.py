@@ -127,8 +127,7 @@ class MockAutopilot:
                 if self.fleet.due(now):
                     for vehicle, link, ep in zip(self.vehicles, self.links, self.endpoints):
                         self._timed_faults(vehicle, link, ep, now)
-                    self.fleet.step(now)
-                    self._watch_separation(now)
+                    self.fleet.step(now, after_step=self._watch_separation)
         finally:
             sel.close()
             self.close()
@@ -170,9 +169,15 @@ class MockAutopilot:
         if len(self.vehicles) < 2:
             return
         p = self.fleet.positions_ne_m(self._offsets_ned_m)
+        rows = np.flatnonzero(np.all(np.isfinite(p), axis=1))  # a NaN setpoint's vehicle is nowhere
+        if len(rows) < 2:
+            return
+        p = p[rows]
         dist, nearest = cKDTree(p).query(p, k=2)
         i = int(np.argmin(dist[:, 1]))
-        j, d = int(nearest[i, 1]), float(dist[i, 1])
+        # two at one spot: the tree may name the row itself first
+        j, d = int(nearest[i, 1] if nearest[i, 1] != i else nearest[i, 0]), float(dist[i, 1])
+        i, j = int(rows[i]), int(rows[j])
         if d < self.min_separation["distance_m"]:
             self.min_separation = {"distance_m": round(d, 3), "time_s": round(now, 2),
                                    "sysids": sorted([self.vehicles[i].sysid, self.vehicles[j].sysid])}
@@ -189,7 +194,8 @@ class MockAutopilot:
         sep = dict(self.min_separation)
         if not math.isfinite(sep["distance_m"]):
             sep["distance_m"] = None
-        return {"time_s": round(self.clock.now(), 2), "vehicles": out, "min_separation": sep}
+        return {"time_s": round(self.clock.now(), 2), "vehicles": out, "min_separation": sep,
+                "late_physics_steps": self.fleet.late_steps}
 
     def start(self) -> "MockAutopilot":
         """Serve in a background thread."""

@@ -9,6 +9,8 @@ step for the whole swarm.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from gasswarm.autopilots.dynamics import FleetDynamics
@@ -22,15 +24,18 @@ class MockFleet:
             raise ValueError(f"{len(vehicles)} vehicles for a fleet of {dynamics.n}")
         self.dynamics, self.vehicles = dynamics, vehicles
         self.last_step_s = start_s
+        self.late_steps = 0  # steps taken late, to catch up with the clock (a loaded machine)
         self._cmd = np.zeros((dynamics.n, 3))
 
     def due(self, now_s: float) -> bool:
         return now_s >= self.last_step_s + PHYSICS_STEP_S
 
-    def step(self, now_s: float) -> None:
+    def step(self, now_s: float, after_step: Callable[[float], None] | None = None) -> None:
         """Every step of the grid up to `now_s` (a loop that fell behind catches up), then every
         vehicle's messages due, stamped with the step's time: the position they carry is the
-        step's (at most PHYSICS_STEP_S before `now_s`)."""
+        step's (at most PHYSICS_STEP_S before `now_s`). `after_step(t)`: after every step (the
+        mock's ground truth sees each one, a catch-up's too). The steps that had to catch up
+        are counted in `late_steps`."""
         if not self.due(now_s):
             return
         while self.last_step_s + PHYSICS_STEP_S <= now_s:
@@ -42,6 +47,10 @@ class MockFleet:
                 v.after_move(PHYSICS_STEP_S, t)
                 v.last_step_s = t
             self.last_step_s = t
+            if after_step is not None:
+                after_step(t)
+            if self.last_step_s + PHYSICS_STEP_S <= now_s:
+                self.late_steps += 1
         for v in self.vehicles:
             v.emit(self.last_step_s)
 

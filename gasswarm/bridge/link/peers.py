@@ -27,7 +27,7 @@ import numpy as np
 
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.mavlink.flavours import ARDUPILOT, Flavour
-from gasswarm.mavlink.shared_reading import SEEK_STATES, SHARE_PERIOD_S
+from gasswarm.mavlink.shared_reading import SEEK_PERIOD_S, SEEK_STATES, SHARE_PERIOD_S
 
 PLAUSIBLE_SPEED_MPS = 30.0  # no multicopter of a gas-sensing swarm flies faster
 JUMP_MARGIN_M = 3.0  # GPS noise and a report's latency on top of that speed
@@ -35,6 +35,7 @@ TRACK_RESTART_S = 2.0  # no accepted report for this long: the next one starts a
 REPORT_GRACE_S = 0.5  # a report this old is dead-reckoned by its velocity; older, the peer is silent
 READING_MIN_INTERVAL_S = 0.4 * SHARE_PERIOD_S  # a peer shares every SHARE_PERIOD_S: faster is a flood
 READING_MAX_AGE_S = 2.0  # a reading older than this is no longer news
+SEEK_FORGET_PERIODS = 3  # a peer's "at the source" unheard for this many SEEK_PERIOD_S is forgotten
 
 
 class PlausibleTrack:
@@ -77,7 +78,7 @@ class _Peer:
         self.track = PlausibleTrack()
         self.reading: tuple[float, float] | None = None  # (level, when heard)
         self.reading_s = -math.inf
-        self.at_source = False
+        self.at_source_s = -math.inf  # when its bridge last announced its seek ended at the source
 
 
 class PeerTable:
@@ -128,13 +129,14 @@ class PeerTable:
         p.reading, p.reading_s = (float(level), now), now
         return True
 
-    def seek_state(self, sysid: int, value: int) -> bool:
-        """A peer's announced seek state (SEEK_STATES' values); False if refused (a stranger,
-        a value no bridge sends). Once at the source, it stays so: it lands there."""
-        if sysid not in self.sysids or value not in SEEK_STATES.values():
+    def seek_state(self, sysid: int, value: int, from_companion: bool = True) -> bool:
+        """A peer's announced seek state (SEEK_STATES' values); False if refused (a stranger, a
+        value no bridge sends, another component than its companion computer). It holds while
+        announced: forgotten SEEK_FORGET_PERIODS after the last (flying home, it stops)."""
+        if sysid not in self.sysids or value not in SEEK_STATES.values() or not from_companion:
             self.counters.readings_refused += 1
             return False
-        self._peer(sysid).at_source = True
+        self._peer(sysid).at_source_s = self._now()
         return True
 
     def peers(self) -> dict[int, PeerView]:
@@ -146,6 +148,7 @@ class PeerTable:
             s = p.state
             if s is None:
                 continue
+            at_source = now - p.at_source_s <= SEEK_FORGET_PERIODS * SEEK_PERIOD_S
             age = now - s.time_s
             if age > p.flavour.silent_horizon_s + REPORT_GRACE_S:
                 self.counters.peers_dropped += 1
@@ -154,11 +157,11 @@ class PeerTable:
                 p.state = None
                 continue
             if not s.armed:  # on the ground: where it was
-                out[sysid] = PeerView(s, p.flown, at_source=p.at_source)
+                out[sysid] = PeerView(s, p.flown, at_source=at_source)
                 continue
             here = s.extrapolated(now, 0.0, max_s=REPORT_GRACE_S)
             speed = max(s.speed_h_mps, self.speed_bound_mps, p.flavour.silent_speed_mps)
-            out[sysid] = PeerView(here, p.flown, speed * max(age - REPORT_GRACE_S, 0.0), p.at_source)
+            out[sysid] = PeerView(here, p.flown, speed * max(age - REPORT_GRACE_S, 0.0), at_source)
         return out
 
     def readings(self) -> dict[int, tuple[float, float]]:

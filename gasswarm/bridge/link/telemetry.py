@@ -156,14 +156,15 @@ class TelemetryDecoder:
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             self.counters.statustexts.append((now, msg.severity, text))
-            self._log_statustext(text, now)
+            self._log_statustext(text, now, msg.severity)
 
-    def _log_statustext(self, text: str, now: float) -> None:
+    def _log_statustext(self, text: str, now: float, severity: int = M.MAV_SEVERITY_INFO) -> None:
         """Each text once per STATUSTEXT_REPEAT_S, the repeats counted: a PX4 on a router that
         relays the others' ODOMETRY said "estimator_type 8 unsupported" hundreds of times a
-        second, and the log of every one of them blocked the bridge's loops on its full stderr."""
+        second, and the log of every one of them blocked the bridge's loops on its full stderr.
+        CRITICAL and worse (a failsafe) are logged every time."""
         last = self._statustext_logged.get(text)
-        if last is not None and now - last[0] < STATUSTEXT_REPEAT_S:
+        if last is not None and now - last[0] < STATUSTEXT_REPEAT_S and severity > M.MAV_SEVERITY_CRITICAL:
             self._statustext_logged[text] = (last[0], last[1] + 1)
             return
         repeats = f" (and {last[1]} times more in the {STATUSTEXT_REPEAT_S:g} s before)" if last and last[1] else ""
@@ -214,8 +215,8 @@ class TelemetryDecoder:
             with self._lock:
                 table.reading(sysid, float(msg.value))
         elif kind == "NAMED_VALUE_INT" and is_seek_state(msg):
-            with self._lock:
-                table.seek_state(sysid, int(msg.value))
+            with self._lock:  # from the peer's companion computer only, as its bridge sends it
+                table.seek_state(sysid, int(msg.value), msg.get_srcComponent() == COMPANION_COMPID)
         elif kind == "GLOBAL_POSITION_INT" and has_fix(msg):
             pos = self.frame.to_ned(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
@@ -243,9 +244,12 @@ class TelemetryDecoder:
         """Tell the others (one bridge per drone: through the router) that this vehicle's seek
         ended at the source, as `outcome` (held_off, source_found): NAMED_VALUE_INT "SEEK" from
         its companion computer now and every SEEK_PERIOD_S until the link closes. Any other
-        outcome is not announced."""
+        outcome ends the announcement (flying home: no longer at the source); the others forget
+        it after SEEK_FORGET_PERIODS unheard."""
         value = SEEK_STATES.get(outcome)
-        if value is not None and self._io is not None:
+        if value is None:
+            self._seek_state = None
+        elif self._io is not None:
             self._seek_state = value
             self._next_seek_s = self.clock.now()
             self._io.call_soon(self._wake)

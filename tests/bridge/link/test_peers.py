@@ -56,7 +56,7 @@ def test_vehicles_the_scenario_does_not_name_are_ignored_and_counted():
 
 
 def run_of(link, phase="seeking"):
-    return SimpleNamespace(name=link.name, link=link, phase=phase, outcome="", last_level=None)
+    return SimpleNamespace(name=link.name, link=link, phase=phase, outcome="", last_level=None, at_source=False)
 
 
 def test_a_report_faster_than_a_multicopter_or_a_jump_is_refused():
@@ -197,9 +197,19 @@ def test_a_peer_whose_bridge_announced_it_ended_at_the_source_is_ahead_in_the_qu
     feed(link, 9, seek(SEEK_STATES["source_found"]), COMPANION_COMPID)  # a stranger: refused
     feed(link, 3, seek(7), COMPANION_COMPID)  # a value no bridge sends: refused
     assert link.counters.readings_refused == 1 and not link.peers()[3].at_source  # the stranger: foreign
+    feed(link, 3, seek(SEEK_STATES["source_found"]), 1)  # its autopilot (a script), not its bridge: refused
+    assert link.counters.readings_refused == 2 and not link.peers()[3].at_source
     feed(link, 3, seek(SEEK_STATES["source_found"]), COMPANION_COMPID)
     clock.t += 0.1  # the picture is recomputed
     assert link.peers()[3].at_source
     assert picture.source_found(me, clock.now())
     assert picture.held_off_by(me, here, clock.now(), reach_m=4.0, at_source_only=True) == "sysid 3"
+    # no longer announced (its bridge flies it home): forgotten after SEEK_FORGET_PERIODS
+    from gasswarm.bridge.link.peers import SEEK_FORGET_PERIODS
+    from gasswarm.mavlink.shared_reading import SEEK_PERIOD_S
+
+    clock.t += SEEK_FORGET_PERIODS * SEEK_PERIOD_S
+    feed(link, 3, position(0.0, 1.0))
+    assert not link.peers()[3].at_source and not picture.source_found(me, clock.now())
+    assert picture.held_off_by(me, here, clock.now(), reach_m=4.0, at_source_only=True) is None
 
