@@ -25,7 +25,12 @@ ACROSS_N_M = (-6.0, -3.0, 0.0, 3.0, 6.0)
 def many(flavour: str, tmp_path: Path) -> dict:
     starts = [(n, e) for e in ROWS_E_M[flavour] for n in ACROSS_N_M]
     vehicles = [{"name": f"v{k:02d}", "sysid": k + 1, "start_ne_m": list(s)} for k, s in enumerate(starts)]
-    return sitl_config(flavour, tmp_path, vehicles=vehicles, flight={"max_flight_time_s": 90.0})
+    data = sitl_config(flavour, tmp_path, vehicles=vehicles, flight={"max_flight_time_s": 90.0})
+    # both at 1x: ten ArduCopter at 5x beside the rest of the suite starved, and missed their
+    # COMMAND_ACKs (the bridge's waits count wall seconds times the speed-up); and they starved
+    # the other worker's timed mock flights
+    data["autopilot"]["speedup"] = 1.0
+    return data
 
 
 @pytest.mark.parametrize("flavour,count", [("ardupilot", 10), ("px4", 5)])
@@ -45,7 +50,7 @@ def test_a_swarm_of_real_autopilots_keeps_apart(tmp_path, flavour, count):
     # each autopilot sent
     sysids = {v.name: v.sysid for v in cfg.vehicles}
     logged = {n: list(read_tlog(Path(summary["tlogs"][n]))) for n in sysids}
-    pairs = pair_distances(tlog_tracks(logged, sysids, cfg.origin.build(), cfg.autopilot.speedup))
+    pairs = pair_distances(tlog_tracks(logged, sysids, cfg.origin.build(), cfg.autopilot.speedup))  # 1x
     assert len(pairs) == count * (count - 1) // 2
     closest = min(float(d.min()) for _, d in pairs.values())
     print(f"closest pair {closest:.2f} m")

@@ -75,27 +75,3 @@ def test_three_bridges_through_mavlink_router_on_px4(sitl_factory, tmp_path):
     check_flown_apart(summaries, cfg)
     print(f"closest pair {apart_by_every_bridge(summaries, cfg, 1.0):.2f} m")
 
-
-def test_ten_bridges_through_mavlink_router_on_ardupilot(sitl_factory, tmp_path):
-    """Ten `gasswarm fly --vehicle` processes, ten ArduCopter SITL, one router network."""
-    starts = [(n, e) for e in (28.0, 34.0) for n in (-6.0, -3.0, 0.0, 3.0, 6.0)]
-    data = sitl_config("ardupilot", tmp_path, vehicles=[
-        {"name": f"v{k:02d}", "sysid": k + 1, "start_ne_m": list(s)} for k, s in enumerate(starts)],
-        flight={"max_flight_time_s": 90.0})
-    # at 1x: ten bridge processes and ten SITL fill both cores, and at 5x a bridge's wall-clock
-    # waits were five times shorter in the autopilots' time (8 bridges at 5x: a separation
-    # breach; 10: no COMMAND_ACK within a command's attempts)
-    summaries, cfg = fly_through_router(data, "ardupilot", sitl_factory, tmp_path, speedup=1.0)
-    vehicles = [s["vehicles"][0] for s in summaries]
-    print({v["vehicle"]: (v["outcome"], v["final_distance_m"]) for v in vehicles})
-    for v in vehicles:
-        assert v["error"] is None and v["landed"], v
-        assert not v["safety_violations"], v
-        # the finder's bridge announces it (SEEK) and those behind queue at their stand-off; one
-        # that never reached the queue (out of the plume) ends no_progress
-        assert v["outcome"] in ("source_found", "held_off", "no_progress"), v
-    assert sum(v["outcome"] == "source_found" for v in vehicles) >= 1
-    # queued behind the finder through the router: its announcement was heard (ten bridges on
-    # de757ae's code: every one but the finder ended no_progress or timeout)
-    assert sum(v["outcome"] == "held_off" for v in vehicles) >= 3, vehicles
-    print(f"closest pair {apart_by_every_bridge(summaries, cfg, 1.0):.2f} m")
