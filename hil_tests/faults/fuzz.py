@@ -244,6 +244,10 @@ def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", s
     gcs.settimeout(0.2)
     udpin = free_udp_port()
     data = demo(out_dir, flavour, speedup)
+    # half the demo's cruise speed: a longer flight for the fuzz to hit. Since the others end at
+    # their stand-off seconds after the finder (issue 26), the demo at 5x was over in about 8 s
+    # of wall time, and a fuzzer started late on a loaded machine hit a relay already closed
+    data["controller"]["speed_mps"] = 1.0
     data["autopilot"]["base_port"] = free_base_port(3, "tcp" if flavour == "ardupilot" else "udp")
     data["gcs"] = {"outputs": [f"udpout:127.0.0.1:{gcs.getsockname()[1]}", f"udpin:127.0.0.1:{udpin}"],
                    "allow_from": [f"127.0.0.1:{gcs.getsockname()[1]}"]}
