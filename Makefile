@@ -1,6 +1,6 @@
 # Two commands on a fresh machine: `make demo` and `make test`. Each creates .venv when missing.
-# `make demo` installs what flying needs (the core dependencies); `make test` adds the `dev` and
-# `rl` extras (pytest, MAVSDK, torch, gymnasium, ...). Either order works in one checkout.
+# `make demo` installs what flying needs (the core dependencies); `make test` adds the `dev`, `rl`
+# and `cluster` extras (pytest, MAVSDK, torch, gymnasium, Ray, ...). Either order works in one checkout.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -33,7 +33,7 @@ PLUGIN := examples/plugin_controller
 
 $(FULL): pyproject.toml $(PLUGIN)/pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(BIN)/pip install --quiet -e '.[dev,rl]'
+	$(BIN)/pip install --quiet -e '.[dev,rl,cluster]'
 	# MAVProxy, the GCS and router the tests fly beside: without its wheel's map and 3-D
 	# dependencies (vtk, opencv: hundreds of MB); its console and router need none of them
 	$(BIN)/pip install --quiet --no-deps 'mavproxy>=1.8.70,<2'

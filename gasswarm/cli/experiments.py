@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from gasswarm.cli.args import add_executor_args, executor_from_args, task_progress
 from gasswarm.config import controller_registry
 
 
@@ -31,6 +32,7 @@ def add_parsers(sub) -> None:
     sens.add_argument("--sweep", action="store_true", help="also show how the paper's row (Eq. 1) moves with radius, steps, beta")
     sens.add_argument("--out", help="output directory (default runs/experiment-sensors-<time>)")
     sens.add_argument("--json", action="store_true")
+    add_executor_args(sens)
     sens.set_defaults(run=_experiment_sensors)
     for name, text, budget in (
             ("rl-formation", "Fig. 6: uniform, random per run, random per episode (3 seeds)", 10_000),
@@ -42,9 +44,9 @@ def add_parsers(sub) -> None:
         e.add_argument("--episodes", type=int, default=budget, help=f"training budget per run (default {budget})")
         e.add_argument("--eval-episodes", type=int, default=1000, help="held-out maps per setting (default 1000)")
         e.add_argument("--seeds", default=None, help="comma-separated training seeds (default the experiment's)")
-        e.add_argument("--jobs", type=int, default=1, help="training runs in parallel processes (default 1)")
         e.add_argument("--out", default=None)
         e.add_argument("--json", action="store_true")
+        add_executor_args(e)
         e.set_defaults(run=_experiment_rl)
 
     tu = exp_sub.add_parser("turbulent", help="turbulent puff plumes, 3 robots, scored as SniffySquad "
@@ -57,6 +59,7 @@ def add_parsers(sub) -> None:
     tu.add_argument("--no-plots", action="store_true")
     tu.add_argument("--out", default=None, help="output directory (default runs/experiment-turbulent-<time>)")
     tu.add_argument("--json", action="store_true")
+    add_executor_args(tu)
     tu.set_defaults(run=_experiment_turbulent)
 
     tr = sub.add_parser("train", help="train the REINFORCE policy (paper Sect. 3.2) from a YAML config")
@@ -67,6 +70,15 @@ def add_parsers(sub) -> None:
     tr.add_argument("--no-progress", action="store_true")
     tr.add_argument("--json", action="store_true")
     tr.set_defaults(run=_train)
+    sw = sub.add_parser("sweep", help="train a grid or a search of training configs on Ray Tune "
+                                      "(pip install 'gasswarm[cluster]')")
+    sw.add_argument("config", type=Path, help="a sweep YAML (configs/sweep_demo.yaml shows every field)")
+    sw.add_argument("--out", default=None, help="output directory (default runs/sweep-<time>)")
+    sw.add_argument("--jobs", type=int, default=None, help="CPUs of the Ray started here (default all)")
+    sw.add_argument("--ray-address", default=None, help="auto, HOST:PORT or ray://HOST:PORT (default: a Ray here, "
+                                                        "on loopback)")
+    sw.add_argument("--json", action="store_true")
+    sw.set_defaults(run=_sweep)
     ev = sub.add_parser("evaluate", help="success rate, collisions, steps and path efficiency on held-out maps")
     ev.add_argument("--controller", default="policy",
                     help="policy | policy:PATH | vector_sum | source_estimator (the registry's names)")
@@ -76,12 +88,15 @@ def add_parsers(sub) -> None:
     ev.add_argument("--mu-noise", type=float, default=0.0)
     ev.add_argument("--formation", choices=("uniform", "random"), default="uniform")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seeds", default=None, help="comma-separated: one set of held-out maps per seed, each a task "
+                                                  "(--jobs, --cluster ray); every seed's figures and their mean")
     ev.add_argument("--greedy", action="store_true", help="the policy's most likely action instead of sampling")
     ev.add_argument("--shield", action=argparse.BooleanOptionalAction, default=None,
                     help="mask the policy's actions that could collide (rl/shield.py); default: as the "
                          "policy was trained (the shipped one: with)")
     ev.add_argument("--plot", help="write trajectory plots (PNG) of the first episodes here")
     ev.add_argument("--json", action="store_true")
+    add_executor_args(ev)
     ev.set_defaults(run=_evaluate)
 
 
@@ -91,6 +106,12 @@ def one_at_a_time(controllers, quiet: bool) -> None:
         if not controller_registry.is_batched(name) and not quiet:
             print(f"{name}: no decide_batch, so the simulator flies it one robot at a time (slower, the same "
                   "decisions)", file=sys.stderr)
+
+
+def executor_line(summary: dict) -> str:
+    where = f" at {summary['address']}" if summary.get("address") else ""
+    return (f"{summary['tasks']} tasks on {summary['backend']}{where} ({summary['workers']} workers) in "
+            f"{summary['seconds']:.1f} s, {summary['retried']} retried")
 
 
 def _experiment_sensors(args) -> int:
@@ -111,11 +132,18 @@ def _experiment_sensors(args) -> int:
         return 2
     say = (lambda *a: None) if args.json else (lambda text: print(text, file=sys.stderr, flush=True))
     one_at_a_time(settings.controllers, args.json)
-    rows = sc.run(settings, progress=lambda r: say(f"  {r.controller:>16} N={r.sensors:<4} mean {r.mean_m:7.2f} m"))
-    sweep_rows = None
-    if args.sweep:
-        say("sweep (vector_sum, Eq. 1):")
-        sweep_rows = sc.sweep(settings, progress=lambda r: say(f"  {r['parameter']} = {r['value']:g}: {r}"))
+    executor = executor_from_args(args, "gasswarm experiment sensors")
+    if executor is None:
+        return 2
+    with executor, task_progress(args, "sensors") as bar:
+        rows = sc.run(settings, progress=lambda r: say(f"  {r.controller:>16} N={r.sensors:<4} mean {r.mean_m:7.2f} m"),
+                      executor=executor, listener=bar)
+        sweep_rows = None
+        if args.sweep:
+            say("sweep (vector_sum, Eq. 1):")
+            sweep_rows = sc.sweep(settings, progress=lambda r: say(f"  {r['parameter']} = {r['value']:g}: {r}"),
+                                  executor=executor)
+    print(executor_line(executor.summary()), file=sys.stderr)  # not in the JSON: it is the same on every backend
     out = Path(args.out) if args.out else Path("runs") / f"experiment-sensors-{time.strftime('%Y%m%d-%H%M%S')}"
     files = sc.write_outputs(rows, settings, out, sweep_rows)
     if args.json:
@@ -139,12 +167,17 @@ def _experiment_rl(args) -> int:
         print(f"gasswarm experiment {args.experiment}: --seeds must be comma-separated integers, got {args.seeds!r}",
               file=sys.stderr)
         return 2
-    if min(args.episodes, args.eval_episodes, args.jobs) < 1:
-        print(f"gasswarm experiment {args.experiment}: --episodes, --eval-episodes and --jobs must be >= 1, got "
-              f"{args.episodes}, {args.eval_episodes} and {args.jobs}", file=sys.stderr)
+    if min(args.episodes, args.eval_episodes) < 1:
+        print(f"gasswarm experiment {args.experiment}: --episodes and --eval-episodes must be >= 1, got "
+              f"{args.episodes} and {args.eval_episodes}", file=sys.stderr)
         return 2
-    result = rl.run(args.experiment, args.episodes, args.eval_episodes, seeds, Path(args.out) if args.out else None,
-                    log=lambda m: print(m, file=sys.stderr, flush=True), jobs=args.jobs)
+    executor = executor_from_args(args, f"gasswarm experiment {args.experiment}")
+    if executor is None:
+        return 2
+    with executor, task_progress(args, args.experiment) as bar:
+        result = rl.run(args.experiment, args.episodes, args.eval_episodes, seeds, Path(args.out) if args.out else None,
+                        log=lambda m: print(m, file=sys.stderr, flush=True), executor=executor, listener=bar)
+    print(executor_line(executor.summary()), file=sys.stderr)
     print(json.dumps(result, indent=2) if args.json else rl.markdown(result) + f"\nplots in {result['out']}")
     return 0
 
@@ -182,7 +215,12 @@ def _experiment_turbulent(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     progress = None if args.json else (lambda r: print(f"{r.setting} / {r.controller}: {100 * r.success_rate:.0f} % "
                                                        f"in {r.seconds:.0f} s", file=sys.stderr, flush=True))
-    results = tb.run(settings, controllers, args.runs, args.seed, progress)
+    executor = executor_from_args(args, "gasswarm experiment turbulent")
+    if executor is None:
+        return 2
+    with executor, task_progress(args, "turbulent") as bar:
+        results = tb.run(settings, controllers, args.runs, args.seed, progress, executor=executor, listener=bar)
+    print(executor_line(executor.summary()), file=sys.stderr)
     text = tb.table(results)
     (out / "results.md").write_text(text + "\n")
     rows = [{k: v for k, v in dataclasses.asdict(r).items() if k != "per_run"} for r in results]
@@ -219,9 +257,11 @@ def _evaluate(args) -> int:
             shield = bool(kind == "policy" and policy.meta.get("shield", False))
         world = WorldConfig(n_robots=args.robots, n_obstacles=args.obstacles, mu_noise=args.mu_noise,
                             formation=args.formation, shield=shield)
+        if args.seeds is not None:
+            return _evaluate_seeds(args, world)
         ev = evaluate(args.controller, world, args.episodes, args.seed, keep_trajectories=6 if args.plot else 0,
                       sample=not args.greedy)
-    except ValueError as e:
+    except (ValueError, OSError) as e:  # a bad flag, a policy file that is not there
         print(f"gasswarm evaluate: {e}", file=sys.stderr)
         return 2
     result = ev.public() | {"shield": world.shield}
@@ -233,4 +273,74 @@ def _evaluate(args) -> int:
     else:
         for k, v in result.items():
             print(f"{k:>34}: {v}")
+    return 0
+
+
+def _evaluate_seeds(args, world) -> int:
+    """`evaluate --seeds`: every seed's held-out maps one task; each seed's figures and the mean."""
+    import math
+
+    from gasswarm.experiments.executors import Task
+    from gasswarm.experiments.training_tasks import evaluate_task
+
+    try:
+        seeds = [int(x) for x in args.seeds.split(",")]
+    except ValueError:
+        raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
+    controller = args.controller  # a policy file goes to the workers as its bytes: they may not share a disk
+    if controller.startswith("policy:"):
+        controller = Path(controller.split(":", 1)[1]).read_bytes()
+    executor = executor_from_args(args, "gasswarm evaluate")
+    if executor is None:
+        return 2
+    tasks = [Task(f"seed {s}", evaluate_task, (controller, world, args.episodes, 0, s, not args.greedy)) for s in seeds]
+    with executor, task_progress(args, "evaluate") as bar:
+        evs = executor.map(tasks, bar)
+    per_seed = [{"seed": s} | ev.public() | {"controller": args.controller} for s, ev in zip(seeds, evs)]
+    numeric = [k for k, v in per_seed[0].items() if isinstance(v, float)]
+    mean = {k: round(math.fsum(r[k] for r in per_seed) / len(per_seed), 4) for k in numeric}
+    result = {"controller": args.controller, "shield": world.shield, "seeds": seeds, "mean": mean,
+              "per_seed": per_seed}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(" | ".join(["seed", *numeric]))
+        for r in per_seed:
+            print(" | ".join([str(r["seed"]), *(f"{r[k]:.4f}" for k in numeric)]))
+        print(" | ".join(["mean", *(f"{mean[k]:.4f}" for k in numeric)]))
+    print(executor_line(executor.summary()), file=sys.stderr)
+    return 0
+
+
+def _sweep(args) -> int:
+    import time
+
+    from gasswarm.config.loader import ConfigError
+    from gasswarm.experiments.executors import ExecutorError
+    from gasswarm.experiments.sweep.config import load_sweep
+
+    try:
+        cfg, base = load_sweep(args.config)
+    except ConfigError as e:
+        print(f"gasswarm sweep: {e}", file=sys.stderr)
+        return 2
+    if args.jobs is not None and args.jobs < 1:
+        print(f"gasswarm sweep: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    from gasswarm.experiments.sweep.tune_run import run_sweep
+
+    out = Path(args.out or f"runs/sweep-{time.strftime('%Y%m%d-%H%M%S')}")
+    try:
+        with task_progress(args, "sweep") as bar:
+            result = run_sweep(cfg, base, out, args.ray_address, args.jobs, log=lambda m: print(m, file=sys.stderr),
+                               listener=bar)
+    except ExecutorError as e:
+        print(f"gasswarm sweep: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        from gasswarm.experiments.sweep.tune_run import markdown
+
+        print(markdown(result) + f"\nbest policy: {result['best']['policy']}; trials and tables in {result['out']}")
     return 0

@@ -25,8 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from gasswarm.config import load_model
-from gasswarm.rl.train import TrainArgs, train
-from gasswarm.experiments.evaluate import evaluate, plot_trajectories
+from gasswarm.experiments.evaluate import plot_trajectories
+from gasswarm.experiments.executors import Executor, Task
+from gasswarm.experiments.executors.local import InProcessExecutor
+from gasswarm.experiments.training_tasks import evaluate_task, train_task, unpack_run
+from gasswarm.rl.train import TrainArgs
 from gasswarm.rl.world import WorldConfig
 
 WINDOW = 200  # episodes in the moving average of the reward curves
@@ -182,14 +185,11 @@ def _curves_plot(curves: dict[str, list[np.ndarray]], path: Path, title: str) ->
     plt.close(fig)
 
 
-def _train_quietly(args: TrainArgs) -> dict:
-    return train(args, progress=False, log=lambda *a: None)
-
-
 def run(name: str, episodes: int = 10_000, eval_episodes: int = 1000, seeds: tuple[int, ...] | None = None,
-        out: Path | None = None, log=print, jobs: int = 1) -> dict:
-    """jobs: training runs in parallel processes (each uses one thread); the results do not
-    depend on it."""
+        out: Path | None = None, log=print, executor: Executor | None = None, listener=None) -> dict:
+    """Every training run one task of `executor`, then every held-out evaluation one task
+    (default: here, one after the other); the results do not depend on the executor."""
+    executor = executor or InProcessExecutor()
     exp = experiment(name, seeds)
     out = out or Path("runs") / f"experiment-{name}-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
@@ -198,16 +198,10 @@ def run(name: str, episodes: int = 10_000, eval_episodes: int = 1000, seeds: tup
         for seed in exp.seeds:
             fields = dict(v.args) | {"world": _resolve(v.args["world"], seed)}
             todo.append((v, seed, TrainArgs(seed=seed, total_episodes=episodes, out_dir=str(out / "runs"), **fields)))
-    log(f"{name}: {len(todo)} training runs of {episodes} episodes, {jobs} at a time")
-    if jobs > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            summaries = list(pool.map(_train_quietly, [a for _, _, a in todo]))
-    else:
-        summaries = [_train_quietly(a) for _, _, a in todo]
-    curves, conv_rows, eval_rows = {}, [], []
+    log(f"{name}: {len(todo)} training runs of {episodes} episodes on {executor.name} ({executor.workers} workers)")
+    trained = executor.map([Task(f"train {v.label} (seed {seed})", train_task, (a,)) for v, seed, a in todo], listener)
+    summaries = [unpack_run(s, archive, out / "runs") for s, archive in trained]
+    curves, conv_rows, evals = {}, [], []
     for (v, seed, args), summary in zip(todo, summaries):
         rewards = _rewards(Path(summary["run_dir"]))
         curves.setdefault(v.label, []).append(windowed(rewards))
@@ -216,18 +210,22 @@ def run(name: str, episodes: int = 10_000, eval_episodes: int = 1000, seeds: tup
                           "formation": list(args.world.sensor_angles_deg or []) or args.world.formation,
                           **convergence(rewards)})
         log(f"  trained '{v.label}' (seed {seed}) in {summary['seconds']:.0f} s: {conv_rows[-1]}")
+        policy = Path(summary["policy"]).read_bytes()
         for setting, world in v.evals:  # every seed's policy, on the same held-out maps
             world = _resolve(world, seed)
             for shield in ((world.shield, not world.shield) if v.shield_both_ways else (world.shield,)):
                 plot = v.plot == setting and seed == exp.seeds[0]
-                ev = evaluate(f"policy:{summary['policy']}", dataclasses.replace(world, shield=shield),
-                              episodes=eval_episodes, seed=0, keep_trajectories=3 if plot else 0)
-                if ev.trajectories:
-                    plot_trajectories(ev, out / f"trajectories_{len(eval_rows)}.png", f"{v.label}: {setting}")
-                eval_rows.append({"variant": v.label, "setting": setting, "shield": shield, "seed": seed,
-                                  **ev.public()})
-                log(f"  {v.label} (seed {seed}) / {setting} / shield {shield}: success {ev.success_rate:.3f}, "
-                    f"episodes with a collision {ev.episodes_with_collision:.3f}")
+                evals.append(({"variant": v.label, "setting": setting, "shield": shield, "seed": seed},
+                              f"policy:{summary['policy']}", Task(f"evaluate {v.label} (seed {seed}) / {setting} / shield {shield}", evaluate_task,
+                                   (policy, dataclasses.replace(world, shield=shield), eval_episodes, 3 if plot else 0))))
+    eval_rows = []
+    for (row, spec, task), ev in zip(evals, executor.map([task for _, _, task in evals], listener)):
+        if ev.trajectories:
+            plot_trajectories(ev, out / f"trajectories_{len(eval_rows)}.png", f"{row['variant']}: {row['setting']}")
+        # the policy as it lies in this experiment's directory, not the task's scratch copy
+        eval_rows.append(row | ev.public() | {"controller": spec})
+        log(f"  {task.label[len('evaluate '):]}: success {ev.success_rate:.3f}, "
+            f"episodes with a collision {ev.episodes_with_collision:.3f}")
     _curves_plot(curves, out / "episodic_reward.png", f"{name}: {exp.title}")
     result = {"experiment": name, "title": exp.title, "episodes": episodes, "seeds": list(exp.seeds),
               "notes": exp.notes, "convergence": conv_rows, "evaluation": eval_rows, "out": str(out),

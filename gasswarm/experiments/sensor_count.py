@@ -33,6 +33,8 @@ from gasswarm.core.response import ARDUCOPTER_SITL
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.batchsim.rollout import rollout
 from gasswarm.batchsim.simulator import BatchSimulator
+from gasswarm.experiments.executors import Executor, Task
+from gasswarm.experiments.executors.local import InProcessExecutor
 from gasswarm.fields.plumes import SqrtDistancePlume
 
 # Fig. 5, as printed: five values for six models (the 500-sensor value is not given).
@@ -116,44 +118,52 @@ def rows_of(name: str):
     return ROWS.get(name, ((name, {}, None, 1.0),))
 
 
-def run(settings: Settings, progress=None, labels: frozenset[str] | None = None) -> list[Row]:
-    """Every row of settings.controllers (ROWS), or only those labelled `labels`."""
+def run(settings: Settings, progress=None, labels: frozenset[str] | None = None, executor: Executor | None = None,
+        listener=None) -> list[Row]:
+    """Every row of settings.controllers (ROWS), or only those labelled `labels`; each row one
+    task of `executor` (default: here, one after the other)."""
+    seeds = np.random.SeedSequence(settings.seed).spawn(len(settings.counts))
+    tasks = []
+    for n, seed in zip(settings.counts, seeds):
+        for name in settings.controllers:
+            for label, params, response, dt_s in rows_of(name):
+                if labels is None or label in labels:
+                    # the same seed for every controller: they meet the same noise draws
+                    tasks.append(Task(f"N={n} / {label}", row, (settings, n, seed, name, label, params, response, dt_s)))
+    rows = (executor or InProcessExecutor()).map(tasks, listener)
+    for r in rows if progress is not None else ():
+        progress(r)
+    return rows
+
+
+def row(settings: Settings, n: int, seed: np.random.SeedSequence, name: str, label: str, params: dict,
+        response, dt_s: float) -> Row:
+    """One row: `name` with N = n sensors over settings.episodes episodes, its noise from `seed`."""
     fit = fit_for_beta(settings.beta)
     plume = SqrtDistancePlume((0.0, 0.0), fit.alpha, fit.beta, fit.gamma)
     bearing = np.radians(settings.start_bearing_deg)
     start = settings.start_distance_m * np.array([np.cos(bearing), np.sin(bearing)])
-    seeds = np.random.SeedSequence(settings.seed).spawn(len(settings.counts))
-    rows = []
-    for n, seed in zip(settings.counts, seeds):
-        layout = SensorGeometry.ring(n, settings.radius_m).positions_body_m
-        for name in settings.controllers:
-            for label, params, response, dt_s in rows_of(name):
-                if labels is not None and label not in labels:
-                    continue
-                # the same seed for every controller: they meet the same noise draws
-                sim = BatchSimulator(plume, np.broadcast_to(start, (settings.episodes, 1, 2)).copy(), layout,
-                                     dt_s=dt_s, noise_sigma=settings.noise_sigma, rng=np.random.default_rng(seed),
-                                     response=response)
-                ctl = study_controller(name, params, layout, fit, settings.speed_mps)
-                result = rollout(sim, ctl, int(round(settings.steps / dt_s)))
-                d = result.final_distance_m[:, 0]
-                rows.append(Row(label, n, float(d.mean()), float(d.std()), float(np.median(d)),
-                                float(np.percentile(d, 90)), float(result.path_efficiency.mean()),
-                                PAPER_REMAINING_M.get(n), d.tolist()))
-                if progress is not None:
-                    progress(rows[-1])
-    return rows
+    layout = SensorGeometry.ring(n, settings.radius_m).positions_body_m
+    sim = BatchSimulator(plume, np.broadcast_to(start, (settings.episodes, 1, 2)).copy(), layout,
+                         dt_s=dt_s, noise_sigma=settings.noise_sigma, rng=np.random.default_rng(seed),
+                         response=response)
+    ctl = study_controller(name, params, layout, fit, settings.speed_mps)
+    result = rollout(sim, ctl, int(round(settings.steps / dt_s)))
+    d = result.final_distance_m[:, 0]
+    return Row(label, n, float(d.mean()), float(d.std()), float(np.median(d)), float(np.percentile(d, 90)),
+               float(result.path_efficiency.mean()), PAPER_REMAINING_M.get(n), d.tolist())
 
 
 SWEEPS = {"radius_m": (0.01, 0.025, 0.05), "steps": (60, 100, 150), "beta": (51.0, 55.0, 100.0, 1000.0)}
 
 
-def sweep(settings: Settings, progress=None) -> list[dict]:
+def sweep(settings: Settings, progress=None, executor: Executor | None = None) -> list[dict]:
     """Vector-sum's mean remaining distance per N as each undocumented parameter moves alone."""
     out = []
     for param, values in SWEEPS.items():
         for value in values:
-            rows = run(replace(settings, controllers=("vector_sum",), **{param: value}), labels=frozenset({EQ1_ROW}))
+            rows = run(replace(settings, controllers=("vector_sum",), **{param: value}), labels=frozenset({EQ1_ROW}),
+                       executor=executor)
             out.append({"parameter": param, "value": value, **{str(r.sensors): round(r.mean_m, 2) for r in rows}})
             if progress is not None:
                 progress(out[-1])

@@ -18,6 +18,8 @@ import numpy as np
 from gasswarm.config import controller_registry
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
+from gasswarm.experiments.executors import Executor, Task
+from gasswarm.experiments.executors.local import InProcessExecutor
 
 HIT_THRESHOLD = 5.0  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
 CONTROLLERS = ("vector_sum", "source_estimator", "surge_cast", "infotaxis", "swarm_infotaxis", "swarm_belief")
@@ -92,18 +94,24 @@ def fly(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> tup
                   float(m["collisions"].mean()), time.perf_counter() - t0, m), world
 
 
-def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 0, progress=None) -> list[Result]:
-    results = []
+def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 0, progress=None,
+        executor: Executor | None = None, listener=None) -> list[Result]:
+    """Every (setting, controller) one task of `executor` (default: here, one after the other)."""
+    tasks = []
     for k, setting in enumerate(settings):
         # one seed a setting, the same maps for every controller; a shipped setting keeps its
         # own (its place in SETTINGS), so a run of some settings repeats the full run's figures
         offset = SETTINGS.index(setting) if setting in SETTINGS else k
-        for name in controllers:
-            result, _ = fly(setting, name, runs, seed + offset)
-            results.append(result)
-            if progress:
-                progress(result)
+        tasks += [Task(f"{setting.name} / {name}", result, (setting, name, runs, seed + offset)) for name in controllers]
+    results = (executor or InProcessExecutor()).map(tasks, listener)
+    for r in results if progress else ():
+        progress(r)
     return results
+
+
+def result(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Result:
+    """fly()'s Result alone (the world, with every puff, stays where it was flown)."""
+    return fly(setting, controller, runs, seed)[0]
 
 
 def table(results: list[Result]) -> str:

@@ -21,14 +21,14 @@ from gasswarm.rl.run import TrainArgs, TrainingRun, seeded, world_batches
 from gasswarm.rl.world import GasWorld
 
 
-def train(args: TrainArgs, progress: bool = True, log=print) -> dict:
+def train(args: TrainArgs, progress: bool = True, log=print, report=None) -> dict:
     import torch
 
     rng = seeded(args, torch)
     policy = make_network(args.hidden, args.world)
     value = make_network(args.hidden, args.world, outputs=1)
     opt = torch.optim.Adam([*policy.parameters(), *value.parameters()], lr=args.learning_rate, eps=1e-5)
-    run = TrainingRun(args, progress)
+    run = TrainingRun(args, progress, report)
     try:
         for k, world in world_batches(run, rng):
             batch, stats = _collect(policy, value, world, args, torch)

@@ -18,13 +18,13 @@ from gasswarm.rl.run import TrainArgs, TrainingRun, seeded, world_batches
 from gasswarm.rl.world import GasWorld
 
 
-def train(args: TrainArgs, progress: bool = True, log=print) -> dict:
+def train(args: TrainArgs, progress: bool = True, log=print, report=None) -> dict:
     import torch
 
     rng = seeded(args, torch)
     net = make_network(args.hidden, args.world)
     opt = torch.optim.Adam(net.parameters(), lr=args.learning_rate)
-    run = TrainingRun(args, progress)
+    run = TrainingRun(args, progress, report)
     try:
         for k, world in world_batches(run, rng):
             run.record(k, _update(net, opt, world, args, torch), net)

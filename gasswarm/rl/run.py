@@ -81,10 +81,11 @@ def world_batches(run: "TrainingRun", rng: np.random.Generator):
 class TrainingRun:
     """The run directory and its logs; `record` after every update, `finish` at the end."""
 
-    def __init__(self, args: TrainArgs, progress: bool) -> None:
+    def __init__(self, args: TrainArgs, progress: bool, report=None) -> None:
         self.args = args
+        self.report = report  # report(episodes, reward over the last 500 episodes), after every update
         self.worlds = args.worlds()  # checked before anything is written
-        self.name, self.dir = _new_run_dir(Path(args.out_dir), f"{args.algorithm}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
+        self.name, self.dir = new_run_dir(Path(args.out_dir), f"{args.algorithm}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
         (self.dir / "checkpoints").mkdir()
         (self.dir / "config.json").write_text(args.model_dump_json(indent=2))
         from torch.utils.tensorboard import SummaryWriter
@@ -120,6 +121,8 @@ class TrainingRun:
         if self._bar is not None:
             self._bar[0].update(self._bar[1], completed=self.episodes, description=(
                 f"{self.args.algorithm.upper():9} {rate:6.0f} ep/s  reward(500) {np.mean(self.window):6.2f}"))
+        if self.report is not None:
+            self.report(self.episodes, float(np.mean(self.window)))
         if self.updates % self.args.checkpoint_every == 0:
             import torch
 
@@ -150,7 +153,7 @@ class TrainingRun:
         return summary
 
 
-def _new_run_dir(parent: Path, name: str) -> tuple[str, Path]:
+def new_run_dir(parent: Path, name: str) -> tuple[str, Path]:
     """A directory of its own: runs started in the same second with the same seed (parallel
     jobs of an experiment) get -2, -3, ... (mkdir is atomic, so two processes never share one)."""
     parent.mkdir(parents=True, exist_ok=True)

@@ -53,8 +53,7 @@ def test_rl_experiment_bad_arguments_are_named(capsys):
     assert main(["experiment", "rl-ppo", "--seeds", "one"]) == 2
     assert "--seeds must be comma-separated integers, got 'one'" in capsys.readouterr().err
     assert main(["experiment", "rl-ppo", "--jobs", "0"]) == 2
-    err = capsys.readouterr().err
-    assert "--jobs must be >= 1" in err and "and 0" in err
+    assert "gasswarm experiment rl-ppo: --jobs must be >= 1, got 0" in capsys.readouterr().err
 
 
 def test_evaluate_shields_a_policy_trained_with_the_shield_unless_told(capsys):

@@ -1,0 +1,26 @@
+"""A Ray head on loopback with 2 CPUs, shared by the tests that run experiments on Ray (they are
+in one xdist group, so one worker process holds it)."""
+
+import pytest
+
+from tests.experiments.listeners import outward_listeners
+
+
+@pytest.fixture(scope="session")
+def ray_head():
+    """The head's GCS address; the head as the executor starts one (loopback only)."""
+    ray = pytest.importorskip("ray")
+    from gasswarm.experiments.executors.ray_cluster import single_machine
+
+    with single_machine(True):
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="warning")
+    try:
+        yield ray.get_runtime_context().gcs_address
+    finally:
+        ray.shutdown()
+
+
+def ray_listeners() -> set[tuple[str, int]]:
+    """The outward listening sockets of this machine's Ray processes (and of none other: the
+    other xdist worker's SITL may listen where it likes)."""
+    return outward_listeners(lambda cmdline: "ray" in cmdline)
