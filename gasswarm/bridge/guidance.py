@@ -56,6 +56,7 @@ class GuidanceLoop:
         self.runs, self.abort, self.log = runs, abort, log
         self.flight_log: FlightLog | None = None  # every seek tick, while a run has one
         self.t0 = 0.0  # the run's start (the flight log's time counts from it)
+        self._runs_by_sysid: dict[int, VehicleRun] = {}
 
     async def fly(self, r: VehicleRun, leg: Leg) -> str:
         """Fly `r` under leg's controller; returns how it ended: the controller's outcome (a
@@ -94,7 +95,7 @@ class GuidanceLoop:
             frame = None
             if leg.seeking:
                 frame = r.array.read(here, now)
-                exchange_readings(r, self.runs, frame, now)
+                exchange_readings(r, self.runs, frame, now, self._by_sysid())
             cmd = leg.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
@@ -142,6 +143,12 @@ class GuidanceLoop:
             else:
                 next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _by_sysid(self) -> dict[int, VehicleRun]:
+        """The runs by sysid, rebuilt only when the list has grown (it is filled before the flights)."""
+        if len(self._runs_by_sysid) != len(self.runs):
+            self._runs_by_sysid = {o.link.sysid: o for o in self.runs}
+        return self._runs_by_sysid
 
     def _over(self, r: VehicleRun, elapsed_s: float, leg: Leg) -> str:
         """'aborted', 'timeout' (out of max_flight_time_s), or '' to fly on."""

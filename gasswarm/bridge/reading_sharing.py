@@ -16,7 +16,10 @@ from gasswarm.core.sensor_frame import SensorFrame
 from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
 
-def exchange_readings(r: VehicleRun, runs: list[VehicleRun], frame: SensorFrame, now: float) -> None:
+def exchange_readings(r: VehicleRun, runs: list[VehicleRun], frame: SensorFrame, now: float,
+                      by_sysid: dict[int, VehicleRun] | None = None) -> None:
+    """by_sysid: the runs by their vehicle's sysid (built from `runs` if not given): a dict, not a
+    scan of the runs for each reading heard (2,500 scans a tick at 50 vehicles)."""
     if not getattr(r.controller, "listens", False):
         return
     if now - r.shared_s >= SHARE_PERIOD_S and frame.valid.any():
@@ -29,12 +32,17 @@ def exchange_readings(r: VehicleRun, runs: list[VehicleRun], frame: SensorFrame,
                     other.link.hear_shared(buf)
     heard = r.link.peer_readings()
     peers = r.link.peers()
+    if by_sysid is None:
+        by_sysid = {o.link.sysid: o for o in runs}
     for sysid, (value, when) in heard.items():
         if when <= r.heard_s.get(sysid, -math.inf):
             continue
         r.heard_s[sysid] = when
-        pos = peers[sysid].state.pos_ne_m if sysid in peers else next(
-            (o.last_state.pos_ne_m for o in runs if o.link.sysid == sysid and o.last_state is not None), None)
+        if sysid in peers:  # one bridge per drone: where its position report puts it
+            pos = peers[sysid].state.pos_ne_m
+        else:  # one bridge for all: where its own run last saw it
+            own = by_sysid.get(sysid)
+            pos = None if own is None or own.last_state is None else own.last_state.pos_ne_m
         if pos is not None:
             r.controller.hear(sysid, pos[:2], value)
             r.readings_heard[sysid] = r.readings_heard.get(sysid, 0) + 1

@@ -59,3 +59,13 @@ def test_a_controller_on_its_own_sensors_shares_nothing():
         a.link.readings = {2: (3.5, 0.9)}
         exchange_readings(a, [a, b], frame(), now=1.0)
         assert a.link.sent == [] and b.link.heard == [] and a.readings_heard == {}, name
+
+
+def test_a_reading_heard_from_a_vehicle_of_this_bridge_is_placed_where_its_run_saw_it():
+    """One bridge for all: the sender's position comes from its own run, looked up by sysid."""
+    runs = [run_of(build_controller("swarm_belief", GEOMETRY, threshold=1.0), k) for k in (1, 2, 3)]
+    heard = []
+    runs[0].controller.hear = lambda sysid, pos, value: heard.append((sysid, list(pos), value))
+    runs[0].link.readings = {3: (2.5, 0.9), 7: (9.0, 0.9)}  # 7: no vehicle of this bridge, no peer
+    exchange_readings(runs[0], runs, frame(), now=1.0, by_sysid={o.link.sysid: o for o in runs})
+    assert heard == [(3, [3.0, 0.0], 2.5)] and runs[0].readings_heard == {3: 1}

@@ -8,7 +8,7 @@ from gasswarm.config import ConfigError, load_scenario, parse_scenario
 from tests.helpers import CONFIGS, demo_dict
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("train_")))
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith(("train_", "sweep_"))))
 def test_shipped_configs_load(name):
     cfg = load_scenario(CONFIGS / name)
     assert len(cfg.vehicles) >= 2

@@ -1,12 +1,13 @@
-"""A Ray head on loopback with 2 CPUs, shared by the tests that run experiments on Ray (they are
-in one xdist group, so one worker process holds it)."""
+"""A Ray head on loopback with 2 CPUs for the tests that run experiments on Ray. They are in
+the fixed_ports xdist group: Ray's work fills both cores, and beside the SITL flights of that
+group it starved them (and a demo flight) into failing."""
 
 import pytest
 
 from tests.experiments.listeners import outward_listeners
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def ray_head():
     """The head's GCS address; the head as the executor starts one (loopback only)."""
     ray = pytest.importorskip("ray")

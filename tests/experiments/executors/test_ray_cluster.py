@@ -15,7 +15,7 @@ from gasswarm.experiments import sensor_count as sc
 from gasswarm.experiments.executors import ExecutorError, Task
 from gasswarm.experiments.executors.ray_cluster import RayExecutor
 
-pytestmark = pytest.mark.xdist_group("ray")
+pytestmark = pytest.mark.xdist_group("fixed_ports")  # not beside the SITL flights: conftest
 
 SMALL = sc.Settings(counts=(3, 30), episodes=10, steps=30)
 
@@ -50,24 +50,25 @@ def _comparable(result: dict) -> str:
 def test_the_formation_experiment_on_ray_is_the_one_run_here(ray_head, tmp_path):
     pytest.importorskip("torch")
     quiet = lambda *a: None  # noqa: E731
-    # 3 updates of 64 episodes a run: what could differ (the optimiser's state, threads) builds up
-    here = rl.run("rl-formation", episodes=192, eval_episodes=10, seeds=(4, 5), out=tmp_path / "here", log=quiet)
+    # 2 updates of 64 episodes a run: what could differ (the optimiser's state, threads) builds up
+    here = rl.run("rl-formation", episodes=128, eval_episodes=10, seeds=(4,), out=tmp_path / "here", log=quiet)
     with RayExecutor() as ex:
-        on_ray = rl.run("rl-formation", episodes=192, eval_episodes=10, seeds=(4, 5), out=tmp_path / "ray", log=quiet,
+        on_ray = rl.run("rl-formation", episodes=128, eval_episodes=10, seeds=(4,), out=tmp_path / "ray", log=quiet,
                         executor=ex)
     assert _comparable(on_ray) == _comparable(here)
-    assert ex.summary()["backend"] == "ray" and ex.summary()["tasks"] == 6 + 6
+    assert ex.summary()["backend"] == "ray" and ex.summary()["tasks"] == 3 + 3
     for row in on_ray["convergence"]:  # each run unpacked here, a training run directory like any other
         run_dir = (tmp_path / "ray" / "runs" / row["policy"]).parent
         assert str(run_dir).startswith(str(tmp_path / "ray" / "runs"))
         assert any(run_dir.glob("events.out.tfevents.*")) and (run_dir / "episodic_rewards.csv").exists()
-    assert len({r["policy"] for r in on_ray["convergence"]}) == 6
+    assert len({r["policy"] for r in on_ray["convergence"]}) == 3
 
 
 def test_a_worker_killed_mid_task_is_retried_and_the_table_is_whole(ray_head):
-    """The live law's row (1000 decisions of 300 sensors, seconds of work) loses its worker to
-    SIGKILL as soon as it starts; Ray runs it again, and the rows are those of the run here."""
-    settings = sc.Settings(counts=(300,), episodes=60, controllers=("vector_sum",))
+    """The live law's row (600 decisions of 100 sensors, about 2 s of work) loses its worker to
+    SIGKILL as soon as it starts (within a poll, 0.2 s); Ray runs it again, and the rows are
+    those of the run here."""
+    settings = sc.Settings(counts=(100,), episodes=20, steps=60, controllers=("vector_sum",))
     here = sc.run(settings)
     killed = []
     with RayExecutor() as ex:

@@ -6,20 +6,20 @@ import pytest
 
 from gasswarm.cli import main
 
-pytestmark = pytest.mark.xdist_group("ray")
+pytestmark = pytest.mark.xdist_group("fixed_ports")  # not beside the SITL flights: conftest
 pytest.importorskip("torch")
 
 
 def test_a_grid_sweep_trains_every_point_and_evaluates_the_best(ray_head, tmp_path, capsys):
     cfg = tmp_path / "sweep.yaml"
     cfg.write_text("train: train_paper.yaml\noverrides: {total_episodes: 128, batch_episodes: 32}\n"
-                   "search:\n  learning_rate: {grid: [0.001, 0.01]}\n  entropy_coef: {grid: [0.0, 0.02]}\n"
+                   "search:\n  learning_rate: {grid: [0.001, 0.01]}\n  world.shield: {grid: [false]}\n"
                    "evaluate: {episodes: 20, worlds: [{n_obstacles: 0}, {n_obstacles: 20}]}\n")
     assert main(["sweep", str(cfg), "--out", str(tmp_path / "out"), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     trials = result["trials"]
-    assert sorted((t["params"]["learning_rate"], t["params"]["entropy_coef"]) for t in trials) == [
-        (0.001, 0.0), (0.001, 0.02), (0.01, 0.0), (0.01, 0.02)]
+    assert sorted((t["params"]["learning_rate"], t["params"]["world.shield"]) for t in trials) == [
+        (0.001, False), (0.01, False)]  # a dotted field reaches into the world
     for t in trials:  # each a training run directory like `gasswarm train`'s
         assert t["status"] == "completed" and t["episodes"] == 128
         run = tmp_path / "out" / "trials"
