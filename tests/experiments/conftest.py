@@ -1,13 +1,12 @@
-"""A Ray head on loopback with 2 CPUs for the tests that run experiments on Ray. They are in
-the fixed_ports xdist group: Ray's work fills both cores, and beside the SITL flights of that
-group it starved them (and a demo flight) into failing."""
+"""A Ray head on loopback with 2 CPUs for the tests that run experiments on Ray (one xdist
+group: one head for all of them)."""
 
 import pytest
 
 from tests.experiments.listeners import outward_listeners
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def ray_head():
     """The head's GCS address; the head as the executor starts one (loopback only)."""
     ray = pytest.importorskip("ray")

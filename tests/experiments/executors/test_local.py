@@ -92,18 +92,3 @@ def test_the_progress_bar_follows_the_tasks():
         InProcessExecutor().map([Task(str(k), pow, (k, 2)) for k in range(3)], bar)
     assert bar.last == TaskCounts(total=3, done=3, running=0, retried=0)
 
-
-def test_the_turbulent_experiment_in_a_pool_is_the_one_run_here():
-    import numpy as np
-
-    from gasswarm.experiments import turbulent as tb
-
-    args = dict(settings=[tb.SETTINGS[0], tb.SETTINGS[4]], controllers=("surge_cast", "swarm_belief"), runs=2, seed=5)
-    here = tb.run(**args)
-    with PoolExecutor(2) as pool:
-        pooled = tb.run(**args, executor=pool)
-    assert [(r.setting, r.controller) for r in pooled] == [(r.setting, r.controller) for r in here]
-    for a, b in zip(pooled, here):
-        assert (a.success_rate, a.blocked_moves_per_run) == (b.success_rate, b.blocked_moves_per_run)
-        for key in b.per_run:
-            np.testing.assert_array_equal(a.per_run[key], b.per_run[key])

@@ -15,7 +15,7 @@ from gasswarm.experiments import sensor_count as sc
 from gasswarm.experiments.executors import ExecutorError, Task
 from gasswarm.experiments.executors.ray_cluster import RayExecutor
 
-pytestmark = pytest.mark.xdist_group("fixed_ports")  # not beside the SITL flights: conftest
+pytestmark = pytest.mark.xdist_group("ray")
 
 SMALL = sc.Settings(counts=(3, 30), episodes=10, steps=30)
 
