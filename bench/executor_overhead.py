@@ -29,10 +29,8 @@ def timed(fn, args: tuple):
 
 
 def sensor_tasks(settings: sc.Settings) -> list[Task]:
-    seeds = __import__("numpy").random.SeedSequence(settings.seed).spawn(len(settings.counts))
-    return [Task(f"N={n} / {label}", timed, (sc.row, (settings, n, seed, name, label, params, response, dt_s)))
-            for n, seed in zip(settings.counts, seeds) for name in settings.controllers
-            for label, params, response, dt_s in sc.rows_of(name)]
+    """The experiment's own tasks, each timed where it runs."""
+    return [Task(t.label, timed, (t.fn, t.args)) for t in sc.row_tasks(settings)]
 
 
 def measure(executor, tasks: list[Task]) -> dict:

@@ -122,6 +122,14 @@ def run(settings: Settings, progress=None, labels: frozenset[str] | None = None,
         listener=None) -> list[Row]:
     """Every row of settings.controllers (ROWS), or only those labelled `labels`; each row one
     task of `executor` (default: here, one after the other)."""
+    rows = (executor or InProcessExecutor()).map(row_tasks(settings, labels), listener)
+    for r in rows if progress is not None else ():
+        progress(r)
+    return rows
+
+
+def row_tasks(settings: Settings, labels: frozenset[str] | None = None) -> list[Task]:
+    """One task per row, in the table's order."""
     seeds = np.random.SeedSequence(settings.seed).spawn(len(settings.counts))
     tasks = []
     for n, seed in zip(settings.counts, seeds):
@@ -130,10 +138,7 @@ def run(settings: Settings, progress=None, labels: frozenset[str] | None = None,
                 if labels is None or label in labels:
                     # the same seed for every controller: they meet the same noise draws
                     tasks.append(Task(f"N={n} / {label}", row, (settings, n, seed, name, label, params, response, dt_s)))
-    rows = (executor or InProcessExecutor()).map(tasks, listener)
-    for r in rows if progress is not None else ():
-        progress(r)
-    return rows
+    return tasks
 
 
 def row(settings: Settings, n: int, seed: np.random.SeedSequence, name: str, label: str, params: dict,
