@@ -2,6 +2,9 @@
 # `make demo` installs what flying needs (the core dependencies); `make test` adds the `dev`, `rl`
 # and `cluster` extras (pytest, MAVSDK, torch, gymnasium, Ray, ...). Either order works in one checkout.
 PYTHON ?= python3
+# the two environments of `make test` install side by side (pompy's 25 s beside the main one's);
+# a recipe's own lines still run in order
+MAKEFLAGS += --jobs=2
 VENV ?= .venv
 BIN := $(VENV)/bin
 CORE := $(VENV)/.installed-core

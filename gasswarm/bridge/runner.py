@@ -41,7 +41,7 @@ from gasswarm.controllers.fly_home import FlyHome
 from gasswarm.core.clock import ScaledClock
 from gasswarm.autopilots.mock.process import MockAutopilotProcess
 
-POSITION_AFTER_S = 2.0  # vehicle seconds for the first position after disarming (streamed at 10 Hz)
+POSITION_AFTER_S = 3.0  # vehicle seconds for the first position after disarming (10 Hz), and landed_state (1 Hz)
 
 
 class SwarmRunner:
@@ -276,13 +276,14 @@ class SwarmRunner:
         return "land" if r.returned == "home" else self.cfg.safety.safe_action
 
     def _wait_position_after(self, r: VehicleRun, since_s: float, timeout_s: float = POSITION_AFTER_S) -> None:
-        """Until a position received after `since_s` (bounded): the disarming HEARTBEAT can come
-        before the position of the touchdown (a mock or SITL that fell behind sends both in one
-        burst), and the one before it is still in the air (a loaded CI run: landed false)."""
+        """Until a position received after `since_s`, and the land detector's on-ground where it
+        reports one (bounded): the disarming HEARTBEAT can come before the position of the
+        touchdown (a mock or SITL that fell behind sends both in one burst), and the one before it
+        is still in the air (a loaded CI run: landed false); landed_state comes at 1 Hz."""
         deadline = self.clock.now() + timeout_s
         while self.clock.now() < deadline:
             s = r.link.state()
-            if s is not None and s.time_s > since_s:
+            if s is not None and s.time_s > since_s and s.on_ground is not False:
                 return
             self.clock.sleep(0.05)
 
@@ -307,7 +308,11 @@ class SwarmRunner:
     async def _seek(self, r: VehicleRun) -> None:
         """The seek phase of one vehicle, on the control loop: its controller through the
         guidance loop until it is done, the time is up, or the link is lost."""
-        r.outcome = await self.guidance.fly(r, Leg("of the seek", r.controller, seeking=True))
+        outcome = await self.guidance.fly(r, Leg("of the seek", r.controller, seeking=True))
+        # a flight given up (a hung controller) ends as its vehicle's thread said: the loop, back
+        # after it landed and the run ended, found the abort and said 'aborted' (a loaded run)
+        if not r.abandoned:
+            r.outcome = outcome
 
     # ------------------------------------------------------------------ results
     def _finish(self, log_path: Path) -> dict:

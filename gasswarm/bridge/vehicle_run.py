@@ -77,7 +77,7 @@ class VehicleRun:
                 "path_length_m": round(self.path_length_m, 3), "time_s": round(self.seek_time_s, 2),
                 "final_position_ne_m": None if s is None else [round(float(x), 3) for x in s.pos_ne_m],
                 "final_sensor_mean": None if self.last_level is None else round(self.last_level, 4),
-                "landed": s is not None and not s.armed and s.alt_rel_m < 0.3,
+                "landed": s is not None and s.landed,
                 "source_estimate": None if self.best_ne_m is None else {
                     "position_ne_m": [round(float(x), 3) for x in self.best_ne_m],
                     "reading": round(self.best_level, 4)},

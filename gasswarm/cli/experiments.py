@@ -77,6 +77,7 @@ def add_parsers(sub) -> None:
     sw.add_argument("--jobs", type=int, default=None, help="CPUs of the Ray started here (default all)")
     sw.add_argument("--ray-address", default=None, help="auto, HOST:PORT or ray://HOST:PORT (default: a Ray here, "
                                                         "on loopback)")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar (there is none off a terminal)")
     sw.add_argument("--json", action="store_true")
     sw.set_defaults(run=_sweep)
     ev = sub.add_parser("evaluate", help="success rate, collisions, steps and path efficiency on held-out maps")
@@ -324,16 +325,23 @@ def _sweep(args) -> int:
     except ConfigError as e:
         print(f"gasswarm sweep: {e}", file=sys.stderr)
         return 2
-    if args.jobs is not None and args.jobs < 1:
-        print(f"gasswarm sweep: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+    from gasswarm.experiments.executors import ExecutorChoice
+
+    try:  # the flags as every experiment checks them: --jobs >= 1, and not with --ray-address
+        ExecutorChoice(args.jobs, "ray", args.ray_address)
+    except ValueError as e:
+        print(f"gasswarm sweep: {e}", file=sys.stderr)
         return 2
-    from gasswarm.experiments.sweep.tune_run import run_sweep
+    from gasswarm.experiments.sweep.tune_run import NoTrialCompleted, run_sweep
 
     out = Path(args.out or f"runs/sweep-{time.strftime('%Y%m%d-%H%M%S')}")
     try:
         with task_progress(args, "sweep") as bar:
             result = run_sweep(cfg, base, out, args.ray_address, args.jobs, log=lambda m: print(m, file=sys.stderr),
                                listener=bar)
+    except NoTrialCompleted as e:  # the sweep ran, and failed: not a mistake in the command
+        print(f"gasswarm sweep: {e}", file=sys.stderr)
+        return 1
     except ExecutorError as e:
         print(f"gasswarm sweep: {e}", file=sys.stderr)
         return 2

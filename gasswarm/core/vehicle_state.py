@@ -33,6 +33,7 @@ class VehicleState:
     has_position: bool = True
     yaw_time_s: float | None = None
     yaw_rate_radps: float = 0.0
+    on_ground: bool | None = None
 
     @property
     def pos_ne_m(self) -> np.ndarray:
@@ -43,6 +44,12 @@ class VehicleState:
         if not math.isfinite(self.yaw_rad):
             return math.inf
         return now_s - (self.time_s if self.yaw_time_s is None else self.yaw_time_s)
+
+    @property
+    def landed(self) -> bool:
+        """Disarmed on the ground: by the autopilot's land detector where it reports one, else
+        by the height above home."""
+        return not self.armed and (self.alt_rel_m < 0.3 if self.on_ground is None else self.on_ground)
 
     @property
     def speed_h_mps(self) -> float:
@@ -60,4 +67,5 @@ class VehicleState:
         # costs three times as much
         return VehicleState(self.time_s, self.pos_ned_m + self.vel_ned_mps * dt, self.vel_ned_mps,
                             self.alt_rel_m - float(self.vel_ned_mps[2]) * dt, yaw, self.armed,
-                            self.mode, self.boot_time_s, self.has_position, self.yaw_time_s, self.yaw_rate_radps)
+                            self.mode, self.boot_time_s, self.has_position, self.yaw_time_s, self.yaw_rate_radps,
+                            self.on_ground)

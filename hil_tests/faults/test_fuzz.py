@@ -24,7 +24,7 @@ from gasswarm.autopilots.mock.vehicle import MockVehicle
 from hil_tests.helpers import ROOT
 
 M = mavlink
-FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 DEMO = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
 
 scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True),

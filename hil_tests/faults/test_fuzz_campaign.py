@@ -41,7 +41,10 @@ def test_fuzz_into_a_mavlink_router_network_of_signed_bridges_reaches_no_vehicle
 
 
 def test_a_flood_into_the_gcs_port_and_the_links_stalls_nothing(tmp_path):
-    row = relay_flight(tmp_path, None, flavour="px4", speedup=SPEEDUP,
+    """At 2x, not 5x: a stream gap counts from half PX4's 1 s setpoint timeout, 100 ms of wall
+    time at 5x, which a loaded machine's scheduling alone took (1 and 3 gaps in two loaded runs); at 2x it is
+    250 ms. The demo's own cruise speed keeps the flight as short."""
+    row = relay_flight(tmp_path, None, flavour="px4", speedup=2.0, cruise_mps=2.0,
                        flood={"rate_hz": 3000.0, "seconds": 6.0, "ports": 300})
     check(row)
     assert row["link_foreign_address"] > 1000  # the links' own ports were flooded, and dropped it unread

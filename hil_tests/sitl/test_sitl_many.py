@@ -43,9 +43,9 @@ def test_a_swarm_of_real_autopilots_keeps_apart(tmp_path, flavour, count):
     for v in vehicles:
         assert v["error"] is None, v
         assert v["outcome"] in (*AT_SOURCE, "no_progress"), v
-        # PX4 SIH's altitude estimate wanders on the ground (0.5-1.6 m, configs/sitl_px4.yaml):
-        # once it has disarmed on touchdown it can still read above the 0.3 m that `landed` asks
-        assert v["landed"] or flavour == "px4", v
+        # by the autopilot's land detector: PX4 SIH's altitude estimate wanders on the ground
+        # (0.5-1.6 m), and a disarmed vehicle read above the 0.3 m the height alone asks
+        assert v["landed"], v
         assert not v["safety_violations"], v
     assert sum(v["outcome"] == "source_found" for v in vehicles) >= 1
     # ground truth: every pair, the whole run (take-off and landing too), from the positions

@@ -73,6 +73,11 @@ def test_three_one_vehicle_bridges_on_ardupilot_sitl_through_mavproxy(sitl_facto
     joining their links, three `gasswarm fly --vehicle` processes. Separation judged from the
     telemetry every bridge heard (its .tlog holds all three vehicles' positions)."""
     data = sitl_config("ardupilot", tmp_path)
+    # behind MAVProxy no bridge hears another's seek state (it does not forward between its
+    # outputs), so the waiting ones end by no_progress alone (docs/gcs_and_logs.md); at a stand-off
+    # behind one still closing on the finder, a queue creeps: bravo gained 2-3 % per 15 s at 6 m
+    # for a minute (CI, stop 33) and timed out under the 2 % the shipped config asks
+    data["controller"]["stopping"]["min_gain_frac"] = 0.05
     cfg = parse_scenario(data)
     swarm = sitl_factory("ardupilot", starts=[v.start_ne_m for v in cfg.vehicles], names=[v.name for v in cfg.vehicles])
     summaries = fly_per_drone(data, [i.connection for i in swarm.instances], tmp_path, swarm.speedup)

@@ -202,3 +202,20 @@ def test_without_a_fresh_heading_the_vehicle_holds(tmp_path, yaw, yaw_time_s, ok
     assert runner.supervisor.heading_known(run, link.state(), now) is ok
     if not ok:
         assert np.all(link.sent[-1][1] == 0.0) and run.no_heading
+
+
+def test_a_seek_given_up_keeps_the_end_its_vehicle_s_thread_gave_it():
+    """A hung controller's loop, back after its vehicle was sent away and the run ended, finds
+    the abort: its 'aborted' must not overwrite the stall its thread recorded (a loaded CI run)."""
+    from types import SimpleNamespace
+
+    async def fly(r, leg):
+        return "aborted"
+
+    runner = SimpleNamespace(guidance=SimpleNamespace(fly=fly))
+    given_up = SimpleNamespace(abandoned=True, outcome=None, controller=None)
+    asyncio.run(SwarmRunner._seek(runner, given_up))
+    assert given_up.outcome is None
+    flown = SimpleNamespace(abandoned=False, outcome=None, controller=None)
+    asyncio.run(SwarmRunner._seek(runner, flown))
+    assert flown.outcome == "aborted"

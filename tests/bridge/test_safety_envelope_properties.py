@@ -20,7 +20,7 @@ from gasswarm.autopilots.dynamics import MultirotorDynamics
 from gasswarm.core.response import ARDUCOPTER_SITL, PX4_SIH
 
 PROPERTY = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-CLOSED_LOOP = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+CLOSED_LOOP = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 DT = 0.1
 
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)

@@ -3,7 +3,7 @@ group: one head for all of them)."""
 
 import pytest
 
-from tests.experiments.listeners import outward_listeners
+from tests.experiments.listeners import listeners
 
 
 @pytest.fixture(scope="session")
@@ -20,7 +20,7 @@ def ray_head():
         ray.shutdown()
 
 
-def ray_listeners() -> set[tuple[str, int]]:
-    """The outward listening sockets of this machine's Ray processes (and of none other: the
-    other xdist worker's SITL may listen where it likes)."""
-    return outward_listeners(lambda cmdline: "ray" in cmdline)
+def ray_listeners() -> set[tuple[str, int, bool]]:
+    """The listening sockets of this machine's Ray processes, (address, port, on loopback) (and
+    of none other: the other xdist worker's SITL may listen where it likes)."""
+    return listeners(lambda cmdline: "ray" in cmdline)

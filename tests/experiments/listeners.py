@@ -1,4 +1,4 @@
-"""The TCP sockets listening on other than loopback, from /proc/net/tcp and tcp6, of the
+"""The TCP sockets listening (on loopback or beyond it), from /proc/net/tcp and tcp6, of the
 processes a filter on their command line picks."""
 
 import ipaddress
@@ -30,7 +30,8 @@ def _socket_inodes(picked) -> set[str]:
     return inodes
 
 
-def outward_listeners(picked) -> set[tuple[str, int]]:
+def listeners(picked) -> set[tuple[str, int, bool]]:
+    """Every listening TCP socket of the picked processes: (address, port, on loopback)."""
     inodes = _socket_inodes(picked)
     found = set()
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
@@ -44,6 +45,5 @@ def outward_listeners(picked) -> set[tuple[str, int]]:
             ip_hex, port_hex = fields[1].split(":")
             ip = _address(ip_hex)
             mapped = getattr(ip, "ipv4_mapped", None)
-            if not (ip.is_loopback or (mapped is not None and mapped.is_loopback)):
-                found.add((str(ip), int(port_hex, 16)))
+            found.add((str(ip), int(port_hex, 16), ip.is_loopback or (mapped is not None and mapped.is_loopback)))
     return found

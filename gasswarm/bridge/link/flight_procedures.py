@@ -32,7 +32,10 @@ class FlightProcedures:
                                     # not LOCAL_POSITION_NED: each vehicle's own EKF origin; the
                                     # shared frame comes from GLOBAL_POSITION_INT
                                     (M.MAVLINK_MSG_ID_SYS_STATUS, 1e6),
-                                    (M.MAVLINK_MSG_ID_SYSTEM_TIME, 1e6)):
+                                    (M.MAVLINK_MSG_ID_SYSTEM_TIME, 1e6),
+                                    # landed_state: on the ground by the autopilot's own land
+                                    # detector (PX4 SIH's altitude reads 0.5-1.6 m there)
+                                    (M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1e6)):
             if wait:
                 self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
             else:

@@ -97,6 +97,7 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._home_fixed_amsl_m: float | None = None  # home while armed: the ground at arming
         self._yaw_rad = math.nan  # unknown until the first ATTITUDE
         self._yaw_rate_radps = 0.0
+        self._on_ground: bool | None = None  # EXTENDED_SYS_STATE's landed_state; None: not said
         self._yaw_time_s = -math.inf
         self._last_setpoint_s: float | None = None  # clock time of the stream's last setpoint
         self._boot_s = 0.0

@@ -134,6 +134,11 @@ class TelemetryDecoder:
                 self._yaw_rad = float(msg.yaw)
                 self._yaw_rate_radps = float(msg.yawspeed)
                 self._yaw_time_s = now
+        elif kind == "EXTENDED_SYS_STATE":
+            on_ground = {M.MAV_LANDED_STATE_ON_GROUND: True, M.MAV_LANDED_STATE_IN_AIR: False,
+                         M.MAV_LANDED_STATE_TAKEOFF: False, M.MAV_LANDED_STATE_LANDING: False}
+            with self._lock:
+                self._on_ground = on_ground.get(msg.landed_state)  # UNDEFINED: not said
         elif kind == "SYSTEM_TIME":
             with self._lock:
                 self._boot_time(msg.time_boot_ms / 1000.0)
@@ -295,7 +300,7 @@ class TelemetryDecoder:
                                 vel_ned_mps=ground, alt_rel_m=self._alt_rel_m,
                                 yaw_rad=self._yaw_rad, armed=self._armed, mode=self._mode,
                                 boot_time_s=self._boot_s, yaw_time_s=self._yaw_time_s,
-                                yaw_rate_radps=self._yaw_rate_radps)
+                                yaw_rate_radps=self._yaw_rate_radps, on_ground=self._on_ground)
 
     @property
     def mode(self) -> str:

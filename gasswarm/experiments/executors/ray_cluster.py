@@ -186,7 +186,8 @@ class RayExecutor(Executor):
                     try:
                         results[i] = ray.get(ref)
                     except ray.exceptions.RayTaskError as e:  # the task's own error: the cause is it
-                        raise failed(tasks[i], e.cause if e.cause is not None else e) from e
+                        cause = e.cause if e.cause is not None else e
+                        raise failed(tasks[i], cause) from cause  # cli's install hints read the cause
                     except ray.exceptions.RayError as e:  # its worker died MAX_RETRIES + 1 times
                         raise failed(tasks[i], e) from e
                 try:

@@ -26,27 +26,47 @@ from gasswarm.rl.world import WorldConfig
 METRIC = "reward"  # the windowed episodic reward (last 500 episodes), higher is better
 
 
+class NoTrialCompleted(ExecutorError):
+    """Every trial failed or was stopped early: nothing to evaluate."""
+
+
 def trial(config: dict, base: dict, trials_dir: str) -> None:
-    """One trial, in a Tune worker: train base with config's fields, reporting as it goes."""
+    """One trial, in a Tune worker: train base with config's fields, reporting as it goes. The
+    trial's own error (values that do not go together, a bug) is reported as its last result,
+    not raised: Tune reruns a raising trial (FailureConfig), and only a lost worker is retried."""
     from ray import tune
 
+    last = {METRIC: -math.inf, "episodes": 0}
+
+    def report(episodes: int, reward: float) -> None:
+        last.update({METRIC: reward, "episodes": episodes})
+        tune.report(dict(last))
+
     out = Path(trials_dir) / tune.get_context().get_trial_id()
-    args = TrainArgs.model_validate(with_fields(base, config) | {"out_dir": str(out)})
-    summary = train(args, progress=False, log=lambda *a: None,
-                    report=lambda episodes, reward: tune.report({METRIC: reward, "episodes": episodes}))
+    try:
+        args = TrainArgs.model_validate(with_fields(base, config) | {"out_dir": str(out)})
+        summary = train(args, progress=False, log=lambda *a: None, report=report)
+    except Exception as e:  # noqa: BLE001 - the trial's own failure, named in the sweep's table
+        tune.report(last | {"error": f"{type(e).__name__}: {e}"})
+        return
     tune.report({METRIC: summary["final_windowed_reward"], "episodes": summary["episodes"],
                  "policy": summary["policy"], "run_dir": summary["run_dir"]})
 
 
-def _progress(listener):
-    """A Tune callback that tells `listener` the trials done / running / retried."""
+def _events(listener, recovered: dict):
+    """A Tune callback that counts each trial's reruns after a lost worker (`recovered`, by
+    trial id) and tells `listener` (if any) the trials done / running / retried."""
     from ray.tune import Callback
 
-    class TrialProgress(Callback):
+    class TrialEvents(Callback):
         def _counts(self, trials) -> None:
-            retried = sum(getattr(getattr(t, "run_metadata", None), "num_failures", 0) for t in trials)
-            listener(TaskCounts(len(trials), sum(t.status in ("TERMINATED", "ERROR") for t in trials),
-                                sum(t.status == "RUNNING" for t in trials), retried))
+            if listener is not None:
+                listener(TaskCounts(len(trials), sum(t.status in ("TERMINATED", "ERROR") for t in trials),
+                                    sum(t.status == "RUNNING" for t in trials), sum(recovered.values())))
+
+        def on_trial_recover(self, iteration, trials, trial, **info):
+            recovered[trial.trial_id] = recovered.get(trial.trial_id, 0) + 1
+            self._counts(trials)
 
         def on_trial_start(self, iteration, trials, trial, **info):
             self._counts(trials)
@@ -60,7 +80,7 @@ def _progress(listener):
         def on_trial_error(self, iteration, trials, trial, **info):
             self._counts(trials)
 
-    return TrialProgress()
+    return TrialEvents()
 
 
 def _space(spec: Space):
@@ -81,6 +101,7 @@ def run_sweep(cfg: SweepConfig, base: dict, out: Path, address: str | None = Non
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     executor = RayExecutor(address, jobs)  # joins the cluster (or starts a Ray here, on loopback)
+    recovered: dict[str, int] = {}
     try:
         os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # verbose=0 then means silent (the new one draws boxes)
         from ray import tune
@@ -102,25 +123,27 @@ def run_sweep(cfg: SweepConfig, base: dict, out: Path, address: str | None = Non
                                                                          max_concurrent=cfg.max_concurrent or 0)),
             run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=0,
                                       failure_config=tune.FailureConfig(max_failures=MAX_RETRIES),
-                                      callbacks=[_progress(listener)] if listener is not None else None))
+                                      callbacks=[_events(listener, recovered)]))
         log(f"sweep: {cfg.method} over {', '.join(cfg.search)} on {executor.workers} CPUs")
         grid = tuner.fit()
         trials = []
         for r in grid:
             m = r.metrics or {}
             policy = m.get("policy")
-            status = "error" if r.error else "completed" if policy else "stopped early"
-            runs = out / "trials" / str(m.get("trial_id", ""))
-            attempts = len(list(runs.iterdir())) if m.get("trial_id") and runs.is_dir() else None
-            trials.append({"params": {k: r.config[k] for k in cfg.search}, METRIC: m.get(METRIC),
-                           "episodes": m.get("episodes"), "status": status, "attempts": attempts,
-                           "run_dir": m.get("run_dir"), "policy": policy, "error": str(r.error) if r.error else None})
+            error = str(r.error) if r.error else m.get("error")
+            status = "error" if error else "completed" if policy else "stopped early"
+            reward = m.get(METRIC)
+            trials.append({"params": {k: r.config[k] for k in cfg.search},
+                           METRIC: reward if reward is not None and math.isfinite(reward) else None,
+                           "episodes": m.get("episodes"), "status": status,
+                           "attempts": 1 + recovered.get(m.get("trial_id"), 0) if m.get("trial_id") else None,
+                           "run_dir": m.get("run_dir"), "policy": policy, "error": error})
         workers = executor.workers
     finally:
         executor.close()
     finished = [t for t in trials if t["status"] == "completed"]
     if not finished:
-        raise ExecutorError(f"no trial of the sweep completed: {[t['error'] or t['status'] for t in trials]}")
+        raise NoTrialCompleted(f"no trial of the sweep completed: {[t['error'] or t['status'] for t in trials]}")
     best = max(finished, key=lambda t: t[METRIC])
     (out / "best").mkdir(exist_ok=True)
     policy = out / "best" / "policy.npz"
@@ -130,7 +153,7 @@ def run_sweep(cfg: SweepConfig, base: dict, out: Path, address: str | None = Non
                    for w in worlds]
     result = {"method": cfg.method, "trials": trials, "best": best | {"policy": str(policy), "evaluation": evaluations},
               "executor": {"backend": "ray tune", "workers": workers, "trials": len(trials),
-                           "retried": sum((t["attempts"] or 1) - 1 for t in trials)}, "out": str(out)}
+                           "retried": sum(recovered.values())}, "out": str(out)}
     (out / "sweep.json").write_text(json.dumps(result, indent=2))
     (out / "sweep.md").write_text(markdown(result))
     return result

@@ -128,3 +128,22 @@ def test_a_command_ack_for_another_station_is_not_ours():
         f.send(f._tx.command_ack_encode(M.MAV_CMD_DO_SET_MODE, M.MAV_RESULT_ACCEPTED, 0, 0, *target))
         assert f.link._acks.get(M.MAV_CMD_DO_SET_MODE, (0, 0))[0] == before + counted, target
     assert per_drone_component(1) != per_drone_component(2) and per_drone_component(76) == per_drone_component(1)
+
+
+def test_landed_is_the_land_detectors_where_the_autopilot_reports_one():
+    """PX4 SIH reads 0.5-1.6 m above home on the ground after a landing: its own land detector
+    (EXTENDED_SYS_STATE) says landed, the height alone would not; without one, the height does."""
+    f = Feed()
+    f.heartbeat(armed=False)
+    f.position(alt_m=585.2, rel_m=1.2)
+    assert f.link.state().on_ground is None and not f.link.state().landed  # 1.2 m up: not by height
+    f.send(f._tx.extended_sys_state_encode(M.MAV_VTOL_STATE_MC, M.MAV_LANDED_STATE_ON_GROUND))
+    s = f.link.state()
+    assert s.on_ground is True and s.landed and s.extrapolated(s.time_s + 0.5).landed
+    f.send(f._tx.extended_sys_state_encode(M.MAV_VTOL_STATE_MC, M.MAV_LANDED_STATE_LANDING))
+    assert f.link.state().on_ground is False and not f.link.state().landed
+    f.send(f._tx.extended_sys_state_encode(M.MAV_VTOL_STATE_MC, M.MAV_LANDED_STATE_UNDEFINED))
+    assert f.link.state().on_ground is None
+    f.send(f._tx.extended_sys_state_encode(M.MAV_VTOL_STATE_MC, M.MAV_LANDED_STATE_ON_GROUND))
+    f.heartbeat(armed=True)
+    assert not f.link.state().landed  # armed on the ground is not landed: it may take off

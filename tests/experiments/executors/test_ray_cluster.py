@@ -27,7 +27,9 @@ def test_ray_listens_on_loopback_only(ray_head):
 
     with RayExecutor() as ex:
         ex.map([Task("one", pow, (2, 2)), Task("two", pow, (3, 2))])
-    assert ray_listeners() == set()
+    found = ray_listeners()
+    assert len(found) >= 3, found  # the GCS, the raylet, the object manager, ...: looked at, not missed
+    assert {(ip, port) for ip, port, loopback in found if not loopback} == set()
 
 
 def test_the_sensors_experiment_on_ray_is_the_one_run_here(ray_head):
@@ -70,16 +72,17 @@ def test_a_worker_killed_mid_task_is_retried_and_the_table_is_whole(ray_head):
     those of the run here."""
     settings = sc.Settings(counts=(100,), episodes=20, steps=60, controllers=("vector_sum",))
     here = sc.run(settings)
-    killed = []
+    killed, told = [], []
     with RayExecutor() as ex:
         def kill_the_live_row(counts) -> None:
+            told.append(counts)  # what the progress bar shows
             if not killed and 1 in ex.pids:
                 killed.append(ex.pids[1])
                 os.kill(ex.pids[1], signal.SIGKILL)
 
         on_ray = sc.run(settings, executor=ex, listener=kill_the_live_row)
     assert killed
-    assert ex.summary()["retried"] == 1
+    assert ex.summary()["retried"] == 1 and told[-1].retried == 1 and told[-1].done == len(on_ray)
     assert [r.public() for r in on_ray] == [r.public() for r in here]
 
 

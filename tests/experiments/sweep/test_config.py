@@ -56,3 +56,13 @@ def test_the_cli_reports_a_bad_sweep_without_a_traceback(tmp_path, capsys):
     path = _write(tmp_path, "train: train_paper.yaml\nsearch: {learning_rate: {grid: [-1]}}\n")
     assert main(["sweep", str(path)]) == 2
     assert "gasswarm sweep: " in capsys.readouterr().err
+
+
+def test_the_sweep_s_flags_are_checked_as_every_experiment_s(tmp_path, capsys):
+    from gasswarm.cli import main
+
+    path = _write(tmp_path, "train: train_paper.yaml\nsearch: {learning_rate: {grid: [0.01]}}\n")
+    assert main(["sweep", str(path), "--jobs", "2", "--ray-address", "127.0.0.1:1"]) == 2
+    assert "--jobs 2 with --ray-address: the cluster's CPUs decide" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--jobs", "0"]) == 2
+    assert "--jobs must be >= 1, got 0" in capsys.readouterr().err

@@ -40,3 +40,27 @@ def test_asha_stops_a_trial_that_falls_behind_and_keeps_its_directory(ray_head, 
     assert best["params"] == {"learning_rate": 0.01} and (tmp_path / "out" / "best" / "policy.npz").exists()
     assert [e["world"] for e in best["evaluation"]] == ["default world", "n_obstacles 20"]
     assert "| 0.01 | " in (tmp_path / "out" / "sweep.md").read_text()
+
+
+def test_a_trial_that_fails_on_its_own_reports_its_error_and_is_not_rerun(monkeypatch, tmp_path):
+    """Tune reruns a trial that raises (FailureConfig, meant for a lost worker): the trial's own
+    error is its last report instead, after the rewards it reported, and nothing is raised."""
+    from types import SimpleNamespace
+
+    from ray import tune
+
+    from gasswarm.experiments.sweep import tune_run
+
+    reports = []
+    monkeypatch.setattr(tune, "report", reports.append)
+    monkeypatch.setattr(tune, "get_context", lambda: SimpleNamespace(get_trial_id=lambda: "t0"))
+
+    def train(args, progress, log, report):
+        report(32, 0.5)
+        raise ValueError("these two values do not go together")
+
+    monkeypatch.setattr(tune_run, "train", train)
+    base = {"total_episodes": 64, "batch_episodes": 32}
+    tune_run.trial({"learning_rate": 0.01}, base, str(tmp_path))
+    assert reports == [{"reward": 0.5, "episodes": 32},
+                       {"reward": 0.5, "episodes": 32, "error": "ValueError: these two values do not go together"}]
