@@ -17,6 +17,7 @@ from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.geofence import CircleFence, PolygonFence
 from gasswarm.core.halfplanes import closest_in_halfplanes
 from gasswarm.autopilots.dynamics import MultirotorDynamics
+from gasswarm.autopilots.mock.motion import PHYSICS_STEP_S as STEP_S  # the mock's own step
 from gasswarm.core.response import ARDUCOPTER_SITL, PX4_SIH
 
 PROPERTY = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -171,11 +172,11 @@ def fly_into(fence, flavour: str, start_ne, heading_rad: float, seconds: float =
     wanted = np.array([math.cos(heading_rad), math.sin(heading_rad), 0.0]) * L.max_speed_mps
     seen = [dyn.pos_ned_m.copy()] * (delay_ticks + 1)
     cmd, worst = np.zeros(3), 0.0
-    for k in range(int(seconds / 0.01)):
-        if k % 10 == 0:
+    for k in range(int(seconds / STEP_S)):
+        if k % round(DT / STEP_S) == 0:
             cmd = env.apply(wanted, seen[-(delay_ticks + 1)], 5.0, np.empty((0, 3)), DT).vel_ned_mps
             seen.append(dyn.pos_ned_m.copy())
-        dyn.step(cmd, 0.01)
+        dyn.step(cmd, STEP_S)
         worst = max(worst, fence.distance_outside(dyn.pos_ned_m[:2]))
     return worst
 

@@ -13,6 +13,10 @@ pompy_reference.plume_stats (time-averaged concentration, intermittency, bursts)
 - Pompy's own wind (a grid driven by an underdamped oscillator at its corners, period about
   30 s) is not our meander: `test_pompys_own_wind_is_measured_not_matched` prints how far apart
   they are (docs/measured.md) and only asserts that both make the plume intermittent.
+
+Pompy's figures for the two meandering cases come from pompy_cache.json, written by pompy
+itself (GASSWARM_POMPY_REFRESH=1); the steady case runs pompy live each time and must equal its
+cached entry, so the cache is pompy's on this machine, not a copy that drifted.
 """
 
 from __future__ import annotations
@@ -43,11 +47,27 @@ def pompy_python() -> Path:
     return path
 
 
-def run_pompy(params: dict) -> dict:
+# pompy's figures for each case, as pompy computed them (seeded: the same every run; 13 s a
+# seed of 300 s, most of these tests' time). GASSWARM_POMPY_REFRESH=1 runs pompy for every case
+# and writes them again; the steady case runs pompy live every time and must match its entry.
+CACHE = HERE / "pompy_cache.json"
+
+
+def run_pompy(params: dict, live: bool = False) -> dict:
+    key = json.dumps(params, sort_keys=True)
+    cache = json.loads(CACHE.read_text()) if CACHE.exists() else {}
+    refresh = os.environ.get("GASSWARM_POMPY_REFRESH") == "1"
+    if not (live or refresh) and key in cache:
+        return cache[key]
     done = subprocess.run([str(pompy_python()), str(HERE / "pompy_reference.py"), json.dumps(params)],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    return json.loads(done.stdout)
+    result = json.loads(done.stdout)
+    if refresh:
+        CACHE.write_text(json.dumps(cache | {key: result}, indent=1, sort_keys=True) + "\n")
+    elif key not in cache:
+        pytest.fail(f"pompy's figures for {key} are not in {CACHE.name}: GASSWARM_POMPY_REFRESH=1 writes them")
+    return result
 
 
 REGION_M = (0.0, 40.0, -10.0, 10.0)  # pompy's simulation and wind region, x -> north, y -> east
@@ -89,7 +109,9 @@ def compare(ref: list[dict], ours: list[dict], mean_rel: float, intermittency_ab
 @pytest.mark.xdist_group("pompy")
 def test_steady_wind_time_averaged_field_agrees_with_pompy():
     params = {**PHYSICS, "meander": False, "duration_s": 120.0, "seeds": [1]}
-    ref = run_pompy(params)
+    ref = run_pompy(params, live=True)
+    # pompy itself, now: the cached figures the other cases read are pompy's, to the last digit
+    assert json.loads(CACHE.read_text())[json.dumps(params, sort_keys=True)] == ref
     ours = run_ours(params, 0.0, 1.0)
     # on the axis and 1 m off it the field is continuous (intermittency 1 in both)
     assert not compare(ref["stats"], ours, mean_rel=0.05, intermittency_abs=0.15, burst_rel=None), \
