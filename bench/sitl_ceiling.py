@@ -29,6 +29,7 @@ import yaml
 from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.config import parse_scenario
+from gasswarm.config.base import ConfigError
 from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from gasswarm.mavlink.tlog import read_tlog
 
@@ -94,7 +95,11 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
-            row = fly(args.flavour, n, args.out or tmp)
+            try:
+                row = fly(args.flavour, n, args.out or tmp)
+            except ConfigError as e:  # more instances than the flavour's port layout takes
+                print(f"{n} vehicles: {e}", flush=True)
+                break
             rows.append(row)
             print(row, flush=True)
     print(f"\n{args.flavour} at 1x, one bridge | " + " | ".join(
