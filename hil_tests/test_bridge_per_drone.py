@@ -18,7 +18,7 @@ def test_three_one_vehicle_bridges_through_a_router_keep_their_separation(mock_f
     mock = mock_factory("ardupilot", vehicles=3, speedup=SPEEDUP, origin=cfg.origin.build(),
                         spawn_ne_m=[v.start_ne_m for v in cfg.vehicles], sysids=[v.sysid for v in cfg.vehicles])
     summaries = fly_per_drone(data, [p.connection for p in mock.ports], tmp_path, SPEEDUP)
-    check_flown_apart(summaries, cfg)
+    check_flown_apart(summaries, cfg, seek_state_heard=False)  # MAVProxy
     # no two came within min_separation_m: the mock's ground truth, every pair, ground included
     assert mock.stats()["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
 

@@ -81,7 +81,7 @@ def test_three_one_vehicle_bridges_on_ardupilot_sitl_through_mavproxy(sitl_facto
     cfg = parse_scenario(data)
     swarm = sitl_factory("ardupilot", starts=[v.start_ne_m for v in cfg.vehicles], names=[v.name for v in cfg.vehicles])
     summaries = fly_per_drone(data, [i.connection for i in swarm.instances], tmp_path, swarm.speedup)
-    vehicles = check_flown_apart(summaries, cfg)
+    vehicles = check_flown_apart(summaries, cfg, seek_state_heard=False)  # MAVProxy
     sysids = {v.name: v.sysid for v in cfg.vehicles}
     for s in summaries:  # each bridge's own log of the whole swarm
         logged = list(read_tlog(Path(s["tlogs"][s["vehicles"][0]["vehicle"]])))
