@@ -27,6 +27,11 @@ REFUSAL_LOG_S = 60.0  # a sender's refused frames are named in the log once per 
 STATUSTEXT_REPEAT_S = 10.0  # vehicle s: the same STATUSTEXT is logged once per this long, its repeats counted
 
 
+# EXTENDED_SYS_STATE's landed_state, as on the ground or not (UNDEFINED is absent: not said)
+ON_GROUND = {M.MAV_LANDED_STATE_ON_GROUND: True, M.MAV_LANDED_STATE_IN_AIR: False,
+             M.MAV_LANDED_STATE_TAKEOFF: False, M.MAV_LANDED_STATE_LANDING: False}
+
+
 def has_fix(msg) -> bool:
     """A GLOBAL_POSITION_INT that is a place on Earth (0, 0 is what an autopilot without a fix sends)."""
     return not (msg.lat == 0 and msg.lon == 0) and abs(msg.lat) <= 900_000_000 and abs(msg.lon) <= 1_800_000_000
@@ -135,10 +140,8 @@ class TelemetryDecoder:
                 self._yaw_rate_radps = float(msg.yawspeed)
                 self._yaw_time_s = now
         elif kind == "EXTENDED_SYS_STATE":
-            on_ground = {M.MAV_LANDED_STATE_ON_GROUND: True, M.MAV_LANDED_STATE_IN_AIR: False,
-                         M.MAV_LANDED_STATE_TAKEOFF: False, M.MAV_LANDED_STATE_LANDING: False}
             with self._lock:
-                self._on_ground = on_ground.get(msg.landed_state)  # UNDEFINED: not said
+                self._on_ground = ON_GROUND.get(msg.landed_state)  # UNDEFINED: not said
         elif kind == "SYSTEM_TIME":
             with self._lock:
                 self._boot_time(msg.time_boot_ms / 1000.0)
