@@ -26,6 +26,7 @@ from pathlib import Path
 
 import yaml
 
+from gasswarm.autopilots.sitl import ENV_BINARY
 from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.config import parse_scenario
@@ -36,7 +37,6 @@ from gasswarm.mavlink.tlog import read_tlog
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = {"ardupilot": ROOT.parent / "shared" / "sitl" / "ardupilot" / "arducopter",
           "px4": ROOT.parent / "shared" / "sitl" / "px4" / "bin" / "px4"}
-ENV = {"ardupilot": "ARDUPILOT_SITL", "px4": "PX4_SITL"}
 DEFAULT_SIZES = {"ardupilot": "10,20,30,40", "px4": "5,10,15"}
 ACROSS_M, ALONG_M, FIRST_ROW_E_M = 3.0, 6.0, 28.0
 
@@ -47,8 +47,9 @@ def scenario(flavour: str, n: int, out_dir: str) -> dict:
     starts = [(ACROSS_M * (k % per_row - (per_row - 1) / 2), FIRST_ROW_E_M + ALONG_M * (k // per_row))
               for k in range(n)]
     data["vehicles"] = [{"name": f"v{k:02d}", "sysid": k + 1, "start_ne_m": list(s)} for k, s in enumerate(starts)]
-    binary = os.environ.get(ENV[flavour]) or str(SHARED[flavour])
-    data["autopilot"].update(binary=binary, speedup=1.0)
+    data["autopilot"]["speedup"] = 1.0
+    if not os.environ.get(ENV_BINARY[flavour]):  # else the runner finds it there (autopilots/sitl.find_binary)
+        data["autopilot"]["binary"] = str(SHARED[flavour])
     data["flight"]["max_flight_time_s"] = 90.0
     data["output"]["dir"] = out_dir
     return data
