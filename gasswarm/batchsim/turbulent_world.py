@@ -20,7 +20,8 @@ from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
 from gasswarm.core.batch import BatchObservation, SharedReadings
-from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
+from gasswarm.fields.mox_sensor import (DEFAULT_DECONVOLUTION_WINDOW_S, TGS2620_DECAY_S, TGS2620_RISE_S,
+                                        MoxDeconvolver, MoxSensorModel)
 from gasswarm.fields.puff_plume import PUFF, PuffPlume
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.fields.walls import crossings, distance_to_walls, slide_along_walls
@@ -45,6 +46,10 @@ class TurbulentSetting:
     mox: bool = False
     mox_rise_s: float = Field(TGS2620_RISE_S, gt=0)
     mox_decay_s: float = Field(TGS2620_DECAY_S, gt=0)
+    # with mox: each robot inverts its sensors' response on board (MoxDeconvolver, the slope over
+    # mox_window_s) before it thresholds or shares a reading
+    mox_deconvolve: bool = False
+    mox_window_s: float = Field(DEFAULT_DECONVOLUTION_WINDOW_S, gt=0)
     noise_sigma: float = Field(0.5, ge=0)  # mg/m^3 on every reading
     anemometer_sigma_mps: float = Field(0.1, ge=0)
     room_m: float = Field(20.0, gt=0)
@@ -83,6 +88,7 @@ class TurbulentWorld:
         self.pos = self._starts()
         self.sensors = SensorGeometry.ring(s.n_sensors, s.frame_radius_m).positions_body_m
         self.mox = MoxSensorModel(s.mox_rise_s, s.mox_decay_s) if s.mox else None
+        self.deconvolver = self.setting_deconvolver(s)
         self.t = 0.0
         shape = (E, R)
         self.start_distance = self.distance_to_source()
@@ -125,6 +131,11 @@ class TurbulentWorld:
                 todo &= ~ok
         return starts
 
+    @staticmethod
+    def setting_deconvolver(s: TurbulentSetting) -> MoxDeconvolver | None:
+        """The inverse the robots run on their MOX readings in this setting, if they do."""
+        return MoxDeconvolver(s.mox_rise_s, s.mox_decay_s, s.mox_window_s) if s.mox and s.mox_deconvolve else None
+
     def distance_to_source(self) -> np.ndarray:
         return np.linalg.norm(self.pos - self.sources[:, None], axis=-1)
 
@@ -137,6 +148,8 @@ class TurbulentWorld:
             values = self.mox.update(values, s.dt_s)
         if s.noise_sigma > 0:
             values = values + self.rng.normal(0.0, s.noise_sigma, values.shape)
+        if self.deconvolver is not None:  # on board, before anything reads or shares the level
+            values = self.deconvolver.update(values, self.t)
         wind = self.plume.wind_at(self.pos)
         if s.anemometer_sigma_mps > 0:
             wind = wind + self.rng.normal(0.0, s.anemometer_sigma_mps, wind.shape)

@@ -93,6 +93,7 @@ class ScenarioConfig(Strict):
                     raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is outside "
                                      "safety.geofence")
         self._starts_apart()
+        self._mox_read_once()
         if self.autopilot.kind == "sitl":
             sysids = [v.sysid for v in self.vehicles]
             if len(set(sysids)) != len(sysids):
@@ -102,6 +103,17 @@ class ScenarioConfig(Strict):
             raise ValueError(f"flight.altitude_m ({self.flight.altitude_m:g}) is above safety.alt_max_m "
                              f"({self.safety.alt_max_m:g})")
         return self
+
+    def _mox_read_once(self) -> None:
+        """sensors.deconvolve hands the controller the exposure; a controller's mox_decay_s then
+        takes its fall for a MOX sensor's decay and calls gas that is there no hit."""
+        decay = getattr(self.controller, "mox_decay_s", None)
+        inverse = getattr(self.sensors, "deconvolve", None)
+        if inverse is not None and decay is not None:
+            lag = (f" (and set controller.reading_lag_s to the inverse's lag, sensors.deconvolve.window_s / 2 = "
+                   f"{inverse.window_s / 2:g} s)" if hasattr(self.controller, "reading_lag_s") else "")
+            raise ValueError(f"controller.mox_decay_s ({decay:g}) is for raw MOX readings, and sensors.deconvolve "
+                             f"already turns them into the exposure: remove controller.mox_decay_s{lag}")
 
     def _starts_apart(self) -> None:
         """Vehicles that start closer than min_separation_m are a mistake: the separation layer

@@ -7,7 +7,7 @@ from typing import Annotated, Callable, Literal, Union
 
 import numpy as np
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from gasswarm.can.protocol import GasArrayProtocol
 from gasswarm.can.sensor_spec import CanSensorSpec
@@ -17,7 +17,8 @@ from gasswarm.config.controllers import CalibrationConfig
 from gasswarm.config.vehicle import VehicleConfig
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.fields.mox_sensor import TGS2620_DECAY_S, TGS2620_RISE_S, MoxSensorModel
+from gasswarm.fields.mox_sensor import (DEFAULT_DECONVOLUTION_WINDOW_S, TGS2620_DECAY_S, TGS2620_RISE_S,
+                                        MoxDeconvolver, MoxSensorModel)
 from gasswarm.fields.plumes import PlumeModel
 from gasswarm.sensors.can_array import CanSensorArray
 from gasswarm.sensors.sensor_array import SensorArray
@@ -73,6 +74,25 @@ class MoxDynamicsConfig(Strict):
         return MoxSensorModel(self.tau_rise_s, self.tau_decay_s)
 
 
+class MoxDeconvolveConfig(Strict):
+    """Metal-oxide sensors' response inverted on board (MoxDeconvolver): the controllers read the
+    exposure, not the lagging reading. Its noise is larger than the readings' (rising, 2.9 times
+    at a 2 s window; falling, 11.8 times), so a hit threshold goes up with it: ten times the
+    readings' noise times 2.9 in `gasswarm experiment turbulent`."""
+
+    tau_rise_s: PositiveFloat = TGS2620_RISE_S
+    tau_decay_s: PositiveFloat = TGS2620_DECAY_S
+    window_s: PositiveFloat = DEFAULT_DECONVOLUTION_WINDOW_S  # the slope is taken over this long
+
+    def build(self) -> MoxDeconvolver:
+        return MoxDeconvolver(self.tau_rise_s, self.tau_decay_s, self.window_s)
+
+
+def _deconvolving(array: SensorArray, deconvolve: MoxDeconvolveConfig | None) -> SensorArray:
+    array.deconvolver = deconvolve.build() if deconvolve is not None else None
+    return array
+
+
 class SimulatedSensorsConfig(Strict):
     """Sensors that sample the scenario's plume at the vehicle's pose (noise, MOX lag, anemometer)."""
 
@@ -81,13 +101,22 @@ class SimulatedSensorsConfig(Strict):
     noise_sigma: float = Field(0.0, ge=0)
     dynamics: MoxDynamicsConfig | None = None  # None: the sensors read the field instantly
     anemometer_sigma_mps: float = Field(0.0, ge=0)  # noise on the simulated anemometer's wind
+    deconvolve: MoxDeconvolveConfig | None = None  # None: the controllers read what the sensors read
+
+    @model_validator(mode="after")
+    def _a_lag_to_invert(self) -> "SimulatedSensorsConfig":
+        if self.deconvolve is not None and self.dynamics is None:
+            raise ValueError("deconvolve inverts a MOX sensor's lag, and these sensors have none (no dynamics): "
+                             "add dynamics: {kind: mox}, or remove deconvolve")
+        return self
 
     def build_geometry(self) -> SensorGeometry:
         return self.geometry.build()
 
     def build_array(self, ctx: ArrayContext) -> SensorArray:
-        return SimulatedSensorArray(ctx.geometry, ctx.plume, self.noise_sigma, ctx.rng,
-                                    self.dynamics.build() if self.dynamics else None, self.anemometer_sigma_mps)
+        return _deconvolving(SimulatedSensorArray(ctx.geometry, ctx.plume, self.noise_sigma, ctx.rng,
+                                                  self.dynamics.build() if self.dynamics else None,
+                                                  self.anemometer_sigma_mps), self.deconvolve)
 
 
 class CanBusConfig(Strict):
@@ -138,9 +167,18 @@ class CanSensorsConfig(Strict):
     stuck_s: PositiveFloat | None = None
     board_timeout_s: PositiveFloat | None = 3.0
     sensors: list[CanSensorConfig] = Field(min_length=1)
+    deconvolve: MoxDeconvolveConfig | None = None  # MOX sensors: their response inverted on board
     # for `gasswarm can-sim`, the emulated board:
     rate_hz: PositiveFloat = 50.0
     noise_sigma: float = Field(0.0, ge=0)
+
+    @model_validator(mode="after")
+    def _distances_from_the_exposure(self) -> "CanSensorsConfig":
+        ranged = [i for i, c in enumerate(self.sensors) if c.eq2 is not None]
+        if self.deconvolve is not None and ranged:
+            raise ValueError(f"sensors[{ranged[0]}].eq2: the Eq. 2 distances are taken from the readings as read, "
+                             "and deconvolve changes what the controller reads: use one of them")
+        return self
 
     def build_geometry(self) -> SensorGeometry:
         return SensorGeometry([s.position_body_m for s in self.sensors])
@@ -151,9 +189,10 @@ class CanSensorsConfig(Strict):
 
     def build_array(self, ctx: ArrayContext) -> SensorArray:
         v = ctx.vehicle
-        return CanSensorArray(self.bus.kwargs(v.can_channel), self.protocol(v.can_node_id),
-                              [s.build() for s in self.sensors], ctx.clock, self.stale_s, self.stuck_s,
-                              self.board_timeout_s, log=ctx.log, name=f"{v.name} sensors")
+        return _deconvolving(CanSensorArray(self.bus.kwargs(v.can_channel), self.protocol(v.can_node_id),
+                                            [s.build() for s in self.sensors], ctx.clock, self.stale_s, self.stuck_s,
+                                            self.board_timeout_s, log=ctx.log, name=f"{v.name} sensors"),
+                             self.deconvolve)
 
 
 CanSensorConfig.model_rebuild()

@@ -21,7 +21,8 @@ from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
 from gasswarm.experiments.executors import Executor, Task
 from gasswarm.experiments.executors.local import InProcessExecutor
 
-HIT_THRESHOLD = 5.0  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
+HIT_NOISE_MULTIPLE = 10.0  # a hit: a reading this many times its own noise
+HIT_THRESHOLD = HIT_NOISE_MULTIPLE * 0.5  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
 CONTROLLERS = ("vector_sum", "source_estimator", "surge_cast", "infotaxis", "swarm_infotaxis", "swarm_belief")
 
 BASE = TurbulentSetting(name="wind 1.0 m/s")
@@ -32,8 +33,13 @@ SETTINGS = (
     replace(BASE, name="release 0.3 g/s", emission_rate_gps=0.3),
     replace(BASE, name="walls (chicane)", obstacles=True),
     replace(BASE, name="walls, no avoidance", obstacles=True, wall_slide=False),
-    replace(BASE, name="MOX lag (TGS2620)", mox=True),
+    replace(BASE, name="MOX lag (TGS2620)", mox=True, mox_deconvolve=True),
+    # the same sensors read as they come, the trackers told of the lag instead (HitDetector's
+    # decay test and reading_lag_s): what the MOX setting was before the deconvolution
+    replace(BASE, name="MOX lag (raw readings)", mox=True),
 )
+# a setting flown on another's maps and plumes: the two MOX readings compared run for run
+SAME_MAPS_AS = {"MOX lag (raw readings)": "MOX lag (TGS2620)"}
 
 
 def controller_params(name: str, setting: TurbulentSetting) -> dict:
@@ -44,14 +50,21 @@ def controller_params(name: str, setting: TurbulentSetting) -> dict:
         return speed | {"lead_s": 0.0, "turn_speed_frac": 1.0, "scale_time_s": 0.0}
     if name == "source_estimator":  # the default Eq. 2 fit: a steady field, which this is not
         return speed
-    # with MOX sensors the trackers are told the sensor's time constants: a decaying reading is
-    # no hit (HitDetector), and a reading is put where the robot was half a rise time before
-    hit = speed | {"threshold": HIT_THRESHOLD, "mox_decay_s": setting.mox_decay_s if setting.mox else None}
+    # MOX readings deconvolved on board: a hit is ten times the estimate's noise, put where the
+    # robot was the estimate's lag before. Raw MOX readings: the trackers are told the sensor's
+    # time constants: a decaying reading is no hit (HitDetector), and a reading is put where the
+    # robot was half a rise time before
+    inverse = TurbulentWorld.setting_deconvolver(setting)
+    if inverse is not None:
+        threshold = max(HIT_THRESHOLD, HIT_NOISE_MULTIPLE * setting.noise_sigma * inverse.noise_gain)
+        hit, lag = speed | {"threshold": threshold, "mox_decay_s": None}, inverse.lag_s
+    else:
+        hit = speed | {"threshold": HIT_THRESHOLD, "mox_decay_s": setting.mox_decay_s if setting.mox else None}
+        lag = setting.mox_rise_s / 2 if setting.mox else 0.0
     if name == "surge_cast":
         return hit
     n0, n1, e0, e1 = setting.bounds_m
-    return hit | {"search_area": {"north_m": (n0, n1), "east_m": (e0, e1)},
-                  "reading_lag_s": setting.mox_rise_s / 2 if setting.mox else 0.0}
+    return hit | {"search_area": {"north_m": (n0, n1), "east_m": (e0, e1)}, "reading_lag_s": lag}
 
 
 def build_controller(name: str, setting: TurbulentSetting):
@@ -101,12 +114,18 @@ def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 
     for k, setting in enumerate(settings):
         # one seed a setting, the same maps for every controller; a shipped setting keeps its
         # own (its place in SETTINGS), so a run of some settings repeats the full run's figures
-        offset = SETTINGS.index(setting) if setting in SETTINGS else k
+        offset = map_index(setting) if setting in SETTINGS else k
         tasks += [Task(f"{setting.name} / {name}", result, (setting, name, runs, seed + offset)) for name in controllers]
     results = (executor or InProcessExecutor()).map(tasks, listener)
     for r in results if progress else ():
         progress(r)
     return results
+
+
+def map_index(setting: TurbulentSetting) -> int:
+    """A shipped setting's maps: its place in SETTINGS, or that of the setting whose maps it flies."""
+    name = SAME_MAPS_AS.get(setting.name, setting.name)
+    return next(i for i, s in enumerate(SETTINGS) if s.name == name)
 
 
 def result(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Result:

@@ -14,6 +14,7 @@ import numpy as np
 
 from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.fields.mox_sensor import MoxDeconvolver
 
 Calibration = Callable[[np.ndarray], np.ndarray]
 
@@ -23,7 +24,13 @@ def identity(raw: np.ndarray) -> np.ndarray:
 
 
 class SensorArray(ABC):
-    """An array of gas sensors mounted on one vehicle."""
+    """An array of gas sensors mounted on one vehicle. With a `deconvolver` (MOX sensors, the
+    config's `sensors.deconvolve`), every reading is the exposure its response was driven by,
+    not the lagging reading (fields/mox_sensor.py); a sensor invalid in the last window (warming
+    up, stale, stuck: a finite raw value the validator refused) is invalid until a window has
+    passed, since its slope would mix that value in."""
+
+    deconvolver: MoxDeconvolver | None = None
 
     def __init__(self, geometry: SensorGeometry, calibration: Calibration = identity) -> None:
         self.geometry = geometry
@@ -33,8 +40,12 @@ class SensorArray(ABC):
         """The latest reading of every sensor, with the vehicle at `state`, stamped `time_s`."""
         raw, valid, *extra = self._sample(state, time_s)
         raw = np.asarray(raw, dtype=float)
+        values = self.calibration(raw)
         valid = np.asarray(valid, dtype=bool) & np.isfinite(raw)
-        return SensorFrame(time_s=time_s, raw=raw, values=self.calibration(raw), valid=valid,
+        if self.deconvolver is not None:
+            values = self.deconvolver.update(np.where(valid, values, np.nan), time_s)
+            valid = valid & np.isfinite(values)
+        return SensorFrame(time_s=time_s, raw=raw, values=values, valid=valid,
                            geometry=self.geometry, **(extra[0] if extra else {}))
 
     @abstractmethod

@@ -76,3 +76,17 @@ def test_mox_lag_slows_the_readings():
     a, b = fast.observe().values, slow.observe().values
     assert a.sum() > 0  # some robot is in the plume
     assert (b <= a + 1e-9).all() and b.sum() < 0.2 * a.sum()  # one tick in: a fraction of it
+
+
+def test_robots_that_deconvolve_read_what_the_lagging_sensors_met():
+    kw = dict(noise_sigma=0.0, warm_up_s=30.0, mox=True)
+    truth = TurbulentWorld(TurbulentSetting(noise_sigma=0.0, warm_up_s=30.0), 3, np.random.default_rng(3))
+    raw = TurbulentWorld(TurbulentSetting(**kw), 3, np.random.default_rng(3))
+    inverted = TurbulentWorld(TurbulentSetting(**kw, mox_deconvolve=True, mox_window_s=1.0), 3, np.random.default_rng(3))
+    for _ in range(12):  # 3 s hovering where they started: the same plume in all three
+        x, y, z = (w.observe().values for w in (truth, raw, inverted))
+        for w in (truth, raw, inverted):
+            w.step(np.zeros((3, 3, 2)))
+    seen = x.sum()
+    assert seen > 0 and y.sum() < 0.8 * seen  # the sensor has not caught up with the gas
+    assert abs(z.sum() - seen) < abs(y.sum() - seen)  # the inverse is nearer what was there

@@ -291,3 +291,44 @@ def test_vehicles_that_start_closer_than_min_separation_are_a_config_error_namin
     assert "closer than safety.min_separation_m 2" in str(e.value)
     data["safety"]["min_separation_m"] = 1.0  # what the scenario asks for is what is checked
     assert parse_scenario(data).vehicles[2].start_ne_m == (-4.5, 35.0)
+
+
+def test_mox_deconvolution_builds_on_the_array_and_is_not_combined_with_a_decay_test(tmp_path):
+    data = demo_dict()
+    data["sensors"]["dynamics"] = {"kind": "mox"}
+    data["sensors"]["deconvolve"] = {"window_s": 1.5}
+    cfg = parse_scenario(data)
+    assert cfg.sensors.deconvolve.build().window_s == 1.5
+
+    def both(d):
+        d["sensors"].update(deconvolve={}, dynamics={"kind": "mox"})
+        d["controller"] = {"kind": "surge_cast", "threshold": 10.0, "mox_decay_s": 15.7}
+
+    msg = errors_for(both, tmp_path)
+    assert "controller.mox_decay_s (15.7)" in msg and "sensors.deconvolve" in msg
+    assert "reading_lag_s" not in msg  # surge_cast has none to set
+    msg = errors_for(lambda d: d["sensors"].update(deconvolve={"window_s": 0}, dynamics={"kind": "mox"}), tmp_path)
+    assert "sensors.deconvolve.window_s" in msg
+    msg = errors_for(lambda d: d["sensors"].update(deconvolve={}), tmp_path)  # nothing to invert
+    assert "sensors" in msg and "no dynamics" in msg and "dynamics: {kind: mox}" in msg
+
+    def lagged_belief(d):
+        d["sensors"].update(deconvolve={"window_s": 3.0}, dynamics={"kind": "mox"})
+        d["controller"] = {"kind": "swarm_belief", "threshold": 10.0, "mox_decay_s": 15.7}
+
+    msg = errors_for(lagged_belief, tmp_path)
+    assert "controller.reading_lag_s" in msg and "= 1.5 s" in msg
+
+
+def test_a_can_array_does_not_both_deconvolve_and_range_by_eq2(tmp_path):
+    data = can_dict()
+    data["sensors"]["deconvolve"] = {}
+    data["sensors"]["sensors"][1]["eq2"] = {"alpha": 100.0, "beta": 60.0, "gamma": 0.0}
+    path = tmp_path / "can.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as e:
+        load_scenario(path)
+    assert "sensors[1].eq2" in str(e.value) and "deconvolve" in str(e.value)
+    del data["sensors"]["sensors"][1]["eq2"]
+    path.write_text(yaml.safe_dump(data))
+    assert load_scenario(path).sensors.deconvolve.window_s == 2.0

@@ -50,3 +50,15 @@ def test_a_run_of_one_setting_repeats_what_the_full_run_gives_for_it():
     assert (one.success_rate, one.time_to_source_s) == (alone.success_rate, alone.time_to_source_s) or \
         np.isnan(one.time_to_source_s) and np.isnan(alone.time_to_source_s)
     np.testing.assert_array_equal(one.per_run["success"], alone.per_run["success"])
+
+
+def test_deconvolving_robots_count_a_hit_at_ten_times_the_inverse_s_noise_and_place_it_its_lag_back():
+    mox = next(s for s in tb.SETTINGS if s.mox and s.mox_deconvolve)
+    inverse = tb.TurbulentWorld.setting_deconvolver(mox)
+    p = tb.controller_params("swarm_belief", mox)
+    assert p["threshold"] == tb.HIT_NOISE_MULTIPLE * mox.noise_sigma * inverse.noise_gain > tb.HIT_THRESHOLD
+    assert p["mox_decay_s"] is None and p["reading_lag_s"] == inverse.lag_s == mox.mox_window_s / 2
+    raw = next(s for s in tb.SETTINGS if s.mox and not s.mox_deconvolve)  # the trackers told of the lag instead
+    q = tb.controller_params("swarm_belief", raw)
+    assert q["threshold"] == tb.HIT_THRESHOLD and q["mox_decay_s"] == raw.mox_decay_s
+    assert q["reading_lag_s"] == raw.mox_rise_s / 2
