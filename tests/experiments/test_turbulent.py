@@ -62,3 +62,12 @@ def test_deconvolving_robots_count_a_hit_at_ten_times_the_inverse_s_noise_and_pl
     q = tb.controller_params("swarm_belief", raw)
     assert q["threshold"] == tb.HIT_THRESHOLD and q["mox_decay_s"] == raw.mox_decay_s
     assert q["reading_lag_s"] == raw.mox_rise_s / 2
+
+
+def test_the_raw_mox_setting_flies_the_deconvolved_one_s_maps_run_for_run():
+    mox = next(s for s in tb.SETTINGS if s.mox and s.mox_deconvolve)
+    raw = next(s for s in tb.SETTINGS if s.mox and not s.mox_deconvolve)
+    assert tb.map_index(raw) == tb.map_index(mox) == tb.SETTINGS.index(mox)
+    a, b = (tb.TurbulentWorld(s, 4, np.random.default_rng(tb.map_index(s))) for s in (mox, raw))
+    np.testing.assert_array_equal(a.sources, b.sources)
+    np.testing.assert_array_equal(a.pos, b.pos)
