@@ -16,6 +16,22 @@ from hil_tests.conftest import free_base_port
 from hil_tests.helpers import ROOT, SPEEDUP, fly_per_drone, free_udp_port
 
 
+def assert_the_others_queue_behind_the_finder(vehicles: list[dict]) -> None:
+    """Once one vehicle has declared the source, the others end their seeks at their stand-offs
+    behind a vehicle at the source as soon as they stand there, not at the flight time (issue
+    28). (A flight in which none declares it, all three timing out, is a search that failed, not
+    a queue: seen once in a loaded run, the closest 0.08 m from the source.)"""
+    outcomes = sorted(v["outcome"] for v in vehicles)
+    if "source_found" not in outcomes:
+        assert set(outcomes) == {"timeout"}, vehicles
+        return
+    assert set(outcomes) <= {"source_found", "held_off"}, vehicles
+    # behind a vehicle at the source (by name; `sysid N`: a peer another bridge flies)
+    ahead = {v["vehicle"] for v in vehicles}
+    assert all(v["held_off_by"] in ahead - {v["vehicle"]} or v["held_off_by"].startswith("sysid ")
+               for v in vehicles if v["outcome"] == "held_off"), vehicles
+
+
 def test_the_swarm_shares_readings_and_closes_in_on_a_turbulent_source(tmp_path):
     data = yaml.safe_load((ROOT / "configs" / "turbulent_demo.yaml").read_text())
     data["autopilot"].update(base_port=free_base_port(3, "tcp"), speedup=5.0)
@@ -38,6 +54,7 @@ def test_the_swarm_shares_readings_and_closes_in_on_a_turbulent_source(tmp_path)
         assert {(m.get_srcSystem(), m.get_srcComponent()) for m in sent} == {(sysids[v["vehicle"]], COMPANION_COMPID)}
     # starts 26-30 m downwind: the swarm gets to the source (three runs: 0.20, 0.35, 0.40 m)
     assert min(v["closest_to_source_m"] for v in vehicles) < 1.5, vehicles
+    assert_the_others_queue_behind_the_finder(vehicles)
     # and no two vehicles met (the mock's ground truth)
     assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
 
@@ -103,4 +120,6 @@ def test_one_bridge_per_drone_hears_the_others_readings_through_a_router(mock_fa
         assert set(map(str, v["readings_heard"])) == others, v
         assert min(v["readings_heard"].values()) >= 40, v
     assert min(v["closest_to_source_m"] for v in vehicles) < 2.0, vehicles
+    # the router carries each bridge's seek state too: the waiting two hear that the finder is there
+    assert_the_others_queue_behind_the_finder(vehicles)
     assert mock.stats()["min_separation"]["distance_m"] >= cfg.safety.min_separation_m

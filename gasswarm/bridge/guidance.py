@@ -32,7 +32,9 @@ from gasswarm.core.vehicle_state import VehicleState
 # ended at the source (found it, or queued there itself) and it has stood for STANDOFF_SETTLE_S
 # within HELD_OFF_MARGIN_M of the separation it keeps from a vehicle ahead, held back by the
 # separation layer: the demo's two waited 30-40 s for their no_progress rule before this, their
-# commands swinging.
+# commands swinging. Not held back, but standing within twice that margin of the finder itself:
+# waiting there by its controller's choice (swarm_belief: 3.5 m from its own estimate of the
+# place, the finder up to 0.7 m from its own); the turbulent demo's two waited for the flight time.
 STANDOFF_SETTLE_S = 1.0
 STANDOFF_SPEED_MPS = 0.5  # slower than this: it has stopped there, not passing through or pushed out
 STANDOFF_ACTED_S = 1.0  # the separation layer changed its command this recently: it is held back
@@ -175,20 +177,24 @@ class GuidanceLoop:
     def _queued_behind(self, r: VehicleRun, here: VehicleState, state: VehicleState, now: float) -> str | None:
         """The vehicle r queues behind at its stand-off once the source is found: one that ended
         its seek at the source (found it, or queued there itself; a peer, by its bridge's
-        announcement), r within reach of it and held
-        back for STANDOFF_SETTLE_S, no longer pushed out (at least min_separation_m plus half
-        the buffer from every vehicle, slower than STANDOFF_SPEED_MPS); else None. (Any neighbour
+        announcement), r within reach of it and held back for STANDOFF_SETTLE_S (or, not held
+        back, the finder itself within twice the margin: r waits there by its own choice), no
+        longer pushed out (at least min_separation_m plus half the buffer from every vehicle,
+        slower than STANDOFF_SPEED_MPS); else None. (Any neighbour
         ahead by its reading, as the no_progress end judges it, stopped a cluster of ten 30 m out
         on ArduCopter SITL: out of the plume they all read alike.)"""
         limits = r.envelope.limits
         blocker = None
-        if (limits.min_separation_m and now - r.separation_acted_s <= STANDOFF_ACTED_S
-                and float(np.hypot(*state.vel_ned_mps[:2])) < STANDOFF_SPEED_MPS
+        if (limits.min_separation_m and float(np.hypot(*state.vel_ned_mps[:2])) < STANDOFF_SPEED_MPS
                 and (r.nearest_m is None or r.nearest_m >= limits.min_separation_m + 0.5 * limits.separation_buffer_m)
                 and self.picture.source_found(r, now)):
             keep = limits.min_separation_m + limits.separation_buffer_m
-            blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M,
-                                                at_source_only=True)
+            if now - r.separation_acted_s <= STANDOFF_ACTED_S:
+                blocker = self.picture.held_off_by(r, here, now, reach_m=keep + HELD_OFF_MARGIN_M,
+                                                    at_source_only=True)
+            else:  # behind no queue of vehicles merely slow near it: the finder only
+                blocker = self.picture.held_off_by(r, here, now, reach_m=keep + 2 * HELD_OFF_MARGIN_M,
+                                                    finder_only=True)
         if blocker is None:
             r.queued_since_s = None
             return None

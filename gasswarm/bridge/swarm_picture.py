@@ -126,13 +126,14 @@ class SwarmPicture:
         return dict(sorted(heard.items()))
 
     def held_off_by(self, r: VehicleRun, here: VehicleState, now: float, reach_m: float | None = None,
-                    at_source_only: bool = False) -> str | None:
+                    at_source_only: bool = False, finder_only: bool = False) -> str | None:
         """The vehicle that stands within the separation layer's reach of this one (or within
         `reach_m`) and further up the field (its reading now is higher), if any: one done with
         its seek (landed, hovering) or one waiting at a stand-off itself (a queue along the
         plume). `at_source_only`: only a vehicle this bridge flew that ended its seek at the
         source (found it, or queued there): neighbours that read alike out of the plume are not
-        a queue."""
+        a queue. `finder_only`: only the vehicle that found it (ours, or a peer whose bridge
+        announced source_found), not one queued behind it."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
@@ -147,9 +148,10 @@ class SwarmPicture:
             # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
             # third's 57 at 10.2 m, and the third ended no_progress.)
             # (a finder flying home is no longer at the source: it is a peer passing by)
-            at_source = (other.at_source if at_source_only else other.outcome in AT_SOURCE) \
+            at_source = (other.outcome == "source_found" if finder_only
+                         else other.at_source if at_source_only else other.outcome in AT_SOURCE) \
                 and other.phase is not Phase.RETURNING
-            ahead = at_source or (not at_source_only and level(other) >= level(r))
+            ahead = at_source or (not (at_source_only or finder_only) and level(other) >= level(r))
             if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
                     and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
                 return other.name
@@ -157,8 +159,8 @@ class SwarmPicture:
         # source, or (not at_source_only) if no bridge flies it any more (landed, hovering after
         # a hand-over); its readings are not heard
         for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
-            if at_source_only:  # a placed peer at the source only: a silent one's disc may be anywhere
-                ahead, radius = peer.at_source and peer.radius_m == 0, 0.0
+            if at_source_only or finder_only:  # a placed peer only: a silent one's disc may be anywhere
+                ahead, radius = (peer.found if finder_only else peer.at_source) and peer.radius_m == 0, 0.0
             else:
                 ahead, radius = peer.at_source or not peer.flown, peer.radius_m
             if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + radius:

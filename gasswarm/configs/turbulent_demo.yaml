@@ -37,7 +37,8 @@ controller:
   # it declares the source itself (posterior tight, there, a hit: controllers/swarm_belief.py);
   # a mean-level threshold would not do: a burst 9 m downwind read 338 mg/m^3 on the mock. No
   # no-progress rule: in an intermittent plume the best level is a lucky burst; the flight time
-  # (flight.max_flight_time_s) ends a search that finds nothing
+  # (flight.max_flight_time_s) ends a search that finds nothing. Once one has found it, the
+  # others end their seeks (held_off) when they stand at their stand-offs behind it
 
 autopilot:
   kind: mock

@@ -66,6 +66,7 @@ class PeerView:
     flown: bool
     radius_m: float = 0.0
     at_source: bool = False  # its bridge announced that its seek ended at the source (SEEK)
+    found: bool = False  # ... that it found the source itself (not queued behind one that did)
 
 
 class _Peer:
@@ -79,6 +80,7 @@ class _Peer:
         self.reading: tuple[float, float] | None = None  # (level, when heard)
         self.reading_s = -math.inf
         self.at_source_s = -math.inf  # when its bridge last announced its seek ended at the source
+        self.found_s = -math.inf  # ... that it found the source
 
 
 class PeerTable:
@@ -136,7 +138,10 @@ class PeerTable:
         if sysid not in self.sysids or value not in SEEK_STATES.values() or not from_companion:
             self.counters.readings_refused += 1
             return False
-        self._peer(sysid).at_source_s = self._now()
+        p = self._peer(sysid)
+        p.at_source_s = self._now()
+        if value == SEEK_STATES["source_found"]:
+            p.found_s = p.at_source_s
         return True
 
     def peers(self) -> dict[int, PeerView]:
@@ -149,6 +154,7 @@ class PeerTable:
             if s is None:
                 continue
             at_source = now - p.at_source_s <= SEEK_FORGET_PERIODS * SEEK_PERIOD_S
+            found = now - p.found_s <= SEEK_FORGET_PERIODS * SEEK_PERIOD_S
             age = now - s.time_s
             if age > p.flavour.silent_horizon_s + REPORT_GRACE_S:
                 self.counters.peers_dropped += 1
@@ -157,11 +163,11 @@ class PeerTable:
                 p.state = None
                 continue
             if not s.armed:  # on the ground: where it was
-                out[sysid] = PeerView(s, p.flown, at_source=at_source)
+                out[sysid] = PeerView(s, p.flown, at_source=at_source, found=found)
                 continue
             here = s.extrapolated(now, 0.0, max_s=REPORT_GRACE_S)
             speed = max(s.speed_h_mps, self.speed_bound_mps, p.flavour.silent_speed_mps)
-            out[sysid] = PeerView(here, p.flown, speed * max(age - REPORT_GRACE_S, 0.0), at_source)
+            out[sysid] = PeerView(here, p.flown, speed * max(age - REPORT_GRACE_S, 0.0), at_source, found)
         return out
 
     def readings(self) -> dict[int, tuple[float, float]]:

@@ -59,6 +59,18 @@ def run_of(link, phase="seeking"):
     return SimpleNamespace(name=link.name, link=link, phase=phase, outcome="", last_level=None, at_source=False)
 
 
+def seeker_near_peer(armed: bool):
+    """A seeking vehicle's link hearing peer 3 at NE (0, 1) m (armed: in the air), its run (keep
+    3 m, the separation layer idle) and the picture."""
+    link, clock = link_hearing()
+    feed(link, 3, heartbeat(armed=armed))
+    feed(link, 3, position(0.0, 1.0))
+    me = run_of(link)
+    me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
+    me.separation_acted_s = -math.inf
+    return link, clock, me, SwarmPicture([me])
+
+
 def test_a_report_faster_than_a_multicopter_or_a_jump_is_refused():
     """Finding 3: a peer reported 980 m away at 327 m/s was dead-reckoned onto the vehicle."""
     link, clock = link_hearing()
@@ -144,13 +156,7 @@ def test_the_vehicles_around_a_silent_peer_keep_clear_of_its_disc():
 
 
 def test_a_landed_peer_is_given_way_to_and_holds_off_a_vehicle_near_it():
-    link, clock = link_hearing()
-    feed(link, 3, heartbeat(armed=False))
-    feed(link, 3, position(0.0, 1.0))
-    me = run_of(link)
-    me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
-    me.separation_acted_s = -math.inf
-    picture = SwarmPicture([me])
+    link, clock, me, picture = seeker_near_peer(armed=False)
     _, _, settled, _, _ = picture.positions(clock.now())
     assert settled[0]
     here = SimpleNamespace(pos_ne_m=np.array([0.0, 4.5]))
@@ -185,13 +191,7 @@ def test_a_peer_whose_bridge_announced_it_ended_at_the_source_is_ahead_in_the_qu
     computer); before, only a vehicle no bridge flew could be, and the queue ended timeout."""
     from gasswarm.mavlink.shared_reading import COMPANION_COMPID, SEEK_STATES
 
-    link, clock = link_hearing()
-    feed(link, 3, heartbeat(armed=True))  # flown by its own bridge
-    feed(link, 3, position(0.0, 1.0))
-    me = run_of(link)
-    me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
-    me.separation_acted_s = -math.inf
-    picture = SwarmPicture([me])
+    link, clock, me, picture = seeker_near_peer(armed=True)
     here = SimpleNamespace(pos_ne_m=np.array([0.0, 4.5]))
     assert picture.held_off_by(me, here, clock.now()) is None and not picture.source_found(me, clock.now())
     feed(link, 9, seek(SEEK_STATES["source_found"]), COMPANION_COMPID)  # a stranger: refused
@@ -213,3 +213,20 @@ def test_a_peer_whose_bridge_announced_it_ended_at_the_source_is_ahead_in_the_qu
     assert not link.peers()[3].at_source and not picture.source_found(me, clock.now())
     assert picture.held_off_by(me, here, clock.now(), reach_m=4.0, at_source_only=True) is None
 
+
+
+def test_a_peer_queued_at_the_source_is_no_finder_to_wait_behind():
+    """finder_only (a vehicle waiting by its own choice): a peer whose bridge announced held_off
+    is at the source, but not the one that found it."""
+    from gasswarm.mavlink.shared_reading import COMPANION_COMPID, SEEK_STATES
+
+    link, clock, me, picture = seeker_near_peer(armed=True)
+    here = SimpleNamespace(pos_ne_m=np.array([0.0, 4.5]))
+    feed(link, 3, seek(SEEK_STATES["held_off"]), COMPANION_COMPID)
+    clock.t += 0.1
+    assert link.peers()[3].at_source and not link.peers()[3].found
+    assert picture.held_off_by(me, here, clock.now(), reach_m=5.0, at_source_only=True) == "sysid 3"
+    assert picture.held_off_by(me, here, clock.now(), reach_m=5.0, finder_only=True) is None
+    feed(link, 3, seek(SEEK_STATES["source_found"]), COMPANION_COMPID)
+    clock.t += 0.1
+    assert picture.held_off_by(me, here, clock.now(), reach_m=5.0, finder_only=True) == "sysid 3"
