@@ -9,8 +9,8 @@ position and its highest reading to the others (a NAMED_VALUE_FLOAT's worth). Wi
 stop the robots.
 
 A run succeeds when any robot comes within `success_radius_m` of the source inside
-`time_limit_s`; its path efficiency is (start distance - success radius) / path flown, of the
-robot that got there first (SniffySquad's scoring).
+`time_limit_s`; its path efficiency is (shortest way to the source, round the walls, - success
+radius) / path flown, of the robot that got there first (SniffySquad's scoring).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from gasswarm.fields.mox_sensor import (DEFAULT_DECONVOLUTION_WINDOW_S, TGS2620_
                                         MoxDeconvolver, MoxSensorModel)
 from gasswarm.fields.puff_plume import PUFF, PuffPlume
 from gasswarm.core.sensor_frame import SensorGeometry
-from gasswarm.fields.walls import crossings, distance_to_walls, slide_along_walls
+from gasswarm.fields.walls import crossings, distance_to_walls, shortest_path_m, slide_along_walls
 from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
 
@@ -91,7 +91,10 @@ class TurbulentWorld:
         self.deconvolver = self.setting_deconvolver(s)
         self.t = 0.0
         shape = (E, R)
-        self.start_distance = self.distance_to_source()
+        # the shortest way to the source: round the walls (kept a robot's radius off their ends),
+        # as SniffySquad's path efficiency (shortest path / path flown) has it; the straight line
+        # gave a robot flying the chicane's shortest way 0.70 at best
+        self.start_distance = shortest_path_m(self.pos, self.sources, self.walls, s.robot_radius_m, s.bounds_m)
         self.path = np.zeros(shape)
         self.reached = np.zeros(shape, dtype=bool)
         self.reach_time = np.full(shape, np.nan)

@@ -183,6 +183,20 @@ def _experiment_rl(args) -> int:
     return 0
 
 
+def setting_names(given: str, known) -> list[str]:
+    """--settings split at its commas, rejoining the pieces of a name that has one ("walls, no
+    avoidance"): the longest known name at each place, else the piece alone (reported unknown)."""
+    pieces, out, k = [p.strip() for p in given.split(",")], [], 0
+    while k < len(pieces):
+        for j in range(len(pieces), k, -1):
+            name = ", ".join(pieces[k:j])
+            if name in known or j == k + 1:
+                out.append(name)
+                k = j
+                break
+    return out
+
+
 def _experiment_turbulent(args) -> int:
     import dataclasses
     import time
@@ -196,7 +210,7 @@ def _experiment_turbulent(args) -> int:
         return 0
     settings = list(by_name.values())
     if args.settings:
-        wanted = [n.strip() for n in args.settings.split(",")]
+        wanted = setting_names(args.settings, by_name)
         unknown = [n for n in wanted if n not in by_name]
         if unknown:
             print(f"gasswarm experiment turbulent: --settings {','.join(unknown)!r} unknown; one of: "

@@ -79,3 +79,40 @@ def slide_along_walls(pos: np.ndarray, vel: np.ndarray, walls: np.ndarray, reach
     to_end = np.where(da < db, -1.0, 1.0)
     direction = np.where(np.abs(along) > 0.2 * speed, np.sign(along), to_end)
     return np.where(near[..., None] & into, direction * t * speed, vel)
+
+
+def visible(points: np.ndarray, targets: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """(E, P, Q) bool: the straight line from points (E, P, 2) to targets (E, Q, 2) crosses no wall."""
+    E, P, Q = points.shape[0], points.shape[1], targets.shape[1]
+    if walls.shape[-2] == 0:
+        return np.ones((E, P, Q), dtype=bool)
+    start = np.broadcast_to(points[:, :, None], (E, P, Q, 2)).reshape(E, P * Q, 2)
+    end = np.broadcast_to(targets[:, None], (E, P, Q, 2)).reshape(E, P * Q, 2)
+    return ~crossings(start, end, walls).any(-1).reshape(E, P, Q)
+
+
+def shortest_path_m(start: np.ndarray, goal: np.ndarray, walls: np.ndarray, clearance_m: float,
+                    bounds_m: tuple[float, float, float, float]) -> np.ndarray:
+    """(E, P) the length (m) of the shortest way from start (E, P, 2) to goal (E, 2) round the walls
+    (E, K, 4), kept `clearance_m` off their ends: the straight line where nothing is in the way,
+    else through the walls' free ends (a visibility graph). An end within clearance_m of the room's
+    edge (bounds_m) is closed. Unreachable: inf."""
+    direct = np.linalg.norm(start - goal[:, None], axis=-1)
+    if walls.shape[-2] == 0:
+        return direct
+    a, b = walls[..., :2], walls[..., 2:]
+    along = (b - a) / np.maximum(np.linalg.norm(b - a, axis=-1, keepdims=True), 1e-12)
+    nodes = np.concatenate([a - clearance_m * along, b + clearance_m * along], axis=1)  # (E, 2K, 2)
+    n0, n1, e0, e1 = bounds_m
+    c = clearance_m
+    open_end = ((nodes[..., 0] > n0 + c) & (nodes[..., 0] < n1 - c) & (nodes[..., 1] > e0 + c)
+                & (nodes[..., 1] < e1 - c))
+    gap = lambda p, q, seen: np.where(seen, np.linalg.norm(p[:, :, None] - q[:, None], axis=-1), np.inf)  # noqa: E731
+    between = gap(nodes, nodes, visible(nodes, nodes, walls) & open_end[:, :, None] & open_end[:, None])
+    to_goal = gap(nodes, goal[:, None], visible(nodes, goal[:, None], walls) & open_end[..., None])[..., 0]  # (E, 2K)
+    for _ in range(nodes.shape[1]):  # Bellman-Ford: every node's way to the goal over the others
+        to_goal = np.minimum(to_goal, (between + to_goal[:, None, :]).min(axis=-1))
+    from_start = gap(start, nodes, visible(start, nodes, walls) & open_end[:, None])  # (E, P, 2K)
+    via = (from_start + to_goal[:, None]).min(axis=-1)
+    seen = visible(start, goal[:, None], walls)[..., 0]
+    return np.where(seen, direct, via)

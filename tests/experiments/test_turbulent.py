@@ -71,3 +71,12 @@ def test_the_raw_mox_setting_flies_the_deconvolved_one_s_maps_run_for_run():
     a, b = (tb.TurbulentWorld(s, 4, np.random.default_rng(tb.map_index(s))) for s in (mox, raw))
     np.testing.assert_array_equal(a.sources, b.sources)
     np.testing.assert_array_equal(a.pos, b.pos)
+
+
+def test_settings_whose_names_hold_a_comma_are_asked_for_by_name():
+    from gasswarm.cli.experiments import setting_names
+
+    known = {s.name for s in tb.SETTINGS}
+    assert setting_names("walls (chicane),walls, no avoidance", known) == ["walls (chicane)", "walls, no avoidance"]
+    assert setting_names("walls, no avoidance, wind 1.0 m/s", known) == ["walls, no avoidance", "wind 1.0 m/s"]
+    assert setting_names("hurricane, walls", known) == ["hurricane", "walls"]  # unknown: named as given
