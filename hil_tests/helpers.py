@@ -145,6 +145,20 @@ def check_flown_apart(summaries: list[dict], cfg, seek_state_heard: bool = True)
     return vehicles
 
 
+def assert_shared_for_its_seek(v: dict, heard_from: int, share_frac: float = 0.8, heard_frac: float = 0.5,
+                               least: int = 10) -> None:
+    """A turbulent flight's vehicle summary `v`: it shared its reading every SHARE_PERIOD_S of its
+    seek (at least share_frac of those), and heard at least heard_frac of as many from each of
+    `heard_from` others (`least` at the fewest). Against the seek's own length: a waiting vehicle's
+    seek ends soon after the finder's, which may be 30 s in."""
+    from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
+
+    periods = v["time_s"] / SHARE_PERIOD_S
+    assert v["readings_shared"] >= max(least, share_frac * periods), v
+    assert len(v["readings_heard"]) == heard_from, v
+    assert min(v["readings_heard"].values()) >= max(least, heard_frac * periods), v
+
+
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
