@@ -92,8 +92,8 @@ class TurbulentWorld:
         self.t = 0.0
         shape = (E, R)
         # the shortest way to the source: round the walls (kept a robot's radius off their ends),
-        # as SniffySquad's path efficiency (shortest path / path flown) has it; the straight line
-        # gave a robot flying the chicane's shortest way 0.70 at best
+        # as SniffySquad's path efficiency (shortest path / path flown) has it; on the chicane's
+        # maps the straight line is 8 % shorter on the median map, up to 24 %
         self.start_distance = shortest_path_m(self.pos, self.sources, self.walls, s.robot_radius_m, s.bounds_m)
         self.path = np.zeros(shape)
         self.reached = np.zeros(shape, dtype=bool)
@@ -225,6 +225,7 @@ class TurbulentWorld:
         e = np.arange(self.n_envs)
         shortest = np.clip(self.start_distance[e, first] - self.s.success_radius_m, 0.0, None)
         path = self.reach_path[e, first]
-        eff = np.where(success, np.clip(shortest / np.maximum(path, 1e-9), 0.0, 1.0), np.nan)
+        # a start with no way to the source (walls across the room) has no efficiency, not 1
+        eff = np.where(success & np.isfinite(shortest), np.clip(shortest / np.maximum(path, 1e-9), 0.0, 1.0), np.nan)
         return {"success": success, "time_s": np.where(success, self.reach_time[e, first], np.nan),
                 "path_efficiency": eff, "collisions": self.collisions.sum(axis=1)}

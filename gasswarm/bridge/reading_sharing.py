@@ -23,7 +23,10 @@ def exchange_readings(r: VehicleRun, runs: list[VehicleRun], frame: SensorFrame,
     if not getattr(r.controller, "listens", False):
         return
     if now - r.shared_s >= SHARE_PERIOD_S and frame.valid.any():
-        r.shared_s = now
+        # on a grid of SHARE_PERIOD_S (a tick late, the next one early), not a period from the
+        # tick that shared: at 5 Hz control that was every third tick, 0.6 s
+        due = r.shared_s + SHARE_PERIOD_S
+        r.shared_s = due if now - due < SHARE_PERIOD_S else now
         buf = r.link.share_reading(float(frame.values[frame.valid].max()))
         if buf is not None:
             r.readings_shared += 1

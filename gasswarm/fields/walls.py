@@ -96,7 +96,10 @@ def shortest_path_m(start: np.ndarray, goal: np.ndarray, walls: np.ndarray, clea
     """(E, P) the length (m) of the shortest way from start (E, P, 2) to goal (E, 2) round the walls
     (E, K, 4), kept `clearance_m` off their ends: the straight line where nothing is in the way,
     else through the walls' free ends (a visibility graph). An end within clearance_m of the room's
-    edge (bounds_m) is closed. Unreachable: inf."""
+    edge (bounds_m; within 2 clearance_m along the wall) is closed. Unreachable: inf. Not judged
+    here: the clearance along a leg (a leg may pass an end closer than clearance_m), a gap
+    between two walls narrower than 2 clearance_m (taken as open), and a line along a wall
+    (crossings() takes a parallel move as no crossing): none arises on the experiment's maps."""
     direct = np.linalg.norm(start - goal[:, None], axis=-1)
     if walls.shape[-2] == 0:
         return direct

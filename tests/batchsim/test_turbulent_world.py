@@ -90,3 +90,12 @@ def test_robots_that_deconvolve_read_what_the_lagging_sensors_met():
     seen = x.sum()
     assert seen > 0 and y.sum() < 0.8 * seen  # the sensor has not caught up with the gas
     assert abs(z.sum() - seen) < abs(y.sum() - seen)  # the inverse is nearer what was there
+
+
+def test_path_efficiency_divides_by_the_way_round_the_walls_and_by_the_straight_line_without():
+    open_room = TurbulentWorld(TurbulentSetting(warm_up_s=1.0), 20, np.random.default_rng(4))
+    np.testing.assert_array_equal(open_room.start_distance, open_room.distance_to_source())
+    chicane = TurbulentWorld(TurbulentSetting(obstacles=True, warm_up_s=1.0), 20, np.random.default_rng(4))
+    straight = chicane.distance_to_source()
+    assert np.all(np.isfinite(chicane.start_distance)) and np.all(chicane.start_distance >= straight - 1e-9)
+    assert np.median(chicane.start_distance / straight) > 1.02  # round both walls' free ends

@@ -51,6 +51,22 @@ def test_a_listening_controller_shares_and_hears():
     assert a.readings_heard == {2: 1} and a.readings_shared == 1  # and not shared again within the period
 
 
+def test_a_vehicle_shares_every_share_period_on_average_whatever_its_control_rate():
+    from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
+
+    for rate_hz in (3.0, 5.0, 7.0, 10.0):
+        a = run_of(build_controller("swarm_belief", GEOMETRY, threshold=1.0), 1)
+        ticks = np.arange(0.0, 60.0, 1.0 / rate_hz)
+        for t in ticks:
+            exchange_readings(a, [a], frame(), now=float(t))
+        # a period late at most once a tick, never faster than a tick: 120 in 60 s (5 Hz: 100 before)
+        assert abs(a.readings_shared - 60.0 / SHARE_PERIOD_S) <= 1, rate_hz
+    b = run_of(build_controller("swarm_belief", GEOMETRY, threshold=1.0), 2)
+    for t in (0.0, 0.5, 3.0, 3.1, 3.5):  # a silence of 2.5 s (no valid frame): the grid starts again
+        exchange_readings(b, [b], frame(), now=t)
+    assert b.readings_shared == 4 and b.shared_s == 3.5
+
+
 def test_a_controller_on_its_own_sensors_shares_nothing():
     for name in ("vector_sum", "source_estimator", "surge_cast", "infotaxis"):
         params = {} if name in ("vector_sum", "source_estimator") else {"threshold": 1.0}
