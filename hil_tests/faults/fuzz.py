@@ -233,7 +233,7 @@ def demo(out_dir: Path, flavour: str, speedup: float) -> dict:
 
 # ---------------------------------------------------------------- the flights
 def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", speedup: float = 1.0,
-                 flood: dict | None = None, signed: bool = False, cruise_mps: float = 1.0) -> dict:
+                 flood: dict | None = None, signed: bool = False, cruise_mps: float = 0.5) -> dict:
     """One bridge, three vehicles, two GCS outputs; the fuzzer (or the flood) from ATTACKER once
     every vehicle seeks. `signed`: the vehicles' links and the GCS signed (the relay then reads
     strangers' frames to check them, within its budget). Returns the flight's figures."""
@@ -244,9 +244,11 @@ def relay_flight(out_dir: Path, fuzz: dict | None, flavour: str = "ardupilot", s
     gcs.settimeout(0.2)
     udpin = free_udp_port()
     data = demo(out_dir, flavour, speedup)
-    # half the demo's cruise speed: a longer flight for the fuzz to hit. Since the others end at
-    # their stand-off seconds after the finder (issue 26), the demo at 5x was over in about 8 s
-    # of wall time, and a fuzzer started late on a loaded machine hit a relay already closed
+    # a quarter of the demo's cruise speed: a longer flight for the fuzz to hit. Since the others
+    # end at their stand-off seconds after the finder (issue 26; issue 28: waiting near the
+    # finder, held back or not), the demo at 5x was over in about 8 s of wall time, and a fuzzer
+    # started late on a loaded machine hit a relay already closed (no frame refused, CI at
+    # 9160c84, at half the demo's speed)
     data["controller"]["speed_mps"] = cruise_mps
     data["autopilot"]["base_port"] = free_base_port(3, "tcp" if flavour == "ardupilot" else "udp")
     data["gcs"] = {"outputs": [f"udpout:127.0.0.1:{gcs.getsockname()[1]}", f"udpin:127.0.0.1:{udpin}"],
