@@ -17,13 +17,16 @@ from hil_tests.sitl.conftest import sitl_config
 
 pytestmark = pytest.mark.xdist_group("fixed_ports")  # SITL's own ports, as test_sitl_swarm.py
 
-# two rows across the plume, 3 m apart across it and 6 m along it (the edges start outside it)
+# rows across the plume, 6 m apart along it (the edges start outside it), across it 3 m apart on
+# ArduCopter and 4 m on PX4: its config keeps 4 m (min_separation_m 2 and a 2 m buffer), and five
+# started 3 m apart pushed each other aside from the start; in one loaded CI run none got nearer
+# than 23 m, each ending no_progress beside another
 ROWS_E_M = {"ardupilot": (28.0, 34.0), "px4": (30.0,)}
-ACROSS_N_M = (-6.0, -3.0, 0.0, 3.0, 6.0)
+ACROSS_N_M = {"ardupilot": (-6.0, -3.0, 0.0, 3.0, 6.0), "px4": (-8.0, -4.0, 0.0, 4.0, 8.0)}
 
 
 def many(flavour: str, tmp_path: Path) -> dict:
-    starts = [(n, e) for e in ROWS_E_M[flavour] for n in ACROSS_N_M]
+    starts = [(n, e) for e in ROWS_E_M[flavour] for n in ACROSS_N_M[flavour]]
     vehicles = [{"name": f"v{k:02d}", "sysid": k + 1, "start_ne_m": list(s)} for k, s in enumerate(starts)]
     data = sitl_config(flavour, tmp_path, vehicles=vehicles, flight={"max_flight_time_s": 90.0})
     # both at 1x: ten ArduCopter at 5x beside the rest of the suite starved, and missed their
