@@ -159,6 +159,30 @@ def assert_shared_for_its_seek(v: dict, heard_from: int, share_frac: float = 0.8
     assert min(v["readings_heard"].values()) >= max(least, heard_frac * periods), v
 
 
+def assert_scored_as_the_simulator(summary: dict) -> None:
+    """The run's search_score agrees with its vehicles' tracks: a vehicle has an arrival exactly
+    when its seek came within the radius of the source (its closest, when it flew no way home),
+    reached no later than its seek ended and over no more than it flew; the score is the first
+    vehicle there by the run's clock, or None if none came that close."""
+    from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M
+
+    came = []
+    for v in summary["vehicles"]:
+        a = v["arrival"]
+        if v["returned"] is None and v["closest_to_source_m"] is not None:
+            assert (a is not None) == (v["closest_to_source_m"] <= ARRIVAL_RADIUS_M), v
+        if a is not None:
+            assert a["time_s"] <= v["time_s"] + 1e-6 and a["path_m"] <= v["path_length_m"] + 1e-3, v
+            assert 0.0 < a["path_efficiency"] <= 1.0, v
+            came.append(v)
+    score = summary["search_score"]
+    if not came:
+        assert score is None, summary["vehicles"]
+        return
+    first = min(came, key=lambda v: v["arrival"]["run_time_s"])
+    assert score == {"vehicle": first["vehicle"], "radius_m": ARRIVAL_RADIUS_M, **first["arrival"]}, score
+
+
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))

@@ -13,7 +13,8 @@ from gasswarm.config import parse_scenario
 from gasswarm.mavlink.shared_reading import COMPANION_COMPID, is_gas_reading
 from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.conftest import free_base_port
-from hil_tests.helpers import ROOT, SPEEDUP, assert_shared_for_its_seek, fly_per_drone, free_udp_port
+from hil_tests.helpers import (ROOT, SPEEDUP, assert_scored_as_the_simulator, assert_shared_for_its_seek, fly_per_drone,
+                              free_udp_port)
 
 
 def assert_the_others_queue_behind_the_finder(vehicles: list[dict]) -> None:
@@ -54,6 +55,7 @@ def test_the_swarm_shares_readings_and_closes_in_on_a_turbulent_source(tmp_path)
     # starts 26-30 m downwind: the swarm gets to the source (three runs: 0.20, 0.35, 0.40 m)
     assert min(v["closest_to_source_m"] for v in vehicles) < 1.5, vehicles
     assert_the_others_queue_behind_the_finder(vehicles)
+    assert_scored_as_the_simulator(summary)
     # and no two vehicles met (the mock's ground truth)
     assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
 

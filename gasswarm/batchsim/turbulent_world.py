@@ -20,6 +20,7 @@ from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
 from gasswarm.core.batch import BatchObservation, SharedReadings
+from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M, arrival_efficiency
 from gasswarm.fields.mox_sensor import (DEFAULT_DECONVOLUTION_WINDOW_S, TGS2620_DECAY_S, TGS2620_RISE_S,
                                         MoxDeconvolver, MoxSensorModel)
 from gasswarm.fields.puff_plume import PUFF, PuffPlume
@@ -61,7 +62,7 @@ class TurbulentSetting:
     speed_mps: float = Field(1.0, gt=0)
     dt_s: float = Field(0.25, gt=0)
     time_limit_s: float = Field(120.0, gt=0)
-    success_radius_m: float = Field(0.5, gt=0)
+    success_radius_m: float = Field(ARRIVAL_RADIUS_M, gt=0)
     share_period_s: float = Field(SHARE_PERIOD_S, gt=0)
     warm_up_s: float = Field(PUFF.warm_up_s, ge=0)
 
@@ -223,9 +224,8 @@ class TurbulentWorld:
         success = self.done_episode()
         first = np.argmin(np.where(self.reached, self.reach_time, np.inf), axis=1)
         e = np.arange(self.n_envs)
-        shortest = np.clip(self.start_distance[e, first] - self.s.success_radius_m, 0.0, None)
-        path = self.reach_path[e, first]
         # a start with no way to the source (walls across the room) has no efficiency, not 1
-        eff = np.where(success & np.isfinite(shortest), np.clip(shortest / np.maximum(path, 1e-9), 0.0, 1.0), np.nan)
+        eff = arrival_efficiency(self.start_distance[e, first], self.reach_path[e, first], self.s.success_radius_m)
+        eff = np.where(success, eff, np.nan)
         return {"success": success, "time_s": np.where(success, self.reach_time[e, first], np.nan),
                 "path_efficiency": eff, "collisions": self.collisions.sum(axis=1)}

@@ -115,7 +115,9 @@ class GuidanceLoop:
                 if not cmd.done:
                     self.log(f"{r.name}: {'holding: ' + cmd.reason if cmd.hold else 'resuming: ' + cmd.reason}")
             r.track.append(state.pos_ne_m)
+            r.track_t_s.append(now - self.t0)
             if leg.seeking:
+                r.seek_points = len(r.track)
                 if prev is not None:
                     r.path_length_m += float(np.linalg.norm(state.pos_ne_m - prev))
                 prev = state.pos_ne_m

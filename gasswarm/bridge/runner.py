@@ -39,6 +39,7 @@ from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config import ScenarioConfig
 from gasswarm.controllers.fly_home import FlyHome
 from gasswarm.core.clock import ScaledClock
+from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M
 from gasswarm.autopilots.mock.process import MockAutopilotProcess
 
 POSITION_AFTER_S = 3.0  # vehicle seconds for the first position after disarming (10 Hz), and landed_state (1 Hz)
@@ -321,13 +322,26 @@ class SwarmRunner:
         if any(len(t) for t in tracks.values()):
             plot_path = plot_trajectories(self.run_dir / "trajectories.png", self.plume, tracks,
                                           self.cfg.flight.altitude_m, f"{self.cfg.name}: {self.cfg.controller.kind}")
+        walls = getattr(self.plume, "walls_m", None)  # a puff plume's: what the shortest way goes round
+        vehicles = [r.summary(self.plume.source_ne_m, walls) for r in self.runs]
         summary = {"scenario": self.cfg.name, "run_dir": str(self.run_dir), "flight_log": str(log_path),
                    "log_lines": self.guidance.flight_log.lines, "plot": str(plot_path) if plot_path else None,
                    "tlogs": self.tlogs,
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
-                   "vehicles": [r.summary(self.plume.source_ne_m) for r in self.runs],
+                   "vehicles": vehicles, "search_score": search_score(vehicles),
                    "final_separation_m": self.picture.final_separation(),
                    "gcs": self.gcs.stats() if self.gcs is not None else None,
                    "autopilot": self.mock_stats}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary
+
+
+def search_score(vehicles: list[dict]) -> dict | None:
+    """The run scored as `gasswarm experiment turbulent` scores a simulated one: success is a
+    vehicle within ARRIVAL_RADIUS_M of the true source; the time and path efficiency are those of
+    the first vehicle there (VehicleRun.arrival). None: no vehicle came that close."""
+    came = [v for v in vehicles if v["arrival"] is not None]
+    if not came:
+        return None
+    first = min(came, key=lambda v: v["arrival"]["run_time_s"])
+    return {"vehicle": first["vehicle"], "radius_m": ARRIVAL_RADIUS_M, **first["arrival"]}

@@ -13,8 +13,12 @@ from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.controllers.base import Controller
+from gasswarm.core.path_metrics import arrival_efficiency, first_arrival
 from gasswarm.core.vehicle_state import VehicleState
+from gasswarm.fields.walls import shortest_path_m
 
+
+WALL_CLEARANCE_M = 0.3  # the shortest way keeps this off a wall's ends (the simulator's robot radius)
 
 
 @dataclass
@@ -53,7 +57,9 @@ class VehicleRun:
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
     breaching: set = field(default_factory=set)
     interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
-    track: list = field(default_factory=list)
+    track: list = field(default_factory=list)  # its position (NE m) every tick it was flown, the seek first
+    track_t_s: list = field(default_factory=list)  # when (the run's seconds), point by point
+    seek_points: int = 0  # how many of the track's points are its seek's
     shared_s: float = -math.inf  # when it last shared its reading (vehicle s)
     heard_s: dict = field(default_factory=dict)  # peer sysid -> when its last reading handed over was heard
     readings_shared: int = 0
@@ -64,7 +70,28 @@ class VehicleRun:
     # held_off judged by readings alone, out of the plume, is not); what it announces per drone
     at_source: bool = False
 
-    def summary(self, source_ne_m: np.ndarray) -> dict:
+    def arrival(self, source_ne_m: np.ndarray, walls_m: np.ndarray | None = None) -> dict | None:
+        """Its seek scored as the simulator scores a run (SniffySquad's): when it first came within
+        ARRIVAL_RADIUS_M of the simulated plume's true source (seconds since its seek began, and
+        the run's), the path it flew until then, and (shortest way there - the radius) / that
+        path, the shortest way from where its seek began, round the plume's walls (K, 4) if it
+        has any; None if it never came that close. What it declared is its outcome: a vehicle
+        may declare the source before it comes this close, or after."""
+        seek = np.asarray(self.track[:self.seek_points], dtype=float).reshape(-1, 2)
+        found = first_arrival(seek, source_ne_m)
+        if found is None:
+            return None
+        k, path_m = found
+        source = np.asarray(source_ne_m, dtype=float)[:2]
+        walls = np.zeros((1, 0, 4)) if walls_m is None else np.asarray(walls_m, dtype=float).reshape(1, -1, 4)
+        # no room's edge: live, only the geofence bounds the way
+        shortest = shortest_path_m(seek[None, :1], source[None], walls, WALL_CLEARANCE_M,
+                                   (-np.inf, np.inf, -np.inf, np.inf))
+        eff = float(arrival_efficiency(shortest[0, 0], path_m))
+        return {"time_s": round(self.track_t_s[k] - self.track_t_s[0], 2), "run_time_s": round(self.track_t_s[k], 2),
+                "path_m": round(path_m, 3), "path_efficiency": None if np.isnan(eff) else round(eff, 3)}
+
+    def summary(self, source_ne_m: np.ndarray, walls_m: np.ndarray | None = None) -> dict:
         s = self.last_state
         dist = None if s is None else float(np.linalg.norm(s.pos_ne_m - source_ne_m))
         # the simulated plume's true source: how close the seek came (SniffySquad's success is
@@ -85,6 +112,7 @@ class VehicleRun:
                 "link_losses": self.link_losses, "link_lost_s": round(self.link_lost_s, 2),
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
                 "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
+                "arrival": self.arrival(source_ne_m, walls_m),
                 "returned": self.returned, "held_off_by": self.held_off_by,
                 "readings_shared": self.readings_shared, "readings_heard": {str(k): n for k, n in self.readings_heard.items()},
                 "link_counters": self.link.counters.public(),

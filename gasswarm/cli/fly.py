@@ -117,6 +117,11 @@ def print_summary(summary: dict) -> None:
         if est and v["outcome"] == "source_found":
             n, e = est["position_ne_m"]
             print(f"{'':>10}source estimate N {n:.1f} m, E {e:.1f} m (reading {est['reading']:.1f})")
+    score = summary.get("search_score")
+    if score:  # the simulator's scoring, for comparing a flight with `gasswarm experiment turbulent`
+        eff = "-" if score["path_efficiency"] is None else f"{score['path_efficiency']:.2f}"
+        print(f"scored as the simulator scores: {score['vehicle']} first within {score['radius_m']:g} m of the source, "
+              f"{score['time_s']:.1f} s into its seek, {score['path_m']:.1f} m flown, path efficiency {eff}")
     sep = summary.get("final_separation_m")
     if sep:
         print(f"closest two at the end: {sep['vehicles'][0]} and {sep['vehicles'][1]}, {sep['distance_m']:.2f} m apart")

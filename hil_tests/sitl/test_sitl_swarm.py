@@ -15,7 +15,8 @@ from gasswarm.config import parse_scenario
 from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.sitl.conftest import ROOT, heading_span_rad, sitl_config
-from hil_tests.helpers import MAVPROXY, assert_shared_for_its_seek, check_flown_apart, fly_per_drone
+from hil_tests.helpers import (MAVPROXY, assert_scored_as_the_simulator, assert_shared_for_its_seek, check_flown_apart,
+                              fly_per_drone)
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
 # on one pytest-xdist worker (`make test` runs two)
@@ -108,4 +109,5 @@ def test_the_swarm_method_finds_a_turbulent_source_on_ardupilot_sitl(tmp_path):
         assert not v["safety_violations"], v
     # four runs by hand: the closest came 0.15, 0.50, 0.19 and 0.16 m from the source
     assert min(v["closest_to_source_m"] for v in vehicles) < 1.5, vehicles
+    assert_scored_as_the_simulator(summary)
     assert summary["final_separation_m"]["distance_m"] >= cfg.safety.min_separation_m
