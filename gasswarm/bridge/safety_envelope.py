@@ -32,29 +32,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gasswarm.core.envelope_limits import EnvelopeLimits
+from gasswarm.core.envelope_limits import RETURN_SPEED_MPS, EnvelopeLimits, braking_decel, separation_caps
 from gasswarm.core.halfplanes import closest_in_halfplanes
 
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
 MAX_INPUT_MPS = 1e6  # commands beyond this are clipped first (their squares would overflow)
-RETURN_SPEED_MPS = 1.0  # back inside the fence / band at this speed once outside
 ALT_TOLERANCE_M = 0.5  # the altitude hold overshoots a little; a breach is beyond this
 
 
 # s: on top of the braking distance, the range covers this long of both vehicles closing at full
 # speed before either responds (telemetry age, the autopilot's dead time and its rise)
 SEPARATION_REACTION_S = 1.0
-
-
-def braking_decel(limits: EnvelopeLimits) -> float:
-    return limits.braking_decel_mps2 if limits.braking_decel_mps2 is not None else limits.max_accel_mps2
-
-
-def stopping_speed(limits: EnvelopeLimits, room_m):
-    """The speed from which the vehicle still stops within room_m (array or float, >= 0): the
-    root of v T + v^2 / 2a = room, sqrt(2 a room) when T = 0."""
-    a, t = braking_decel(limits), limits.response_time_s
-    return a * (np.sqrt(t * t + 2.0 * np.asarray(room_m) / a) - t)
 
 
 def separation_range_for(limits: EnvelopeLimits) -> float:
@@ -208,11 +196,7 @@ class SafetyEnvelope:
 
     def _caps(self, gap: np.ndarray) -> np.ndarray:
         """The closing speed allowed at a gap (this vehicle's half); negative: move apart."""
-        L = self.limits
-        room = np.maximum(gap, 0.0)
-        closing = 0.5 * np.minimum(L.separation_gain_per_s * room, stopping_speed(L, room))
-        apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, L.separation_gain_per_s * -gap), RETURN_SPEED_MPS)
-        return np.where(gap >= 0, closing, apart)
+        return separation_caps(self.limits, gap)
 
     def _separation(self, v: np.ndarray, pos: np.ndarray, others: np.ndarray,
                     give_way: np.ndarray | None = None, ids: np.ndarray | None = None,

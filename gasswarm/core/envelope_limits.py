@@ -1,13 +1,18 @@
 """EnvelopeLimits: every limit the safety envelope enforces on a velocity command, with the one
-default of each (the config's SafetyConfig takes them from here)."""
+default of each (the config's SafetyConfig takes them from here), and the laws that turn a limit
+into a speed: the stopping speed and the separation layer's closing speed (shared by the
+bridge's envelope and the simulator's robots)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from gasswarm.core.geofence import Geofence
 
 DEFAULT_MAX_ACCEL_MPS2 = 5.0
+RETURN_SPEED_MPS = 1.0  # back inside the fence / band, or apart, at this speed once outside
 
 
 @dataclass(frozen=True)
@@ -33,3 +38,25 @@ class EnvelopeLimits:
     alt_min_m: float | None = None
     alt_max_m: float | None = None
     alt_gain_per_s: float = 0.5
+
+
+def braking_decel(limits: EnvelopeLimits) -> float:
+    return limits.braking_decel_mps2 if limits.braking_decel_mps2 is not None else limits.max_accel_mps2
+
+
+def stopping_speed(limits: EnvelopeLimits, room_m):
+    """The speed from which the vehicle still stops within room_m (array or float, >= 0): the
+    root of v T + v^2 / 2a = room, sqrt(2 a room) when T = 0."""
+    a, t = braking_decel(limits), limits.response_time_s
+    return a * (np.sqrt(t * t + 2.0 * np.asarray(room_m) / a) - t)
+
+
+def separation_caps(limits: EnvelopeLimits, gap_m) -> np.ndarray:
+    """The speed a vehicle may close on a neighbour at a gap (m beyond the separation it keeps;
+    array), its half of the pair's: min(separation_gain_per_s * gap, stopping_speed(gap)) / 2.
+    Negative: inside the gap, move apart (at most RETURN_SPEED_MPS)."""
+    gap = np.asarray(gap_m, dtype=float)
+    room = np.maximum(gap, 0.0)
+    closing = 0.5 * np.minimum(limits.separation_gain_per_s * room, stopping_speed(limits, room))
+    apart = -np.minimum(0.5 * np.maximum(RETURN_SPEED_MPS, limits.separation_gain_per_s * -gap), RETURN_SPEED_MPS)
+    return np.where(gap >= 0, closing, apart)
