@@ -20,6 +20,7 @@ from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
 from gasswarm.core.batch import BatchObservation, SharedReadings
+from gasswarm.core.envelope_limits import EnvelopeLimits, separation_caps
 from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M, arrival_efficiency
 from gasswarm.fields.mox_sensor import (DEFAULT_DECONVOLUTION_WINDOW_S, TGS2620_DECAY_S, TGS2620_RISE_S,
                                         MoxDeconvolver, MoxSensorModel)
@@ -59,6 +60,11 @@ class TurbulentSetting:
     n_sensors: int = Field(4, ge=3, le=16)
     frame_radius_m: float = Field(0.2, gt=0)
     robot_radius_m: float = Field(0.3, gt=0)
+    # the bridge's separation layer, as it acts live (core/envelope_limits.separation_caps): each
+    # robot's speed closing on another limited so that min_separation_m + separation_buffer_m is
+    # kept, one too close pushed apart. None: the robots only may not touch (SniffySquad's)
+    min_separation_m: float | None = Field(None, gt=0)
+    separation_buffer_m: float = Field(1.0, ge=0)
     speed_mps: float = Field(1.0, gt=0)
     dt_s: float = Field(0.25, gt=0)
     time_limit_s: float = Field(120.0, gt=0)
@@ -73,8 +79,14 @@ class TurbulentSetting:
 
 
 class TurbulentWorld:
-    def __init__(self, setting: TurbulentSetting, n_envs: int, rng: np.random.Generator) -> None:
+    def __init__(self, setting: TurbulentSetting, n_envs: int, rng: np.random.Generator,
+                 end_on_arrival: bool = True) -> None:
+        """end_on_arrival: an episode ends when a robot comes within success_radius_m of the source
+        (SniffySquad's); False: only when `ended` says so (a robot declared the source, as the
+        bridge's vehicles end their seeks), the robots flying on past the source until then."""
         self.s, self.n_envs, self.rng = setting, n_envs, rng
+        self.end_on_arrival = end_on_arrival
+        self.ended = np.zeros(n_envs, dtype=bool)
         s, E, R = setting, n_envs, setting.n_robots
         n0, n1, e0, e1 = s.bounds_m
         self.sources = np.stack([rng.uniform(n0 + 0.3 * s.room_m, n1 - 0.3 * s.room_m, E),
@@ -190,6 +202,27 @@ class TurbulentWorld:
             out |= (d < 2 * r).any(-1)
         return out
 
+    def _keep_apart(self, vel: np.ndarray) -> np.ndarray:
+        """vel (E, R, 2) through the separation layer's law: the part closing on each other robot
+        faster than separation_caps allows at its gap removed (a few passes over the robots, as
+        the envelope projects on each neighbour), a push apart inside the gap; then the speed
+        limit again. The envelope's give-way and boxed-in rules are not modelled: every robot
+        here is flown, none landing."""
+        s = self.s
+        limits = EnvelopeLimits(max_speed_mps=s.speed_mps, min_separation_m=s.min_separation_m,
+                                separation_buffer_m=s.separation_buffer_m)
+        rel = self.pos[:, None, :, :] - self.pos[:, :, None, :]  # (E, R, R, 2): from robot i to robot j
+        d = np.linalg.norm(rel, axis=-1)
+        normal = rel / np.maximum(d, 1e-9)[..., None]
+        caps = separation_caps(limits, d - s.min_separation_m - s.separation_buffer_m)
+        caps[:, np.arange(s.n_robots), np.arange(s.n_robots)] = np.inf  # not from itself
+        for _ in range(5):
+            for j in range(s.n_robots):
+                along = (vel * normal[:, :, j]).sum(-1)
+                vel = vel - np.maximum(along - caps[:, :, j], 0.0)[..., None] * normal[:, :, j]
+        speed = np.linalg.norm(vel, axis=-1, keepdims=True)
+        return vel * np.minimum(1.0, s.speed_mps / np.maximum(speed, 1e-12))
+
     def step(self, vel_ne_mps: np.ndarray) -> None:
         s = self.s
         speed = np.linalg.norm(vel_ne_mps, axis=-1, keepdims=True)
@@ -197,6 +230,8 @@ class TurbulentWorld:
         if self.walls.shape[1] and s.wall_slide:
             vel = slide_along_walls(self.pos, vel, self.walls, s.robot_radius_m + s.speed_mps * s.dt_s + 0.3,
                                     s.bounds_m)
+        if s.min_separation_m is not None and s.n_robots > 1:
+            vel = self._keep_apart(vel)
         active = ~self.done_episode()[:, None] & np.ones_like(self.reached)
         end = self.pos + np.where(active[..., None], vel * s.dt_s, 0.0)
         blocked = self._blocked(self.pos, end) & active
@@ -213,7 +248,7 @@ class TurbulentWorld:
         self.trajectory.append(self.pos.copy())
 
     def done_episode(self) -> np.ndarray:
-        return self.reached.any(axis=1)
+        return self.ended | self.reached.any(axis=1) if self.end_on_arrival else self.ended.copy()
 
     @property
     def over(self) -> bool:
@@ -221,7 +256,7 @@ class TurbulentWorld:
 
     def metrics(self) -> dict:
         """Per episode: success, time to source (s), path efficiency of the first robot there."""
-        success = self.done_episode()
+        success = self.reached.any(axis=1)
         first = np.argmin(np.where(self.reached, self.reach_time, np.inf), axis=1)
         e = np.arange(self.n_envs)
         # a start with no way to the source (walls across the room) has no efficiency, not 1

@@ -56,6 +56,10 @@ def add_parsers(sub) -> None:
     tu.add_argument("--controllers", default=None, help="comma-separated (default all; see --list)")
     tu.add_argument("--seed", type=int, default=0)
     tu.add_argument("--list", action="store_true", help="print the settings and controllers and stop")
+    tu.add_argument("--until", choices=("arrival", "declared"), default="arrival",
+                    help="arrival (default): a run ends when a robot comes within 0.5 m of the source "
+                         "(SniffySquad's score); declared: when a robot declares the source itself, as the "
+                         "bridge's vehicles end their seeks (controllers that declare it: swarm_belief; no plots)")
     tu.add_argument("--no-plots", action="store_true")
     tu.add_argument("--out", default=None, help="output directory (default runs/experiment-turbulent-<time>)")
     tu.add_argument("--json", action="store_true")
@@ -225,22 +229,31 @@ def _experiment_turbulent(args) -> int:
             else f"--runs must be >= 1, got {args.runs}"
         print(f"gasswarm experiment turbulent: {what}", file=sys.stderr)
         return 2
+    declared = args.until == "declared"
+    silent = [c for c in controllers if declared and not tb.declares(c, settings[0])]
+    if silent:
+        print(f"gasswarm experiment turbulent: --until declared needs controllers that declare the source "
+              f"themselves (swarm_belief does); these do not: {', '.join(silent)} (fly them --until arrival)",
+              file=sys.stderr)
+        return 2
     one_at_a_time(controllers, args.json)
     out = Path(args.out or f"runs/experiment-turbulent-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
-    progress = None if args.json else (lambda r: print(f"{r.setting} / {r.controller}: {100 * r.success_rate:.0f} % "
-                                                       f"in {r.seconds:.0f} s", file=sys.stderr, flush=True))
+    progress = None if args.json else (lambda r: print(
+        f"{r.setting} / {r.controller}: {100 * (r.declared_rate if declared else r.success_rate):.0f} % in "
+        f"{r.seconds:.0f} s", file=sys.stderr, flush=True))
     executor = executor_from_args(args, "gasswarm experiment turbulent")
     if executor is None:
         return 2
     with executor, task_progress(args, "turbulent") as bar:
-        results = tb.run(settings, controllers, args.runs, args.seed, progress, executor=executor, listener=bar)
+        results = tb.run(settings, controllers, args.runs, args.seed, progress, executor=executor, listener=bar,
+                         until=args.until)
     print(executor_line(executor.summary()), file=sys.stderr)
-    text = tb.table(results)
+    text = tb.table_declared(results) if declared else tb.table(results)
     (out / "results.md").write_text(text + "\n")
     rows = [{k: v for k, v in dataclasses.asdict(r).items() if k != "per_run"} for r in results]
     (out / "results.json").write_text(json.dumps(rows, indent=2))
-    plots = [] if args.no_plots else [str(tb.plot_tracks(s, controllers, out, args.seed)) for s in settings]
+    plots = [] if args.no_plots or declared else [str(tb.plot_tracks(s, controllers, out, args.seed)) for s in settings]
     print(json.dumps({"results": rows, "plots": plots, "out": str(out)}, indent=2) if args.json
           else text + f"\n\nresults and plots in {out}")
     return 0

@@ -11,9 +11,10 @@ as fast, and they sample it apart:
 - on a hit it surges upwind for `surge_s` (the plume is there now; the belief follows);
 - once the posterior is tighter than `commit_m`, the robot nearest the likeliest place (the
   posterior mean around its mode, finer than a cell) circles it on a widening spiral (radius
-  from 0.4 m, growing `spiral_growth_mps`, at most `max_spiral_m`): the estimate is good to a
-  metre or so, the score wants half a metre, and a robot parked on an estimate gets no new
-  evidence. The others wait `standoff_m` downwind of it, one either side.
+  from 0.4 m, growing `spiral_growth_mps`, at most `max_spiral_m` and at most the posterior's
+  spread): the estimate is good to a metre or so, the score wants half a metre, and a robot
+  parked on an estimate gets no new evidence. The others wait `standoff_m` downwind of it, one
+  either side.
 
 Speed falls as the target nears (arrive, do not overshoot). One vehicle (decide) declares the
 source found when its posterior is tighter than `declare_m`, it is within `declare_m` of the
@@ -46,6 +47,7 @@ class SwarmBeliefController(InfotaxisController):
         self.spiral_growth_mps, self.max_spiral_m = spiral_growth_mps, max_spiral_m
         self.declare_m, self.standoff_m = declare_m, standoff_m
         self._found = ""
+        self.declaring: np.ndarray | None = None  # (E, R) after a decide_batch: who would declare the source
         self._since_hit: np.ndarray | None = None
         self._committed_s: np.ndarray | None = None
         self._phase: np.ndarray | None = None
@@ -53,13 +55,14 @@ class SwarmBeliefController(InfotaxisController):
 
     def reset(self) -> None:
         super().reset()
-        self._since_hit = self._committed_s = self._phase = None
+        self._since_hit = self._committed_s = self._phase = self.declaring = None
         self._found = ""
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
         u = self.observe(obs)
         shape = obs.values.shape[:2]
         if u is None:
+            self.declaring = np.zeros(shape, dtype=bool)
             return BatchCommand(np.zeros((*shape, 2)), np.ones(shape, dtype=bool))
         if self._since_hit is None or self._since_hit.shape != shape:
             self._since_hit = np.full(shape, np.inf)
@@ -90,7 +93,11 @@ class SwarmBeliefController(InfotaxisController):
         if obs.shared is not None:
             peer_d = np.linalg.norm(obs.shared.pos_ne_m - place[..., None, :], axis=-1)
             leader = own_d <= peer_d.min(axis=-1)
-        radius = np.minimum(0.4 + self.spiral_growth_mps * self._committed_s, self.max_spiral_m)
+        # never wider than the posterior: once it is tighter than declare_m the spiral passes
+        # within declare_m of the place, where the robot may declare it (a spiral grown to 2 m
+        # kept the live finders circling 1.5-2.5 m out for 40 s after they had been at the source)
+        radius = np.minimum(np.minimum(0.4 + self.spiral_growth_mps * self._committed_s, self.max_spiral_m),
+                            np.maximum(0.4, spread))
         self._phase = self._phase + self.speed_mps * obs.dt_s / radius
         circle = radius[..., None] * np.stack([np.cos(self._phase), np.sin(self._phase)], axis=-1)
         side = np.where(rank >= (n - 1) / 2, 1.0, -1.0)[..., None]
@@ -108,7 +115,9 @@ class SwarmBeliefController(InfotaxisController):
         vel = np.where(surging[..., None], -u * self.speed_mps, heading * speed[..., None])
         blind = ~sensing(obs)
         vel = np.where(blind[..., None], 0.0, vel)
-        if spread[0, 0] < self.declare_m and hit[0, 0] and np.linalg.norm(place[0, 0] - obs.pos_ne_m[0, 0]) < self.declare_m:
+        # (E, R): where each robot would declare the source (decide() acts on the one vehicle's)
+        self.declaring = (spread < self.declare_m) & hit & (own_d < self.declare_m)
+        if self.declaring[0, 0]:
             self._found = f"at the likeliest place ({place[0, 0, 0]:.1f}, {place[0, 0, 1]:.1f}), posterior spread " \
                           f"{spread[0, 0]:.2f} m"
         self._mode = ("surging upwind" if surging[0, 0] else "to the posterior mean" if not committed[0, 0]

@@ -16,11 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from gasswarm.config import controller_registry
+from gasswarm.core.path_metrics import arrival_efficiency
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
 from gasswarm.experiments.executors import Executor, Task
 from gasswarm.experiments.executors.local import InProcessExecutor
 
+DECLARED_NEAR_M = 1.0  # a declaration this close to the true source is right
 HIT_NOISE_MULTIPLE = 10.0  # a hit: a reading this many times its own noise
 HIT_THRESHOLD = HIT_NOISE_MULTIPLE * 0.5  # mg/m^3: ten times the sensors' noise (TurbulentSetting.noise_sigma 0.5)
 CONTROLLERS = ("vector_sum", "source_estimator", "surge_cast", "infotaxis", "swarm_infotaxis", "swarm_belief")
@@ -37,6 +39,12 @@ SETTINGS = (
     # the same sensors read as they come, the trackers told of the lag instead (HitDetector's
     # decay test and reading_lag_s): what the MOX setting was before the deconvolution
     replace(BASE, name="MOX lag (raw readings)", mox=True),
+    # as configs/turbulent_demo.yaml flies it: the bridge's separation layer keeping 3 m (2 m and
+    # the 1 m buffer) between the robots, where the others need only not touch, and 150 s
+    replace(BASE, name="as flown (3 m apart, 150 s)", min_separation_m=2.0, time_limit_s=150.0),
+    # the same with sitl_px4.yaml's safety: a 2 m buffer, 4 m kept
+    replace(BASE, name="as flown on PX4 (4 m apart, 150 s)", min_separation_m=2.0, separation_buffer_m=2.0,
+            time_limit_s=150.0),
 )
 # a setting flown on another's maps and plumes: the two MOX readings compared run for run
 SAME_MAPS_AS = {"MOX lag (raw readings)": "MOX lag (TGS2620)"}
@@ -107,15 +115,70 @@ def fly(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> tup
                   float(m["collisions"].mean()), time.perf_counter() - t0, m), world
 
 
+@dataclass
+class Declaration:
+    """A controller that declares the source itself, flown as the bridge flies it: each run ends
+    when a robot declares the source (or at the time limit), the robots flying on past it until
+    then. Right: declared within DECLARED_NEAR_M of the true source; the time and the path
+    efficiency are the declaring robot's, mean over the right declarations."""
+
+    setting: str
+    controller: str
+    runs: int
+    declared_rate: float
+    right_rate: float
+    time_s: float
+    path_efficiency: float  # (its shortest way - ARRIVAL_RADIUS_M) / the path it flew until it declared
+    farthest_m: float  # the worst declaration's distance from the true source
+    seconds: float
+
+
+def fly_to_declaration(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Declaration:
+    """The runs of fly() (the same maps for the same seed), each until a robot declares the
+    source; `controller` must say who would (a `declaring` (E, R) after each decide_batch)."""
+    t0 = time.perf_counter()
+    world = TurbulentWorld(setting, runs, np.random.default_rng(seed), end_on_arrival=False)
+    ctl = build_controller(controller, setting)
+    when, far, eff = (np.full(runs, np.nan) for _ in range(3))
+    while not world.over:
+        cmd = ctl.decide_batch(world.observe())
+        declaring = getattr(ctl, "declaring", None)
+        if declaring is None:
+            raise ValueError(f"controller {controller} does not declare the source (no `declaring`)")
+        new = declaring & ~world.ended[:, None]
+        for e in np.flatnonzero(new.any(axis=1)):
+            r = int(np.flatnonzero(new[e])[0])
+            when[e] = world.t
+            far[e] = float(np.linalg.norm(world.pos[e, r] - world.sources[e]))
+            eff[e] = float(arrival_efficiency(world.start_distance[e, r], world.path[e, r]))
+        world.ended |= new.any(axis=1)
+        world.step(cmd.vel_ne_mps)
+    right = world.ended & (far <= DECLARED_NEAR_M)
+    mean = lambda a: float(np.nanmean(a[right])) if right.any() else float("nan")  # noqa: E731
+    return Declaration(setting.name, controller, runs, float(world.ended.mean()), float(right.mean()), mean(when),
+                       mean(eff), float(np.nanmax(far)) if world.ended.any() else float("nan"),
+                       time.perf_counter() - t0)
+
+
 def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 0, progress=None,
-        executor: Executor | None = None, listener=None) -> list[Result]:
-    """Every (setting, controller) one task of `executor` (default: here, one after the other)."""
+        executor: Executor | None = None, listener=None, until: str = "arrival") -> list:
+    """Every (setting, controller) one task of `executor` (default: here, one after the other):
+    scored by arrival (Result, SniffySquad's), or `until` "declared" (Declaration: controllers
+    that declare the source only, else ValueError)."""
+    if until not in ("arrival", "declared"):
+        raise ValueError(f"until must be 'arrival' or 'declared', got {until!r}")
+    if until == "declared":
+        silent = [n for n in controllers if not declares(n, settings[0])]
+        if silent:
+            raise ValueError(f"{', '.join(silent)} do not declare the source themselves (no `declaring`): "
+                             "fly them until arrival")
+    fn = declaration if until == "declared" else result
     tasks = []
     for k, setting in enumerate(settings):
         # one seed a setting, the same maps for every controller; a shipped setting keeps its
         # own (its place in SETTINGS), so a run of some settings repeats the full run's figures
         offset = map_index(setting) if setting in SETTINGS else k
-        tasks += [Task(f"{setting.name} / {name}", result, (setting, name, runs, seed + offset)) for name in controllers]
+        tasks += [Task(f"{setting.name} / {name}", fn, (setting, name, runs, seed + offset)) for name in controllers]
     results = (executor or InProcessExecutor()).map(tasks, listener)
     for r in results if progress else ():
         progress(r)
@@ -131,6 +194,26 @@ def map_index(setting: TurbulentSetting) -> int:
 def result(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Result:
     """fly()'s Result alone (the world, with every puff, stays where it was flown)."""
     return fly(setting, controller, runs, seed)[0]
+
+
+def declares(controller: str, setting: TurbulentSetting) -> bool:
+    """Whether `controller` declares the source itself (says who would, `declaring`)."""
+    return hasattr(build_controller(controller, setting), "declaring")
+
+
+def declaration(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Declaration:
+    """fly_to_declaration() as a task."""
+    return fly_to_declaration(setting, controller, runs, seed)
+
+
+def table_declared(results: list[Declaration]) -> str:
+    lines = [f"| setting | controller | declared | right (within {DECLARED_NEAR_M:g} m) | time to declare (s) | "
+             "path efficiency to the declaration | farthest declaration (m) |", "|---|---|---|---|---|---|---|"]
+    show = lambda x, fmt: "-" if np.isnan(x) else format(x, fmt)  # noqa: E731
+    for r in results:
+        lines.append(f"| {r.setting} | {r.controller} | {100 * r.declared_rate:.0f} % | {100 * r.right_rate:.0f} % | "
+                     f"{show(r.time_s, '.1f')} | {show(r.path_efficiency, '.2f')} | {show(r.farthest_m, '.2f')} |")
+    return "\n".join(lines)
 
 
 def table(results: list[Result]) -> str:

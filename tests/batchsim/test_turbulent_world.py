@@ -99,3 +99,30 @@ def test_path_efficiency_divides_by_the_way_round_the_walls_and_by_the_straight_
     straight = chicane.distance_to_source()
     assert np.all(np.isfinite(chicane.start_distance)) and np.all(chicane.start_distance >= straight - 1e-9)
     assert np.median(chicane.start_distance / straight) > 1.02  # round both walls' free ends
+
+
+def test_with_the_bridge_s_separation_two_robots_flown_at_each_other_keep_it():
+    """min_separation_m: the live separation layer's law (min_separation_m + the buffer kept),
+    where without it they only may not touch (0.6 m)."""
+    for sep, least, most in ((2.0, 2.0, 3.2), (None, 0.6, 1.0)):  # 0.25 m steps: stopped short of 0.6 m
+        s = TurbulentSetting(n_robots=2, min_separation_m=sep, time_limit_s=60.0, warm_up_s=1.0)
+        w = TurbulentWorld(s, 3, np.random.default_rng(2))
+        w.pos = np.array([[[0.0, 20.0], [0.0, 30.0]]] * 3)
+        closest = np.inf
+        for _ in range(160):  # 40 s, each heading for the other's start at full speed
+            to = np.array([[0.0, 10.0], [0.0, -10.0]]) / 10.0
+            w.step(np.broadcast_to(to, w.pos.shape))
+            closest = min(closest, float(np.linalg.norm(w.pos[:, 0] - w.pos[:, 1], axis=-1).min()))
+        assert least <= closest <= most, (sep, closest)
+
+
+def test_flown_until_declared_the_robots_fly_on_past_the_source():
+    w = TurbulentWorld(SMALL, 2, np.random.default_rng(0), end_on_arrival=False)
+    w.pos = w.sources[:, None] + np.array([[0.1, 0.0], [3.0, 0.0], [-3.0, 0.0]])  # one at the source from the start
+    w.step(np.ones(w.pos.shape) * 0.1)
+    assert w.reached[:, 0].all() and not w.done_episode().any() and not w.over  # arrived, flying on
+    w.ended[0] = True  # a robot of run 0 declared it
+    before = w.pos.copy()
+    w.step(np.ones(w.pos.shape) * 0.1)
+    assert (w.pos[0] == before[0]).all() and (w.pos[1] != before[1]).all()
+    assert w.metrics()["success"].all()  # scored by arrival still

@@ -167,3 +167,41 @@ def test_the_swarm_method_takes_no_nan_or_inf_and_its_target_stays_in_the_search
     n0, n1, e0, e1 = crowd.belief.bounds_m
     t = crowd.target_ne_m[0, 0]
     assert n0 <= t[0] <= n1 and e0 <= t[1] <= e1, t
+
+
+class TightBelief(SourceBelief):
+    """A posterior held at `place` with `spread` (m), whatever is read: the spiral's geometry alone."""
+
+    def __init__(self, place, spread):
+        super().__init__((-10.0, 10.0, 0.0, 40.0))
+        self.place, self.spread = np.asarray(place, dtype=float), spread
+
+    def mean_and_spread(self):
+        return np.broadcast_to(self.place, (1, 1, 2)).copy(), np.full((1, 1), self.spread)
+
+    def local_mean(self, radius_cells: int = 1):
+        return np.broadcast_to(self.place, (1, 1, 2)).copy()
+
+
+@pytest.mark.parametrize("spread", [0.3, 0.6, 1.2])
+def test_the_spiral_is_never_wider_than_the_posterior(spread):
+    """Committed (spread < commit_m 1.5), the robot circles the likeliest place no wider than the
+    spread (0.4 m at the least): a spiral grown to its 2 m kept live finders circling 1.5-2.5 m
+    out, never within declare_m (0.7 m) of the place, for 40 s."""
+    ctl = SwarmBeliefController(TightBelief((0.0, 5.0), spread), 5.0)
+    for k in range(200):  # 50 s: unbounded, the spiral would have grown to max_spiral_m (2 m)
+        ctl.decide_batch(obs(0.0, pos=(0.0, 5.5), dt=0.25))
+        assert np.linalg.norm(ctl.target_ne_m[0, 0] - (0.0, 5.0)) <= max(0.4, spread) + 1e-9
+
+
+def test_each_robot_says_whether_it_would_declare_the_source():
+    """declaring (E, R): the posterior tighter than declare_m, the robot within declare_m of the
+    place, a hit now; decide() declares for the one vehicle on the same test."""
+    at = SwarmBeliefController(TightBelief((0.0, 5.0), 0.5), 5.0)
+    at.decide_batch(obs(50.0, pos=(0.0, 5.3)))
+    assert at.declaring.tolist() == [[True]] and at.found()
+    for ctl, level, pos in ((SwarmBeliefController(TightBelief((0.0, 5.0), 0.5), 5.0), 0.0, (0.0, 5.3)),  # no hit
+                            (SwarmBeliefController(TightBelief((0.0, 5.0), 0.5), 5.0), 50.0, (0.0, 6.0)),  # 1 m off
+                            (SwarmBeliefController(TightBelief((0.0, 5.0), 0.9), 5.0), 50.0, (0.0, 5.3))):  # wide
+        ctl.decide_batch(obs(level, pos=pos))
+        assert ctl.declaring.tolist() == [[False]] and not ctl.found()

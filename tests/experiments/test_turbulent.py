@@ -80,3 +80,25 @@ def test_settings_whose_names_hold_a_comma_are_asked_for_by_name():
     assert setting_names("walls (chicane),walls, no avoidance", known) == ["walls (chicane)", "walls, no avoidance"]
     assert setting_names("walls, no avoidance, wind 1.0 m/s", known) == ["walls, no avoidance", "wind 1.0 m/s"]
     assert setting_names("hurricane, walls", known) == ["hurricane", "walls"]  # unknown: named as given
+
+
+def test_flown_until_declared_the_swarm_method_declares_near_the_source():
+    """The bridge's way: each run until a robot declares the source (a small sample of the
+    as-flown setting; docs/turbulent.md has the 50-run table)."""
+    as_flown = next(s for s in tb.SETTINGS if s.name.startswith("as flown"))
+    (d,) = tb.run([as_flown], ("swarm_belief",), runs=8, seed=3, until="declared")
+    assert d.declared_rate >= 0.75 and d.right_rate >= 0.6, d
+    assert 0.3 < d.path_efficiency <= 1.0 and 10.0 < d.time_s < as_flown.time_limit_s, d
+
+
+def test_only_a_controller_that_declares_is_flown_until_declared(tmp_path, capsys):
+    assert main(["experiment", "turbulent", "--until", "declared", "--controllers", "swarm_belief,surge_cast",
+                 "--runs", "2", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "surge_cast" in err and "swarm_belief does" in err and "Traceback" not in err
+    code = main(["experiment", "turbulent", "--until", "declared", "--controllers", "swarm_belief", "--runs", "2",
+                 "--settings", "wind 2.0 m/s", "--out", str(tmp_path), "--json"])
+    assert code == 0
+    (row,) = json.loads(capsys.readouterr().out)["results"]
+    assert row["setting"] == "wind 2.0 m/s" and 0.0 <= row["right_rate"] <= row["declared_rate"] <= 1.0
+    assert "| wind 2.0 m/s | swarm_belief |" in (tmp_path / "results.md").read_text()
