@@ -169,11 +169,12 @@ def assert_scored_as_the_simulator(summary: dict) -> None:
     came = []
     for v in summary["vehicles"]:
         a = v["arrival"]
-        if v["returned"] is None and v["closest_to_source_m"] is not None:
-            assert (a is not None) == (v["closest_to_source_m"] <= ARRIVAL_RADIUS_M), v
+        closest = v["closest_to_source_m"]  # rounded to the mm: a closest at the radius itself can go either way
+        if v["returned"] is None and closest is not None and abs(closest - ARRIVAL_RADIUS_M) > 1e-3:
+            assert (a is not None) == (closest < ARRIVAL_RADIUS_M), v
         if a is not None:
             assert a["time_s"] <= v["time_s"] + 1e-6 and a["path_m"] <= v["path_length_m"] + 1e-3, v
-            assert 0.0 < a["path_efficiency"] <= 1.0, v
+            assert a["path_efficiency"] is None or 0.0 <= a["path_efficiency"] <= 1.0, v  # None: no way round walls
             came.append(v)
     score = summary["search_score"]
     if not came:

@@ -29,6 +29,8 @@ from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.fields.walls import crossings, distance_to_walls, shortest_path_m, slide_along_walls
 from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
+ROBOT_RADIUS_M = 0.3  # the robots' radius: two touch at twice it; the shortest way keeps it off a wall's ends
+
 
 @dataclass(frozen=True, config=ConfigDict(extra="forbid"))
 class TurbulentSetting:
@@ -59,12 +61,18 @@ class TurbulentSetting:
     n_robots: int = Field(3, ge=1, le=20)
     n_sensors: int = Field(4, ge=3, le=16)
     frame_radius_m: float = Field(0.2, gt=0)
-    robot_radius_m: float = Field(0.3, gt=0)
+    robot_radius_m: float = Field(ROBOT_RADIUS_M, gt=0)
     # the bridge's separation layer, as it acts live (core/envelope_limits.separation_caps): each
     # robot's speed closing on another limited so that min_separation_m + separation_buffer_m is
     # kept, one too close pushed apart. None: the robots only may not touch (SniffySquad's)
+    # (the robots then start that far apart), with the envelope's braking, response time and hard
+    # speed bound (safety.braking_decel_mps2, response_time_s, max_speed_mps: the ones live
+    # flights take from their configs)
     min_separation_m: float | None = Field(None, gt=0)
     separation_buffer_m: float = Field(1.0, ge=0)
+    braking_decel_mps2: float | None = Field(None, gt=0)
+    response_time_s: float = Field(0.0, ge=0)
+    max_speed_mps: float = Field(2.0, gt=0)
     speed_mps: float = Field(1.0, gt=0)
     dt_s: float = Field(0.25, gt=0)
     time_limit_s: float = Field(120.0, gt=0)
@@ -137,12 +145,14 @@ class TurbulentWorld:
         s, E, R = self.s, self.n_envs, self.s.n_robots
         n0, n1, e0, e1 = s.bounds_m
         starts = np.zeros((E, R, 2))
+        # SniffySquad's 2 m; with the bridge's separation, what it keeps (live, the demo's are 4.5 m+)
+        apart = 2.0 if s.min_separation_m is None else max(2.0, s.min_separation_m + s.separation_buffer_m)
         for i in range(R):
             todo = np.ones(E, dtype=bool)
             while todo.any():
                 cand = np.stack([self.rng.uniform(n0 + 0.2 * s.room_m, n1 - 0.2 * s.room_m, E),
                                  self.rng.uniform(e0 + 0.7 * s.length_m, e0 + 0.9 * s.length_m, E)], -1)
-                ok = (np.linalg.norm(starts[:, :i] - cand[:, None], axis=-1) >= 2.0).all(axis=1) if i else np.ones(E, bool)
+                ok = (np.linalg.norm(starts[:, :i] - cand[:, None], axis=-1) >= apart).all(axis=1) if i else np.ones(E, bool)
                 starts[todo & ok, i] = cand[todo & ok]
                 todo &= ~ok
         return starts
@@ -205,12 +215,12 @@ class TurbulentWorld:
     def _keep_apart(self, vel: np.ndarray) -> np.ndarray:
         """vel (E, R, 2) through the separation layer's law: the part closing on each other robot
         faster than separation_caps allows at its gap removed (a few passes over the robots, as
-        the envelope projects on each neighbour), a push apart inside the gap; then the speed
-        limit again. The envelope's give-way and boxed-in rules are not modelled: every robot
-        here is flown, none landing."""
+        the envelope projects on each neighbour), a push apart inside the gap; then the
+        envelope's speed bound. The envelope's give-way and boxed-in rules are not modelled (every robot
+        here is flown, none landing), nor its tie-break for two at one spot (they cannot be:
+        _blocked keeps them a robot's diameter apart)."""
         s = self.s
-        limits = EnvelopeLimits(max_speed_mps=s.speed_mps, min_separation_m=s.min_separation_m,
-                                separation_buffer_m=s.separation_buffer_m)
+        limits = self.separation_limits()
         rel = self.pos[:, None, :, :] - self.pos[:, :, None, :]  # (E, R, R, 2): from robot i to robot j
         d = np.linalg.norm(rel, axis=-1)
         normal = rel / np.maximum(d, 1e-9)[..., None]
@@ -220,8 +230,15 @@ class TurbulentWorld:
             for j in range(s.n_robots):
                 along = (vel * normal[:, :, j]).sum(-1)
                 vel = vel - np.maximum(along - caps[:, :, j], 0.0)[..., None] * normal[:, :, j]
+        # the envelope's hard bound, not the controller's speed: a push comes on top of the command
         speed = np.linalg.norm(vel, axis=-1, keepdims=True)
-        return vel * np.minimum(1.0, s.speed_mps / np.maximum(speed, 1e-12))
+        return vel * np.minimum(1.0, s.max_speed_mps / np.maximum(speed, 1e-12))
+
+    def separation_limits(self) -> EnvelopeLimits:
+        s = self.s
+        return EnvelopeLimits(max_speed_mps=s.max_speed_mps, min_separation_m=s.min_separation_m,
+                              separation_buffer_m=s.separation_buffer_m, braking_decel_mps2=s.braking_decel_mps2,
+                              response_time_s=s.response_time_s)
 
     def step(self, vel_ne_mps: np.ndarray) -> None:
         s = self.s

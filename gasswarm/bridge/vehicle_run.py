@@ -11,14 +11,13 @@ import numpy as np
 from gasswarm.bridge.link.vehicle_link import VehicleLink
 from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.safety_envelope import SafetyEnvelope
+from gasswarm.batchsim.turbulent_world import ROBOT_RADIUS_M
 from gasswarm.sensors.sensor_array import SensorArray
 from gasswarm.controllers.base import Controller
 from gasswarm.core.path_metrics import arrival_efficiency, first_arrival
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.fields.walls import shortest_path_m
 
-
-WALL_CLEARANCE_M = 0.3  # the shortest way keeps this off a wall's ends (the simulator's robot radius)
 
 
 @dataclass
@@ -72,12 +71,17 @@ class VehicleRun:
 
     def arrival(self, source_ne_m: np.ndarray, walls_m: np.ndarray | None = None) -> dict | None:
         """Its seek scored as the simulator scores a run (SniffySquad's): when it first came within
-        ARRIVAL_RADIUS_M of the simulated plume's true source (seconds since its seek began, and
-        the run's), the path it flew until then, and (shortest way there - the radius) / that
-        path, the shortest way from where its seek began, round the plume's walls (K, 4) if it
-        has any; None if it never came that close. What it declared is its outcome: a vehicle
-        may declare the source before it comes this close, or after."""
-        seek = np.asarray(self.track[:self.seek_points], dtype=float).reshape(-1, 2)
+        ARRIVAL_RADIUS_M of the simulated plume's true source (seconds since the first tick of its
+        seek that it flew, and the run's seconds), the path it flew until then, and (shortest way
+        there - the radius) / that path, the shortest way from where that tick found it, round the
+        plume's walls (K, 4) if it has any, kept the simulator's robot radius off their ends; None
+        if it never came that close. What it declared is its outcome: a vehicle may declare the
+        source before it comes this close, or after."""
+        n = min(self.seek_points, len(self.track), len(self.track_t_s))
+        seek = np.asarray(self.track[:n], dtype=float).reshape(-1, 2)
+        times = np.asarray(self.track_t_s[:n], dtype=float)
+        known = np.isfinite(seek).all(axis=1)  # a position that is not finite is no position
+        seek, times = seek[known], times[known]
         found = first_arrival(seek, source_ne_m)
         if found is None:
             return None
@@ -85,10 +89,10 @@ class VehicleRun:
         source = np.asarray(source_ne_m, dtype=float)[:2]
         walls = np.zeros((1, 0, 4)) if walls_m is None else np.asarray(walls_m, dtype=float).reshape(1, -1, 4)
         # no room's edge: live, only the geofence bounds the way
-        shortest = shortest_path_m(seek[None, :1], source[None], walls, WALL_CLEARANCE_M,
+        shortest = shortest_path_m(seek[None, :1], source[None], walls, ROBOT_RADIUS_M,
                                    (-np.inf, np.inf, -np.inf, np.inf))
         eff = float(arrival_efficiency(shortest[0, 0], path_m))
-        return {"time_s": round(self.track_t_s[k] - self.track_t_s[0], 2), "run_time_s": round(self.track_t_s[k], 2),
+        return {"time_s": round(float(times[k] - times[0]), 2), "run_time_s": round(float(times[k]), 2),
                 "path_m": round(path_m, 3), "path_efficiency": None if np.isnan(eff) else round(eff, 3)}
 
     def summary(self, source_ne_m: np.ndarray, walls_m: np.ndarray | None = None) -> dict:

@@ -230,11 +230,10 @@ def _experiment_turbulent(args) -> int:
         print(f"gasswarm experiment turbulent: {what}", file=sys.stderr)
         return 2
     declared = args.until == "declared"
-    silent = [c for c in controllers if declared and not tb.declares(c, settings[0])]
-    if silent:
-        print(f"gasswarm experiment turbulent: --until declared needs controllers that declare the source "
-              f"themselves (swarm_belief does); these do not: {', '.join(silent)} (fly them --until arrival)",
-              file=sys.stderr)
+    try:
+        tb.check_until(args.until, controllers)
+    except ValueError as e:
+        print(f"gasswarm experiment turbulent: {e}", file=sys.stderr)
         return 2
     one_at_a_time(controllers, args.json)
     out = Path(args.out or f"runs/experiment-turbulent-{time.strftime('%Y%m%d-%H%M%S')}")

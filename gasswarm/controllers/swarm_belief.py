@@ -97,7 +97,7 @@ class SwarmBeliefController(InfotaxisController):
         # within declare_m of the place, where the robot may declare it (a spiral grown to 2 m
         # kept the live finders circling 1.5-2.5 m out for 40 s after they had been at the source)
         radius = np.minimum(np.minimum(0.4 + self.spiral_growth_mps * self._committed_s, self.max_spiral_m),
-                            np.maximum(0.4, spread))
+                            np.fmax(0.4, spread))  # a NaN spread: the smallest spiral, not a NaN one
         self._phase = self._phase + self.speed_mps * obs.dt_s / radius
         circle = radius[..., None] * np.stack([np.cos(self._phase), np.sin(self._phase)], axis=-1)
         side = np.where(rank >= (n - 1) / 2, 1.0, -1.0)[..., None]

@@ -9,6 +9,7 @@ controllers (config/controller_registry.py), built as a scenario's config builds
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -42,12 +43,14 @@ SETTINGS = (
     # as configs/turbulent_demo.yaml flies it: the bridge's separation layer keeping 3 m (2 m and
     # the 1 m buffer) between the robots, where the others need only not touch, and 150 s
     replace(BASE, name="as flown (3 m apart, 150 s)", min_separation_m=2.0, time_limit_s=150.0),
-    # the same with sitl_px4.yaml's safety: a 2 m buffer, 4 m kept
+    # the same with sitl_px4.yaml's safety: a 2 m buffer (4 m kept), braking at 0.5 m/s^2 after 1.4 s
     replace(BASE, name="as flown on PX4 (4 m apart, 150 s)", min_separation_m=2.0, separation_buffer_m=2.0,
-            time_limit_s=150.0),
+            braking_decel_mps2=0.5, response_time_s=1.4, max_speed_mps=3.0, time_limit_s=150.0),
 )
-# a setting flown on another's maps and plumes: the two MOX readings compared run for run
-SAME_MAPS_AS = {"MOX lag (raw readings)": "MOX lag (TGS2620)"}
+# a setting flown on another's maps and plumes: the two MOX readings compared run for run; the
+# separation as flown against SniffySquad's on the same sources (the starts kept further apart)
+SAME_MAPS_AS = {"MOX lag (raw readings)": "MOX lag (TGS2620)", "as flown (3 m apart, 150 s)": "wind 1.0 m/s",
+               "as flown on PX4 (4 m apart, 150 s)": "wind 1.0 m/s"}
 
 
 def controller_params(name: str, setting: TurbulentSetting) -> dict:
@@ -119,8 +122,10 @@ def fly(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> tup
 class Declaration:
     """A controller that declares the source itself, flown as the bridge flies it: each run ends
     when a robot declares the source (or at the time limit), the robots flying on past it until
-    then. Right: declared within DECLARED_NEAR_M of the true source; the time and the path
-    efficiency are the declaring robot's, mean over the right declarations."""
+    then. Right: the declaring robot within DECLARED_NEAR_M of the true source (where it is, as
+    a live summary's final distance; the place it takes for the source is within declare_m of
+    it); the time and the path efficiency are the declaring robot's, mean over the right
+    declarations."""
 
     setting: str
     controller: str
@@ -150,7 +155,7 @@ def fly_to_declaration(setting: TurbulentSetting, controller: str, runs: int, se
             r = int(np.flatnonzero(new[e])[0])
             when[e] = world.t
             far[e] = float(np.linalg.norm(world.pos[e, r] - world.sources[e]))
-            eff[e] = float(arrival_efficiency(world.start_distance[e, r], world.path[e, r]))
+            eff[e] = float(arrival_efficiency(world.start_distance[e, r], world.path[e, r], setting.success_radius_m))
         world.ended |= new.any(axis=1)
         world.step(cmd.vel_ne_mps)
     right = world.ended & (far <= DECLARED_NEAR_M)
@@ -165,13 +170,7 @@ def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 
     """Every (setting, controller) one task of `executor` (default: here, one after the other):
     scored by arrival (Result, SniffySquad's), or `until` "declared" (Declaration: controllers
     that declare the source only, else ValueError)."""
-    if until not in ("arrival", "declared"):
-        raise ValueError(f"until must be 'arrival' or 'declared', got {until!r}")
-    if until == "declared":
-        silent = [n for n in controllers if not declares(n, settings[0])]
-        if silent:
-            raise ValueError(f"{', '.join(silent)} do not declare the source themselves (no `declaring`): "
-                             "fly them until arrival")
+    check_until(until, controllers)
     fn = declaration if until == "declared" else result
     tasks = []
     for k, setting in enumerate(settings):
@@ -196,9 +195,20 @@ def result(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> 
     return fly(setting, controller, runs, seed)[0]
 
 
-def declares(controller: str, setting: TurbulentSetting) -> bool:
+def declares(controller: str) -> bool:
     """Whether `controller` declares the source itself (says who would, `declaring`)."""
-    return hasattr(build_controller(controller, setting), "declaring")
+    return hasattr(build_controller(controller, BASE), "declaring")
+
+
+def check_until(until: str, controllers) -> None:
+    """ValueError, naming what is wrong, unless every controller can be flown `until`."""
+    if until not in ("arrival", "declared"):
+        raise ValueError(f"until must be 'arrival' or 'declared', got {until!r}")
+    silent = [n for n in controllers if until == "declared" and not declares(n)]
+    if silent:
+        able = [n for n in CONTROLLERS if declares(n)]
+        raise ValueError(f"--until declared needs controllers that declare the source themselves ({', '.join(able)} "
+                         f"of ours); these do not: {', '.join(silent)} (fly them --until arrival)")
 
 
 def declaration(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Declaration:
@@ -260,7 +270,7 @@ def plot_tracks(setting: TurbulentSetting, controllers, out: Path, seed: int = 0
     fig.suptitle(f"{setting.name}: tracks over the plume at the end (log10 mg/m^3 + 1)", fontsize=10)
     fig.tight_layout()
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"tracks_{setting.name.replace(' ', '_').replace('/', '_').replace('(', '').replace(')', '')}.png"
+    path = out / f"tracks_{re.sub(r'[^A-Za-z0-9.]+', '_', setting.name).strip('_')}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -104,8 +104,10 @@ def test_path_efficiency_divides_by_the_way_round_the_walls_and_by_the_straight_
 def test_with_the_bridge_s_separation_two_robots_flown_at_each_other_keep_it():
     """min_separation_m: the live separation layer's law (min_separation_m + the buffer kept),
     where without it they only may not touch (0.6 m)."""
-    for sep, least, most in ((2.0, 2.0, 3.2), (None, 0.6, 1.0)):  # 0.25 m steps: stopped short of 0.6 m
-        s = TurbulentSetting(n_robots=2, min_separation_m=sep, time_limit_s=60.0, warm_up_s=1.0)
+    # 3 m and 4 m kept (min_separation_m 2 and the buffer); without, 0.25 m steps stop short of 0.6 m
+    for sep, buffer, least, most in ((2.0, 1.0, 2.9, 3.2), (2.0, 2.0, 3.9, 4.2), (None, 1.0, 0.6, 1.0)):
+        s = TurbulentSetting(n_robots=2, min_separation_m=sep, separation_buffer_m=buffer, time_limit_s=60.0,
+                             warm_up_s=1.0)
         w = TurbulentWorld(s, 3, np.random.default_rng(2))
         w.pos = np.array([[[0.0, 20.0], [0.0, 30.0]]] * 3)
         closest = np.inf
@@ -113,7 +115,7 @@ def test_with_the_bridge_s_separation_two_robots_flown_at_each_other_keep_it():
             to = np.array([[0.0, 10.0], [0.0, -10.0]]) / 10.0
             w.step(np.broadcast_to(to, w.pos.shape))
             closest = min(closest, float(np.linalg.norm(w.pos[:, 0] - w.pos[:, 1], axis=-1).min()))
-        assert least <= closest <= most, (sep, closest)
+        assert least <= closest <= most, (sep, buffer, closest)
 
 
 def test_flown_until_declared_the_robots_fly_on_past_the_source():

@@ -3,7 +3,8 @@
 import numpy as np
 
 from gasswarm.bridge.runner import search_score
-from gasswarm.bridge.vehicle_run import WALL_CLEARANCE_M, VehicleRun
+from gasswarm.batchsim.turbulent_world import ROBOT_RADIUS_M
+from gasswarm.bridge.vehicle_run import VehicleRun
 
 
 def run_along(points, times, seek_points=None) -> VehicleRun:
@@ -27,10 +28,10 @@ def test_no_arrival_in_a_seek_that_never_came_close_nor_on_the_way_home():
 
 def test_the_shortest_way_goes_round_the_plume_s_walls():
     # a wall across the straight line (north 0-20 m at east 5 m): round its free end at north 0,
-    # kept WALL_CLEARANCE_M off it
+    # kept the simulator's robot radius off it
     r = run_along([[5.0, 10.0], [-1.0, 5.0], [5.0, 0.0]], [0.0, 1.0, 2.0])
     a = r.arrival(np.array([5.0, 0.0]), walls_m=np.array([[[0.0, 5.0, 20.0, 5.0]]]))
-    shortest = 2 * np.hypot(5.0, 5.0 + WALL_CLEARANCE_M)
+    shortest = 2 * np.hypot(5.0, 5.0 + ROBOT_RADIUS_M)
     assert a["path_m"] == round(2 * np.hypot(6.0, 5.0), 3)
     assert a["path_efficiency"] == round((shortest - 0.5) / (2 * np.hypot(6.0, 5.0)), 3)
 
@@ -41,3 +42,9 @@ def test_the_run_s_score_is_the_first_vehicle_there_by_the_run_s_clock():
     never = {"vehicle": "c", "arrival": None}
     assert search_score([early_seek, late_seek, never])["vehicle"] == "b"  # first there, not the shortest seek
     assert search_score([never]) is None
+
+
+def test_a_position_that_is_not_finite_is_no_position():
+    r = run_along([[10.5, 0.0], [np.nan, 0.0], [5.0, 0.0], [0.4, 0.0]], [0.0, 1.0, 2.0, 3.0])
+    a = r.arrival(np.zeros(2))
+    assert a["path_m"] == 10.1 and a["time_s"] == 3.0

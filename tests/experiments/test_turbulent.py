@@ -84,7 +84,7 @@ def test_settings_whose_names_hold_a_comma_are_asked_for_by_name():
 
 def test_flown_until_declared_the_swarm_method_declares_near_the_source():
     """The bridge's way: each run until a robot declares the source (a small sample of the
-    as-flown setting; docs/turbulent.md has the 50-run table)."""
+    as-flown setting; docs/turbulent.md has the 50-run table), on the default setting's sources."""
     as_flown = next(s for s in tb.SETTINGS if s.name.startswith("as flown"))
     (d,) = tb.run([as_flown], ("swarm_belief",), runs=8, seed=3, until="declared")
     assert d.declared_rate >= 0.75 and d.right_rate >= 0.6, d
@@ -95,10 +95,23 @@ def test_only_a_controller_that_declares_is_flown_until_declared(tmp_path, capsy
     assert main(["experiment", "turbulent", "--until", "declared", "--controllers", "swarm_belief,surge_cast",
                  "--runs", "2", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "surge_cast" in err and "swarm_belief does" in err and "Traceback" not in err
+    assert "these do not: surge_cast" in err and "(swarm_belief of ours)" in err and "Traceback" not in err
     code = main(["experiment", "turbulent", "--until", "declared", "--controllers", "swarm_belief", "--runs", "2",
                  "--settings", "wind 2.0 m/s", "--out", str(tmp_path), "--json"])
     assert code == 0
     (row,) = json.loads(capsys.readouterr().out)["results"]
     assert row["setting"] == "wind 2.0 m/s" and 0.0 <= row["right_rate"] <= row["declared_rate"] <= 1.0
     assert "| wind 2.0 m/s | swarm_belief |" in (tmp_path / "results.md").read_text()
+
+
+def test_the_settings_as_flown_fly_the_default_setting_s_sources():
+    for name in ("as flown (3 m apart, 150 s)", "as flown on PX4 (4 m apart, 150 s)"):
+        setting = next(s for s in tb.SETTINGS if s.name == name)
+        assert tb.map_index(setting) == 0
+        _, flown = tb.fly(setting, "vector_sum", 3, seed=tb.map_index(setting))
+        _, base = tb.fly(tb.BASE, "vector_sum", 3, seed=0)
+        np.testing.assert_array_equal(flown.sources, base.sources)
+        keep = setting.min_separation_m + setting.separation_buffer_m
+        start = flown.trajectory[0]
+        assert min(np.linalg.norm(start[:, i] - start[:, j], axis=-1).min()
+                   for i in range(3) for j in range(i)) >= keep  # they start as far apart as they keep
