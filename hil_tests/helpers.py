@@ -145,18 +145,23 @@ def check_flown_apart(summaries: list[dict], cfg, seek_state_heard: bool = True)
     return vehicles
 
 
-def assert_shared_for_its_seek(v: dict, heard_from: int, share_frac: float = 0.8, heard_frac: float = 0.5,
-                               least: int = 10) -> None:
+def assert_shared_for_its_seek(v: dict, vehicles: list[dict], sysids: dict[str, int], share_frac: float = 0.8,
+                               heard_frac: float = 0.5, least: int = 10) -> None:
     """A turbulent flight's vehicle summary `v`: it shared its reading every SHARE_PERIOD_S of its
-    seek (at least share_frac of those), and heard at least heard_frac of as many from each of
-    `heard_from` others (`least` at the fewest). Against the seek's own length: a waiting vehicle's
-    seek ends soon after the finder's, which may be 30 s in."""
+    seek (at least share_frac of those), and heard from each of the other `vehicles` (sysids: by
+    name) at least heard_frac of what that one could have told it: the 0.5 s periods of its own
+    seek, or as many as the other shared, if fewer (`least` at the fewest). A vehicle whose seek
+    went on after the others' had ended heard nothing more from them (once, on a loaded mock: 47 s
+    on after the find, 121 heard against its seek's 219 periods)."""
     from gasswarm.mavlink.shared_reading import SHARE_PERIOD_S
 
     periods = v["time_s"] / SHARE_PERIOD_S
     assert v["readings_shared"] >= max(least, share_frac * periods), v
-    assert len(v["readings_heard"]) == heard_from, v
-    assert min(v["readings_heard"].values()) >= max(least, heard_frac * periods), v
+    others = [o for o in vehicles if o["vehicle"] != v["vehicle"]]
+    assert set(v["readings_heard"]) == {str(sysids[o["vehicle"]]) for o in others}, v
+    for o in others:
+        could = min(periods, o["readings_shared"])
+        assert v["readings_heard"][str(sysids[o["vehicle"]])] >= max(least, heard_frac * could), (v, o["vehicle"])
 
 
 def assert_scored_as_the_simulator(summary: dict) -> None:

@@ -45,10 +45,8 @@ def test_the_swarm_shares_readings_and_closes_in_on_a_turbulent_source(tmp_path)
     for v in vehicles:
         assert v["error"] is None, v
         assert v["landed"], v
-        # every 0.5 s of its seek: the others heard it and it heard them
-        assert_shared_for_its_seek(v, heard_from=2, heard_frac=0.7)
-        others = {str(s) for n, s in sysids.items() if n != v["vehicle"]}
-        assert set(map(str, v["readings_heard"])) == others, v
+        # every 0.5 s of its seek: the others heard it and it heard them, while they shared
+        assert_shared_for_its_seek(v, vehicles, sysids, heard_frac=0.7)
         sent = [m for m in read_tlog(Path(summary["tlogs"][v["vehicle"]])) if m.get_type() == "NAMED_VALUE_FLOAT"]
         assert len(sent) >= v["readings_shared"] and all(is_gas_reading(m) for m in sent)
         assert {(m.get_srcSystem(), m.get_srcComponent()) for m in sent} == {(sysids[v["vehicle"]], COMPANION_COMPID)}
@@ -117,9 +115,7 @@ def test_one_bridge_per_drone_hears_the_others_readings_through_a_router(mock_fa
         assert v["error"] is None and v["landed"], v
         # each process shared its readings on its own link; the router carried them to the
         # others, which paired them with the positions they heard (GLOBAL_POSITION_INT)
-        others = {str(s) for n, s in sysids.items() if n != v["vehicle"]}
-        assert set(map(str, v["readings_heard"])) == others, v
-        assert_shared_for_its_seek(v, heard_from=2)
+        assert_shared_for_its_seek(v, vehicles, sysids)
     assert min(v["closest_to_source_m"] for v in vehicles) < 2.0, vehicles
     # the router carries each bridge's seek state too: the waiting two hear that the finder is there
     assert_the_others_queue_behind_the_finder(vehicles)

@@ -103,9 +103,10 @@ def test_the_swarm_method_finds_a_turbulent_source_on_ardupilot_sitl(tmp_path):
     summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
     vehicles = summary["vehicles"]
     print({v["vehicle"]: (v["outcome"], v["closest_to_source_m"]) for v in vehicles})
+    sysids = {v.name: v.sysid for v in cfg.vehicles}
     for v in vehicles:
         assert v["error"] is None and v["landed"], v
-        assert_shared_for_its_seek(v, heard_from=2)
+        assert_shared_for_its_seek(v, vehicles, sysids)
         assert not v["safety_violations"], v
     # four runs by hand: the closest came 0.15, 0.50, 0.19 and 0.16 m from the source
     assert min(v["closest_to_source_m"] for v in vehicles) < 1.5, vehicles
