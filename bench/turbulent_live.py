@@ -37,6 +37,8 @@ sys.path.insert(0, str(ROOT))
 from gasswarm.autopilots.sitl import ENV_BINARY, SitlSwarm, plan_instances  # noqa: E402
 from gasswarm.bridge.runner import SwarmRunner  # noqa: E402
 from gasswarm.config import parse_scenario  # noqa: E402
+from gasswarm.config.safety import SafetyConfig  # noqa: E402
+from gasswarm.controllers.swarm_belief import least_standoff_m  # noqa: E402
 from gasswarm.core.local_frame import LocalFrame  # noqa: E402
 from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M, arrival_efficiency  # noqa: E402
 from gasswarm.experiments import turbulent as tb  # noqa: E402
@@ -59,6 +61,9 @@ def scenario(autopilot: str, out_dir: str) -> dict:
             data["autopilot"]["binary"] = str(SHARED[autopilot])
         if autopilot == "px4":  # its braking and response, and the 4 m it keeps; the demo's fence
             data["safety"] = {**data["safety"], **{k: v for k, v in sitl["safety"].items() if k != "geofence"}}
+            safety = SafetyConfig.model_validate(data["safety"])  # stand-offs beyond the 4 m, as in the simulator
+            keep = safety.min_separation_m + safety.separation_buffer_m
+            data["controller"] = dict(data["controller"], standoff_m=least_standoff_m(keep))
     data["output"] = {"dir": out_dir}
     return data
 

@@ -33,8 +33,10 @@ from gasswarm.core.vehicle_state import VehicleState
 # within HELD_OFF_MARGIN_M of the separation it keeps from a vehicle ahead, held back by the
 # separation layer: the demo's two waited 30-40 s for their no_progress rule before this, their
 # commands swinging. Not held back, but standing within twice that margin of the finder itself:
-# waiting there by its controller's choice (swarm_belief: 3.5 m from its own estimate of the
-# place, the finder up to 0.7 m from its own); the turbulent demo's two waited for the flight time.
+# waiting there by its controller's choice (swarm_belief: the kept separation plus 0.5 m, 3.5 m
+# at least, from its own estimate of the place, the finder up to 0.7 m from its own: where the two
+# estimates agree, 0.8 m to spare at 3 m or 4 m kept); the turbulent demo's two waited for the
+# flight time.
 STANDOFF_SETTLE_S = 1.0
 STANDOFF_SPEED_MPS = 0.5  # slower than this: it has stopped there, not passing through or pushed out
 STANDOFF_ACTED_S = 1.0  # the separation layer changed its command this recently: it is held back

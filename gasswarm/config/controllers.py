@@ -10,6 +10,7 @@ from gasswarm.controllers.base import Controller
 from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, SourceEstimatorController
 from gasswarm.controllers.source_estimator import DEFAULT_SPEED_MPS as ESTIMATOR_SPEED_MPS
 from gasswarm.controllers.stopping import StoppingRule, UntilStoppingRule
+from gasswarm.controllers.swarm_belief import STANDOFF_M
 from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA, RL_WORLD_BETA_M, Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_MPS,
@@ -203,13 +204,17 @@ class SwarmBeliefConfig(_BeliefConfig):
 
     kind: Literal["swarm_belief"]
     share: bool = True  # fold the neighbours' readings in
+    # m: the others wait this far from the likeliest place while one searches it; at least the
+    # separation the safety layer keeps plus 0.5 m (ScenarioConfig checks it)
+    standoff_m: float = Field(STANDOFF_M, gt=0, le=50)
 
     def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.swarm_belief import SwarmBeliefController
 
         return _with_stopping(SwarmBeliefController(self.search_area.build(), self.threshold, self.speed_mps,
-                                                    share=self.share, mox_decay_s=self.mox_decay_s,
-                                                    reading_lag_s=self.reading_lag_s), self.stopping)
+                                                    standoff_m=self.standoff_m, share=self.share,
+                                                    mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s),
+                              self.stopping)
 
 
 def _with_stopping(ctl, stopping: StoppingConfig | None):

@@ -16,6 +16,7 @@ from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlu
 from gasswarm.config.safety import SafetyConfig
 from gasswarm.config.sensor_registry import DEFAULT as DEFAULT_SENSORS, SensorsConfig
 from gasswarm.config.vehicle import PeerConfig, VehicleConfig
+from gasswarm.controllers.swarm_belief import STANDOFF_PAST_KEEP_M
 from gasswarm.core.local_frame import LocalFrame
 
 
@@ -94,6 +95,7 @@ class ScenarioConfig(Strict):
                                      "safety.geofence")
         self._starts_apart()
         self._mox_read_once()
+        self._standoff_past_separation()
         if self.autopilot.kind == "sitl":
             sysids = [v.sysid for v in self.vehicles]
             if len(set(sysids)) != len(sysids):
@@ -114,6 +116,20 @@ class ScenarioConfig(Strict):
                    f"{inverse.window_s / 2:g} s)" if hasattr(self.controller, "reading_lag_s") else "")
             raise ValueError(f"controller.mox_decay_s ({decay:g}) is for raw MOX readings, and sensors.deconvolve "
                              f"already turns them into the exposure: remove controller.mox_decay_s{lag}")
+
+    def _standoff_past_separation(self) -> None:
+        """swarm_belief's waiting vehicles stand where the separation layer would hold the finder
+        off the place it must reach to declare the source: too near it, a mistake."""
+        standoff = getattr(self.controller, "standoff_m", None)
+        if self.controller.kind != "swarm_belief" or standoff is None or not self.safety.min_separation_m:
+            return
+        keep = self.safety.min_separation_m + self.safety.separation_buffer_m
+        least = round(keep + STANDOFF_PAST_KEEP_M, 6)  # 1.1 + 2.2 + 0.5 is 3.8000000000000003
+        if standoff < least:
+            raise ValueError(f"controller.standoff_m ({standoff:g}) must be at least {least:g} m: the safety layer keeps "
+                             f"{keep:g} m between vehicles (safety.min_separation_m {self.safety.min_separation_m:g} + "
+                             f"separation_buffer_m {self.safety.separation_buffer_m:g}), so vehicles waiting nearer "
+                             f"would hold the finder off the source; set controller.standoff_m to {least:g} or more")
 
     def _starts_apart(self) -> None:
         """Vehicles that start closer than min_separation_m are a mistake: the separation layer

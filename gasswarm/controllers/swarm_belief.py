@@ -14,7 +14,8 @@ as fast, and they sample it apart:
   from 0.4 m, growing `spiral_growth_mps`, at most `max_spiral_m` and at most the posterior's
   spread): the estimate is good to a metre or so, the score wants half a metre, and a robot
   parked on an estimate gets no new evidence. The others wait `standoff_m` downwind of it, one
-  either side.
+  either side: further out than the separation the robots keep (least_standoff_m), else they
+  hold the finder off the place.
 
 Speed falls as the target nears (arrive, do not overshoot). One vehicle (decide) declares the
 source found when its posterior is tighter than `declare_m`, it is within `declare_m` of the
@@ -33,11 +34,23 @@ from gasswarm.controllers.source_belief import SourceBelief
 from gasswarm.core.batch import BatchCommand, BatchObservation
 
 
+STANDOFF_M = 3.5  # the waiting robots' distance from the likeliest place, unless the robots keep more apart
+STANDOFF_PAST_KEEP_M = 0.5  # beyond the separation kept: the finder must come that near the place
+
+
+def least_standoff_m(keep_apart_m: float | None) -> float:
+    """The stand-off to fly at `keep_apart_m` between robots (None: no separation layer): the
+    default, or further out if the robots waiting there, `keep_apart_m` from the finder, would
+    hold it off the place (PX4's 4 m kept against the 3.5 m stand-off: arrival 56 and 60 % in
+    the simulator, 82 % each at 4.5 m, 80-88 % at 5 m; two seeds of 50 runs)."""
+    return STANDOFF_M if keep_apart_m is None else max(STANDOFF_M, keep_apart_m + STANDOFF_PAST_KEEP_M)
+
+
 class SwarmBeliefController(InfotaxisController):
     def __init__(self, belief: SourceBelief, threshold: float, speed_mps: float = 1.0, spacing_m: float = 2.0,
                  surge_s: float = 1.0, commit_m: float = 1.5, approach_gain_per_s: float = 1.0,
                  spiral_growth_mps: float = 0.1, max_spiral_m: float = 2.0, declare_m: float = 0.7,
-                 standoff_m: float = 3.5,
+                 standoff_m: float = STANDOFF_M,
                  share: bool = True, mox_decay_s: float | None = None, reading_lag_s: float = 0.0) -> None:
         super().__init__(belief, threshold, speed_mps, share=share, mox_decay_s=mox_decay_s,
                          reading_lag_s=reading_lag_s)

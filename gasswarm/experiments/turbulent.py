@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from gasswarm.config import controller_registry
+from gasswarm.controllers.swarm_belief import least_standoff_m
 from gasswarm.core.path_metrics import arrival_efficiency
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.batchsim.turbulent_world import TurbulentSetting, TurbulentWorld
@@ -75,7 +76,11 @@ def controller_params(name: str, setting: TurbulentSetting) -> dict:
     if name == "surge_cast":
         return hit
     n0, n1, e0, e1 = setting.bounds_m
-    return hit | {"search_area": {"north_m": (n0, n1), "east_m": (e0, e1)}, "reading_lag_s": lag}
+    belief = hit | {"search_area": {"north_m": (n0, n1), "east_m": (e0, e1)}, "reading_lag_s": lag}
+    if name == "swarm_belief":  # its waiting robots beyond the separation kept, as a scenario must have them
+        keep = None if setting.min_separation_m is None else setting.min_separation_m + setting.separation_buffer_m
+        belief["standoff_m"] = least_standoff_m(keep)
+    return belief
 
 
 def build_controller(name: str, setting: TurbulentSetting):
@@ -88,7 +93,9 @@ def build_controller(name: str, setting: TurbulentSetting):
     if name not in controller_registry.names():
         raise ValueError(f"controller must be a registered kind ({', '.join(controller_registry.names())}), "
                          f"got {name!r}")
-    given = controller_registry.accepted_params(name, controller_params("swarm_belief", setting))
+    ours = controller_params("swarm_belief", setting)
+    ours.pop("standoff_m")  # swarm_belief's own; a plugin's parameter of that name may mean something else
+    given = controller_registry.accepted_params(name, ours)
     return controller_registry.build_batch_controller(name, geometry, **given)
 
 

@@ -210,6 +210,34 @@ def test_plume_tracking_controllers_build_with_their_stopping_rule(kind):
     assert cfg.plume.build().meander_region_m == (-10.0, 10.0, -5.0, 35.0)
 
 
+def test_a_swarm_belief_standoff_within_the_separation_kept_is_a_config_error(tmp_path):
+    """Its waiting vehicles, nearer the place than the safety layer keeps vehicles apart, would
+    hold the finder off it (PX4's 4 m against a 3.5 m stand-off: 56 % against 82 % found)."""
+    def px4_safety(d):
+        d.update(yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text()))
+        d["safety"].update(separation_buffer_m=2.0)
+
+    msg = errors_for(px4_safety, tmp_path)
+    assert "controller.standoff_m (3.5) must be at least 4.5 m" in msg
+    assert "safety.min_separation_m 2 + separation_buffer_m 2" in msg and "Traceback" not in msg
+    data = yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text())
+    data["safety"]["separation_buffer_m"] = 2.0
+    data["controller"]["standoff_m"] = 4.5
+    cfg = parse_scenario(data)
+    assert cfg.controller.build(cfg.sensors.build_geometry()).standoff_m == 4.5
+    assert parse_scenario(yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text())).controller.standoff_m == 3.5
+    # what the separation asks, no more: 2 m kept takes 2.5 m; 1.1 + 2.2 m kept, 3.8 m exactly
+    for sep, buf, standoff in ((2.0, 0.0, 2.5), (1.1, 2.2, 3.8)):
+        data["safety"].update(min_separation_m=sep, separation_buffer_m=buf)
+        data["controller"]["standoff_m"] = standoff
+        assert parse_scenario(data).controller.standoff_m == standoff
+    data["controller"]["standoff_m"] = 3.7
+    with pytest.raises(ConfigError, match=r"controller.standoff_m \(3.7\) must be at least 3.8 m"):
+        parse_scenario(data)
+    del data["safety"]["min_separation_m"]  # no separation layer: nothing to stand off beyond
+    assert parse_scenario(data).controller.standoff_m == 3.7
+
+
 def test_a_search_area_out_of_order_or_too_fine_is_named(tmp_path):
     def edit(area):
         def fn(d):

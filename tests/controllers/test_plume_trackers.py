@@ -8,7 +8,7 @@ from gasswarm.controllers.infotaxis import InfotaxisController
 from gasswarm.controllers.source_belief import SourceBelief
 from gasswarm.controllers.stopping import UntilStoppingRule, StoppingRule
 from gasswarm.controllers.surge_cast import SurgeCastController
-from gasswarm.controllers.swarm_belief import SwarmBeliefController
+from gasswarm.controllers.swarm_belief import SwarmBeliefController, least_standoff_m
 from gasswarm.core.batch import BatchObservation, SharedReadings
 from gasswarm.core.sensor_frame import SensorFrame, SensorGeometry
 from tests.helpers import state_at
@@ -192,6 +192,25 @@ def test_the_spiral_is_never_wider_than_the_posterior(spread):
     for k in range(200):  # 50 s: unbounded, the spiral would have grown to max_spiral_m (2 m)
         ctl.decide_batch(obs(0.0, pos=(0.0, 5.5), dt=0.25))
         assert np.linalg.norm(ctl.target_ne_m[0, 0] - (0.0, 5.0)) <= max(0.4, spread) + 1e-9
+
+
+@pytest.mark.parametrize("standoff", [3.5, 4.5])
+def test_the_others_wait_standoff_m_downwind_of_the_likeliest_place(standoff):
+    """Committed, a robot further from the place than a peer waits `standoff_m` from it, downwind
+    (the wind blows east), on its side of the wind: at PX4's 4 m kept apart a 3.5 m stand-off
+    held the finder off the place (least_standoff_m)."""
+    place = np.array([0.0, 5.0])
+    ctl = SwarmBeliefController(TightBelief(place, 0.5), 5.0, standoff_m=standoff)
+    near = SharedReadings(np.array([[[[0.0, 5.2]]]]), np.zeros((1, 1, 1)), np.ones((1, 1, 1), bool))
+    ctl.decide_batch(obs(0.0, pos=(-3.0, 9.0), shared=near))
+    wait = ctl.target_ne_m[0, 0]
+    assert np.linalg.norm(wait - place) == pytest.approx(standoff)
+    assert wait[1] > place[1] and wait[0] < place[0]  # downwind (east), on its own side of the peer (south)
+
+
+@pytest.mark.parametrize("keep, least", [(None, 3.5), (3.0, 3.5), (4.0, 4.5), (6.0, 6.5)])
+def test_the_least_standoff_is_past_the_separation_kept(keep, least):
+    assert least_standoff_m(keep) == least
 
 
 def test_each_robot_says_whether_it_would_declare_the_source():

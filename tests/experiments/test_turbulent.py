@@ -115,3 +115,6 @@ def test_the_settings_as_flown_fly_the_default_setting_s_sources():
         start = flown.trajectory[0]
         assert min(np.linalg.norm(start[:, i] - start[:, j], axis=-1).min()
                    for i in range(3) for j in range(i)) >= keep  # they start as far apart as they keep
+        # the swarm method's waiting robots beyond it, as a scenario must have them
+        assert tb.build_controller("swarm_belief", setting).standoff_m == max(3.5, keep + 0.5)
+    assert tb.build_controller("swarm_belief", tb.BASE).standoff_m == 3.5
