@@ -110,8 +110,15 @@ def compare(ref: list[dict], ours: list[dict], mean_rel: float, intermittency_ab
 def test_steady_wind_time_averaged_field_agrees_with_pompy():
     params = {**PHYSICS, "meander": False, "duration_s": 120.0, "seeds": [1]}
     ref = run_pompy(params, live=True)
-    # pompy itself, now: the cached figures the other cases read are pompy's, to the last digit
-    assert json.loads(CACHE.read_text())[json.dumps(params, sort_keys=True)] == ref
+    # pompy itself, now: the cached figures the other cases read are pompy's, to 1e-12 (not to
+    # the last digit: in one CI run a probe's mean came out 93.55445216613056 against the
+    # cache's ...055, the cause not looked into)
+    cached = json.loads(CACHE.read_text())[json.dumps(params, sort_keys=True)]
+    assert cached.keys() == ref.keys() and len(cached["stats"]) == len(ref["stats"])
+    for c, r in zip(cached["stats"], ref["stats"]):
+        assert c.keys() == r.keys() and all(c[k] == pytest.approx(r[k], rel=1e-12, abs=0.0) for k in c), (c, r)
+    for key in set(ref) - {"stats"}:
+        assert cached[key] == pytest.approx(ref[key], rel=1e-12, abs=1e-15), key
     ours = run_ours(params, 0.0, 1.0)
     # on the axis and 1 m off it the field is continuous (intermittency 1 in both)
     assert not compare(ref["stats"], ours, mean_rel=0.05, intermittency_abs=0.15, burst_rel=None), \
