@@ -4,6 +4,8 @@ processes (`--jobs N`)."""
 from __future__ import annotations
 
 import multiprocessing
+import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
@@ -46,6 +48,7 @@ class PoolExecutor(Executor):
     def _map(self, tasks: list[Task], listener: Listener) -> list[Any]:
         results: list[Any] = [None] * len(tasks)
         pool = ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("spawn"))
+        previous = _sigterm_as_interrupt()
         try:
             pending = {pool.submit(t.fn, *t.args): i for i, t in enumerate(tasks)}
             done = 0
@@ -60,9 +63,41 @@ class PoolExecutor(Executor):
                     except Exception as e:
                         raise failed(tasks[i], e) from e
                     done += 1
-        except BaseException:  # a failed task, Ctrl-C: the rest are not waited for
-            pool.shutdown(wait=False, cancel_futures=True)
+        except BaseException:  # a failed task, Ctrl-C, SIGTERM: the rest are not waited for
+            _stop(pool)
             raise
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
         pool.shutdown()
         listener(TaskCounts(len(tasks), done, 0, 0))
         return results
+
+
+def _sigterm_as_interrupt():
+    """While the pool runs, SIGTERM (kill, pkill) ends the map as Ctrl-C does, so its workers
+    are stopped too: killed outright, the parent left them computing under init (ppid 1). The
+    handler it replaced, or None where none can be set (not the main thread) or one is set."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous not in (signal.SIG_DFL, None):  # the caller's own (a flight's): left to it
+        return None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
+    return previous
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """No more tasks, and the workers' running ones ended: shutdown(cancel_futures) alone lets a
+    worker finish the task it has (minutes, for a turbulent setting)."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())  # no public handle on them (3.11)
+    pool.shutdown(wait=False, cancel_futures=True)
+    for w in workers:
+        if w.is_alive():
+            w.terminate()
+    for w in workers:
+        w.join(timeout=5.0)

@@ -1,3 +1,10 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import pytest
 
 from gasswarm.experiments import sensor_count as sc
@@ -92,3 +99,60 @@ def test_the_progress_bar_follows_the_tasks():
         InProcessExecutor().map([Task(str(k), pow, (k, 2)) for k in range(3)], bar)
     assert bar.last == TaskCounts(total=3, done=3, running=0, retried=0)
 
+
+
+def _spawned_children(pid: int) -> list[int]:
+    """The pool's worker processes of `pid` (multiprocessing's spawn_main), from /proc."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (entry / "cmdline").read_bytes()
+        except (OSError, IndexError, ValueError):
+            continue  # gone meanwhile
+        if ppid == pid and b"spawn_main" in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """A pool worker still running at `pid` (not a zombie, nor a process that took the pid since)."""
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        return state != "Z" and b"spawn_main" in (Path("/proc") / str(pid) / "cmdline").read_bytes()
+    except (OSError, IndexError):
+        return False
+
+
+def test_sigterm_to_the_cli_stops_its_pool_workers_too(tmp_path):
+    """Killed outright, `gasswarm experiment --jobs 2` left its two workers computing under
+    init; now SIGTERM ends it as Ctrl-C does, workers and all. The bounds are generous: a
+    loaded machine spawns slowly, and the tasks (a turbulent setting for infotaxis) take a
+    minute each, so a worker that outlived its parent would still be found."""
+    workers: list[int] = []
+    proc = subprocess.Popen([sys.executable, "-m", "gasswarm", "experiment", "turbulent", "--jobs", "2",
+                             "--settings", "wind 1.0 m/s", "--controllers", "infotaxis,swarm_infotaxis",
+                             "--no-plots", "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120.0
+        while len(workers := _spawned_children(proc.pid)) < 2 and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.2)
+        assert len(workers) == 2, workers
+        time.sleep(2.0)  # into their tasks
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60.0)
+        assert proc.returncode == 130 and b"gasswarm: interrupted" in err and b"Traceback" not in err, err
+        deadline = time.monotonic() + 30.0
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(_alive(w) for w in workers), workers
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for w in workers:  # what a failure here would leave running
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
