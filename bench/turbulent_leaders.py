@@ -30,12 +30,7 @@ def two_leaders_s(setting, seed: int, runs: int, near_m: float) -> np.ndarray:
     while not world.over:
         obs = world.observe()
         cmd = ctl.decide_batch(obs)
-        # the controller's own test of who searches, after this tick's update of its belief
-        _, spread = ctl.belief.mean_and_spread()
-        place = ctl.belief.local_mean()
-        own_d = np.linalg.norm(place - obs.pos_ne_m, axis=-1)
-        peer_d = np.linalg.norm(obs.shared.pos_ne_m - place[..., None, :], axis=-1)
-        lead = (own_d <= peer_d.min(axis=-1)) & (spread < ctl.commit_m) & ~world.ended[:, None]
+        lead = ctl.searching & ~world.ended[:, None]
         apart = np.linalg.norm(obs.pos_ne_m[:, :, None] - obs.pos_ne_m[:, None, :], axis=-1)
         pair = lead[:, :, None] & lead[:, None, :] & (apart < near_m) & ~np.eye(apart.shape[-1], dtype=bool)
         both_s += pair.any(axis=(1, 2)) * obs.dt_s

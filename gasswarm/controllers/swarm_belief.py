@@ -61,6 +61,7 @@ class SwarmBeliefController(InfotaxisController):
         self.declare_m, self.standoff_m = declare_m, standoff_m
         self._found = ""
         self.declaring: np.ndarray | None = None  # (E, R) after a decide_batch: who would declare the source
+        self.searching: np.ndarray | None = None  # (E, R) after a decide_batch: who circles the likeliest place
         self._since_hit: np.ndarray | None = None
         self._committed_s: np.ndarray | None = None
         self._phase: np.ndarray | None = None
@@ -68,14 +69,14 @@ class SwarmBeliefController(InfotaxisController):
 
     def reset(self) -> None:
         super().reset()
-        self._since_hit = self._committed_s = self._phase = self.declaring = None
+        self._since_hit = self._committed_s = self._phase = self.declaring = self.searching = None
         self._found = ""
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
         u = self.observe(obs)
         shape = obs.values.shape[:2]
         if u is None:
-            self.declaring = np.zeros(shape, dtype=bool)
+            self.declaring = self.searching = np.zeros(shape, dtype=bool)
             return BatchCommand(np.zeros((*shape, 2)), np.ones(shape, dtype=bool))
         if self._since_hit is None or self._since_hit.shape != shape:
             self._since_hit = np.full(shape, np.inf)
@@ -130,6 +131,7 @@ class SwarmBeliefController(InfotaxisController):
         vel = np.where(blind[..., None], 0.0, vel)
         # (E, R): where each robot would declare the source (decide() acts on the one vehicle's)
         self.declaring = (spread < self.declare_m) & hit & (own_d < self.declare_m)
+        self.searching = committed & leader
         if self.declaring[0, 0]:
             self._found = f"at the likeliest place ({place[0, 0, 0]:.1f}, {place[0, 0, 1]:.1f}), posterior spread " \
                           f"{spread[0, 0]:.2f} m"

@@ -120,8 +120,8 @@ def fly(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> tup
         world.step(ctl.decide_batch(world.observe()).vel_ne_mps)
     m = world.metrics()
     ok = m["success"]
-    mean = lambda a: float(np.nanmean(a[ok])) if ok.any() else float("nan")  # noqa: E731
-    return Result(setting.name, controller, runs, float(ok.mean()), mean(m["path_efficiency"]), mean(m["time_s"]),
+    return Result(setting.name, controller, runs, float(ok.mean()), mean_where(m["path_efficiency"], ok),
+                  mean_where(m["time_s"], ok),
                   float(m["collisions"].mean()), time.perf_counter() - t0, m), world
 
 
@@ -166,9 +166,9 @@ def fly_to_declaration(setting: TurbulentSetting, controller: str, runs: int, se
         world.ended |= new.any(axis=1)
         world.step(cmd.vel_ne_mps)
     right = world.ended & (far <= DECLARED_NEAR_M)
-    mean = lambda a: float(np.nanmean(a[right])) if right.any() else float("nan")  # noqa: E731
-    return Declaration(setting.name, controller, runs, float(world.ended.mean()), float(right.mean()), mean(when),
-                       mean(eff), float(np.nanmax(far)) if world.ended.any() else float("nan"),
+    return Declaration(setting.name, controller, runs, float(world.ended.mean()), float(right.mean()),
+                       mean_where(when, right), mean_where(eff, right),
+                       float(np.nanmax(far)) if world.ended.any() else float("nan"),
                        time.perf_counter() - t0)
 
 
@@ -178,7 +178,7 @@ def run(settings=SETTINGS, controllers=CONTROLLERS, runs: int = 50, seed: int = 
     scored by arrival (Result, SniffySquad's), or `until` "declared" (Declaration: controllers
     that declare the source only, else ValueError)."""
     check_until(until, controllers)
-    fn = declaration if until == "declared" else result
+    fn = fly_to_declaration if until == "declared" else result
     tasks = []
     for k, setting in enumerate(settings):
         # one seed a setting, the same maps for every controller; a shipped setting keeps its
@@ -218,28 +218,31 @@ def check_until(until: str, controllers) -> None:
                          f"of ours); these do not: {', '.join(silent)} (fly them --until arrival)")
 
 
-def declaration(setting: TurbulentSetting, controller: str, runs: int, seed: int) -> Declaration:
-    """fly_to_declaration() as a task."""
-    return fly_to_declaration(setting, controller, runs, seed)
+def mean_where(a: np.ndarray, mask: np.ndarray) -> float:
+    """The mean of `a` over the runs `mask` picks (NaN-skipping); NaN if it picks none."""
+    return float(np.nanmean(a[mask])) if mask.any() else float("nan")
+
+
+def cell(x: float, fmt: str) -> str:
+    """A table's figure, or "-" where there is none (no run succeeded or declared)."""
+    return "-" if np.isnan(x) else format(x, fmt)
 
 
 def table_declared(results: list[Declaration]) -> str:
     lines = [f"| setting | controller | declared | right (within {DECLARED_NEAR_M:g} m) | time to declare (s) | "
              "path efficiency to the declaration | farthest declaration (m) |", "|---|---|---|---|---|---|---|"]
-    show = lambda x, fmt: "-" if np.isnan(x) else format(x, fmt)  # noqa: E731
     for r in results:
         lines.append(f"| {r.setting} | {r.controller} | {100 * r.declared_rate:.0f} % | {100 * r.right_rate:.0f} % | "
-                     f"{show(r.time_s, '.1f')} | {show(r.path_efficiency, '.2f')} | {show(r.farthest_m, '.2f')} |")
+                     f"{cell(r.time_s, '.1f')} | {cell(r.path_efficiency, '.2f')} | {cell(r.farthest_m, '.2f')} |")
     return "\n".join(lines)
 
 
 def table(results: list[Result]) -> str:
     lines = ["| setting | controller | success | path efficiency | time to source (s) | blocked moves/run |",
              "|---|---|---|---|---|---|"]
-    show = lambda x, fmt: "-" if np.isnan(x) else format(x, fmt)  # noqa: E731  (no run succeeded)
     for r in results:
-        lines.append(f"| {r.setting} | {r.controller} | {100 * r.success_rate:.0f} % | {show(r.path_efficiency, '.2f')} | "
-                     f"{show(r.time_to_source_s, '.1f')} | {r.blocked_moves_per_run:.1f} |")
+        lines.append(f"| {r.setting} | {r.controller} | {100 * r.success_rate:.0f} % | {cell(r.path_efficiency, '.2f')} | "
+                     f"{cell(r.time_to_source_s, '.1f')} | {r.blocked_moves_per_run:.1f} |")
     return "\n".join(lines)
 
 

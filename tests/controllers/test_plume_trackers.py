@@ -192,6 +192,7 @@ def test_the_spiral_is_never_wider_than_the_posterior(spread):
     for k in range(200):  # 50 s: unbounded, the spiral would have grown to max_spiral_m (2 m)
         ctl.decide_batch(obs(0.0, pos=(0.0, 5.5), dt=0.25))
         assert np.linalg.norm(ctl.target_ne_m[0, 0] - (0.0, 5.0)) <= max(0.4, spread) + 1e-9
+    assert ctl.searching.tolist() == [[True]]  # alone, it is the one that searches
 
 
 @pytest.mark.parametrize("standoff", [3.5, 4.5])
@@ -204,6 +205,7 @@ def test_the_others_wait_standoff_m_downwind_of_the_likeliest_place(standoff):
     near = SharedReadings(np.array([[[[0.0, 5.2]]]]), np.zeros((1, 1, 1)), np.ones((1, 1, 1), bool))
     ctl.decide_batch(obs(0.0, pos=(-3.0, 9.0), shared=near))
     wait = ctl.target_ne_m[0, 0]
+    assert ctl.searching.tolist() == [[False]]  # the peer nearer the place searches it
     assert np.linalg.norm(wait - place) == pytest.approx(standoff)
     assert wait[1] > place[1] and wait[0] < place[0]  # downwind (east), on its own side of the peer (south)
 
