@@ -11,6 +11,7 @@ from gasswarm.controllers.source_estimator import DEFAULT_ARRIVE_M, SourceEstima
 from gasswarm.controllers.source_estimator import DEFAULT_SPEED_MPS as ESTIMATOR_SPEED_MPS
 from gasswarm.controllers.stopping import StoppingRule, UntilStoppingRule
 from gasswarm.controllers.swarm_belief import STANDOFF_M
+from gasswarm.controllers.source_belief import LEVEL_SIGMA
 from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA, RL_WORLD_BETA_M, Eq2Calibration
 from gasswarm.core.sensor_frame import SensorGeometry
 from gasswarm.controllers.vector_sum import (DEFAULT_LEAD_S, DEFAULT_SCALE_TIME_S, DEFAULT_SPEED_MPS,
@@ -140,11 +141,11 @@ class SearchAreaConfig(Strict):
                              f"cell_m larger or the area smaller")
         return self
 
-    def build(self):
+    def build(self, level_sigma: float | None = LEVEL_SIGMA):
         from gasswarm.controllers.source_belief import SourceBelief
 
         (n0, n1), (e0, e1) = self.north_m, self.east_m
-        return SourceBelief((n0, n1, e0, e1), self.cell_m)
+        return SourceBelief((n0, n1, e0, e1), self.cell_m, level_sigma=level_sigma)
 
 
 class SurgeCastConfig(Strict):
@@ -172,6 +173,9 @@ class _BeliefConfig(Strict):
     search_area: SearchAreaConfig = SearchAreaConfig()
     mox_decay_s: PositiveFloat | None = None  # as surge_cast's
     reading_lag_s: float = Field(0.0, ge=0, le=30)  # a reading belongs where the vehicle was this long ago
+    # a hit's level about the 1 / distance law, its spread in natural log (SourceBelief); null:
+    # hits and misses only, whatever their level
+    level_sigma: PositiveFloat | None = LEVEL_SIGMA
     stopping: StoppingConfig | None = None
 
 
@@ -193,9 +197,10 @@ class InfotaxisConfig(_BeliefConfig):
     def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.infotaxis import InfotaxisController
 
-        return _with_stopping(InfotaxisController(self.search_area.build(), self.threshold, self.speed_mps,
-                                                  share=self.kind == "swarm_infotaxis", mox_decay_s=self.mox_decay_s,
-                                                  reading_lag_s=self.reading_lag_s), self.stopping)
+        return _with_stopping(InfotaxisController(self.search_area.build(self.level_sigma), self.threshold,
+                                                  self.speed_mps, share=self.kind == "swarm_infotaxis",
+                                                  mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s),
+                              self.stopping)
 
 
 class SwarmBeliefConfig(_BeliefConfig):
@@ -211,8 +216,8 @@ class SwarmBeliefConfig(_BeliefConfig):
     def build(self, geometry: SensorGeometry) -> Controller:
         from gasswarm.controllers.swarm_belief import SwarmBeliefController
 
-        return _with_stopping(SwarmBeliefController(self.search_area.build(), self.threshold, self.speed_mps,
-                                                    standoff_m=self.standoff_m, share=self.share,
+        return _with_stopping(SwarmBeliefController(self.search_area.build(self.level_sigma), self.threshold,
+                                                    self.speed_mps, standoff_m=self.standoff_m, share=self.share,
                                                     mox_decay_s=self.mox_decay_s, reading_lag_s=self.reading_lag_s),
                               self.stopping)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gasswarm.controllers.batch_controller import BatchController, HitDetector, sensing
+from gasswarm.controllers.batch_controller import BatchController, HitDetector, hits, sensing
 from gasswarm.controllers.source_belief import SourceBelief, WindEstimate
 from gasswarm.core.batch import BatchCommand, BatchObservation
 from gasswarm.core.rotation import ring_directions
@@ -64,12 +64,13 @@ class InfotaxisController(BatchController):
         self.wind.update(obs.wind_ne_mps, obs.dt_s)
         u, tan = self.wind.direction(), self.wind.tan_spread()
         hit = self._hit_now = self.hit(obs)
-        self.belief.update(self._where_read(obs), hit, u, tan, obs.dt_s, use=sensing(obs))
+        level = hits(obs, self.threshold)[0]
+        self.belief.update(self._where_read(obs), hit, u, tan, obs.dt_s, use=sensing(obs), level=level)
         if self.share and obs.shared is not None:
             sh = obs.shared
             for j in range(sh.value.shape[2]):  # one heard robot at a time: (E, R) each
                 self.belief.update(sh.pos_ne_m[:, :, j], sh.value[:, :, j] > self.threshold, u, tan, obs.dt_s,
-                                   use=sh.fresh[:, :, j])
+                                   use=sh.fresh[:, :, j], level=sh.value[:, :, j])
         return u
 
     def _where_read(self, obs: BatchObservation) -> np.ndarray:

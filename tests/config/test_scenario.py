@@ -4,6 +4,7 @@ import yaml
 
 from gasswarm.cli import main
 from gasswarm.config import ConfigError, load_scenario, parse_scenario
+from gasswarm.controllers.source_belief import LEVEL_SIGMA
 
 from tests.helpers import CONFIGS, demo_dict
 
@@ -360,3 +361,23 @@ def test_a_can_array_does_not_both_deconvolve_and_range_by_eq2(tmp_path):
     del data["sensors"]["sensors"][1]["eq2"]
     path.write_text(yaml.safe_dump(data))
     assert load_scenario(path).sensors.deconvolve.window_s == 2.0
+
+
+@pytest.mark.parametrize("kind", ["infotaxis", "swarm_infotaxis", "swarm_belief"])
+def test_a_belief_controllers_level_sigma_reaches_its_belief_and_null_turns_the_level_off(kind, tmp_path):
+    data = yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text())
+    data["controller"]["kind"] = kind
+    data["controller"].pop("standoff_m", None)
+    cfg = parse_scenario(data)
+    assert cfg.controller.build(cfg.sensors.build_geometry()).belief.level_sigma == LEVEL_SIGMA
+    for sigma in (0.5, None):
+        data["controller"]["level_sigma"] = sigma
+        cfg = parse_scenario(data)
+        assert cfg.controller.build(cfg.sensors.build_geometry()).belief.level_sigma == sigma
+
+    def negative(d):
+        d.update(yaml.safe_load((CONFIGS / "turbulent_demo.yaml").read_text()))
+        d["controller"]["level_sigma"] = -1.0
+
+    msg = errors_for(negative, tmp_path)
+    assert "controller" in msg and "level_sigma" in msg and "-1" in msg and "Traceback" not in msg

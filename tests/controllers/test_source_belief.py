@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from gasswarm.controllers.source_belief import SourceBelief, WindEstimate
 
@@ -12,9 +13,61 @@ def belief():
     return b
 
 
-def fold(b, pos, hit, times=1, tan=0.3):
+def fold(b, pos, hit, times=1, tan=0.3, level=None):
     for _ in range(times):
-        b.update(np.array([[pos]], dtype=float), np.array([[hit]]), EAST[None, None], np.array([[tan]]), 0.5)
+        b.update(np.array([[pos]], dtype=float), np.array([[hit]]), EAST[None, None], np.array([[tan]]), 0.5,
+                 level=None if level is None else np.array([[level]], dtype=float))
+
+
+def along_the_axis(b, source_ne_m, strength, tan=0.3, flat=False):
+    """Hits on the wind's axis 3-20 m downwind of the source, each at the puff plume's median
+    level there (strength / (x + 1 m)), or all at one level (`flat`)."""
+    for x in np.linspace(3.0, 20.0, 35):
+        fold(b, [source_ne_m[0], source_ne_m[1] + x], True, tan=tan,
+             level=strength / 4.0 if flat else strength / (x + 1.0))
+
+
+def test_levels_that_fall_downwind_place_the_source_along_the_wind_where_hits_cannot():
+    """Every reading a hit, on the axis: the cone alone puts the source anywhere upwind of the
+    first of them; their levels, falling as 1 / distance, put it at the source. (The default
+    setting's worst declaration, 10.6 m downwind of the source, was such a place.)"""
+    source = np.array([0.5, 5.5])  # a cell's centre
+    levels, hits_only = belief(), SourceBelief((-10.0, 10.0, 0.0, 40.0), cell_m=1.0, level_sigma=None)
+    hits_only.reset((1, 1))
+    along_the_axis(levels, source, 2000.0)
+    along_the_axis(hits_only, source, 2000.0)
+    assert np.linalg.norm(levels.local_mean()[0, 0] - source) < 1.0
+    assert np.linalg.norm(hits_only.local_mean()[0, 0] - source) > 1.5
+    flat = belief()  # the same hits at one level: as far upwind as the area goes, not at the source
+    along_the_axis(flat, source, 2000.0, flat=True)
+    assert flat.local_mean()[0, 0, 1] < 2.0
+
+
+@given(st.floats(1e-3, 1e5), st.floats(0.1, 0.6))
+@settings(max_examples=30, deadline=None)
+def test_the_source_strength_does_not_move_the_posterior(scale, tan):
+    """Its scale is left free: the same levels times any factor give the same posterior."""
+    a, b = belief(), belief()
+    along_the_axis(a, (0.5, 5.5), 2000.0, tan=tan)
+    along_the_axis(b, (0.5, 5.5), 2000.0 * scale, tan=tan)
+    assert np.allclose(a.log_post, b.log_post, atol=1e-6 * max(1.0, np.abs(a.log_post).max()))
+
+
+def test_a_miss_an_unknown_level_or_a_reading_left_out_says_nothing_of_levels():
+    b = belief()
+    fold(b, [0.0, 10.0], True, level=50.0)
+    before = b.log_post.copy()
+    fold(b, [0.0, 12.0], False, level=40.0)  # a miss: its level is noise below the threshold
+    fold(b, [0.0, 12.0], False, level=None)
+    b.update(np.array([[[0.0, 14.0]]]), np.array([[True]]), EAST[None, None], np.array([[0.3]]), 0.5,
+             use=np.array([[False]]), level=np.array([[900.0]]))  # left out (a dead array)
+    assert not np.allclose(b.log_post, before)  # the misses counted, as misses
+    cone_only = SourceBelief((-10.0, 10.0, 0.0, 40.0), cell_m=1.0, level_sigma=None)
+    cone_only.reset((1, 1))
+    fold(cone_only, [0.0, 10.0], True)
+    fold(cone_only, [0.0, 12.0], False, times=2)
+    # the level term is the one hit's: no spread, nothing (a second level would have spread)
+    assert np.allclose(b.log_post, cone_only.log_post, atol=1e-9)
 
 
 def test_a_hit_puts_the_source_upwind_in_a_cone_and_a_miss_clears_it():
@@ -44,10 +97,10 @@ def test_hits_from_two_places_pin_the_source_down():
 
 def test_the_local_mean_lies_between_cells():
     b = belief()
-    b.log_post[0, 0, :] = -50.0
+    b._log_hits[0, 0, :] = -50.0  # no level read yet: the posterior is the cone's
     i = b.cell_index(np.array([0.2, 5.2]))
-    b.log_post[0, 0, i] = 0.0
-    b.log_post[0, 0, b.cell_index(np.array([0.2, 6.2]))] = 0.0  # two equal cells side by side
+    b._log_hits[0, 0, i] = 0.0
+    b._log_hits[0, 0, b.cell_index(np.array([0.2, 6.2]))] = 0.0  # two equal cells side by side
     assert b.local_mean()[0, 0] == pytest.approx([0.5, 6.0], abs=0.05)
 
 
@@ -56,6 +109,9 @@ def test_bad_bounds_and_probabilities_are_refused():
         SourceBelief((1.0, 0.0, 0.0, 1.0))
     with pytest.raises(ValueError, match="p_false"):
         SourceBelief((0.0, 1.0, 0.0, 1.0), p_max=0.01, p_false=0.02)
+    for sigma, near in ((0.0, 1.0), (-1.0, 1.0), (1.0, 0.0)):
+        with pytest.raises(ValueError, match="level_sigma"):
+            SourceBelief((0.0, 1.0, 0.0, 1.0), level_sigma=sigma, level_near_m=near)
 
 
 def test_wind_estimate_gives_direction_and_gustiness():
