@@ -1,8 +1,9 @@
 """InfotaxisController (Vergassola, Villermaux and Shraiman 2007, Nature 445): move where the
 expected entropy of the source posterior falls most.
 
-The posterior is a SourceBelief over a grid, fed with the robot's own hits and misses (and,
-with `share` on, with every reading its neighbours shared: the swarm variant). Each tick the
+The posterior is a SourceBelief over a grid, fed with the robot's own hits, misses and the
+hits' levels (and, with `share` on, with every reading its neighbours shared: the swarm
+variant; a shared reading is a hit by the threshold alone, no MOX decay test). Each tick the
 robot weighs `n_moves` headings and staying put. For a move to q, with P the posterior:
 
     E[S after] = P(source at q) * 0 + (1 - P(source at q)) * [P(hit at q) S(P | hit) + P(miss at q) S(P | miss)]

@@ -1,9 +1,9 @@
 """SwarmBeliefController: gasswarm's own swarm method for intermittent plumes.
 
-Every robot keeps its own SourceBelief and folds into it its own hits and misses and every
-reading its neighbours share (position and level, one NAMED_VALUE_FLOAT each: nothing else
-crosses the network). Three robots sampling the plume at once narrow the posterior three times
-as fast, and they sample it apart:
+Every robot keeps its own SourceBelief and folds into it its own hits and misses (and the
+hits' levels) and every reading its neighbours share (position and level, one
+NAMED_VALUE_FLOAT each: nothing else crosses the network). Three robots sampling the plume at
+once narrow the posterior three times as fast, and they sample it apart:
 
 - each flies to the posterior mean, offset crosswind by its rank among the robots it can hear
   (left to right across the wind, `spacing_m` apart), the offset shrinking with the posterior's

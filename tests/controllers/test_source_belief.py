@@ -43,14 +43,63 @@ def test_levels_that_fall_downwind_place_the_source_along_the_wind_where_hits_ca
     assert flat.local_mean()[0, 0, 1] < 2.0
 
 
+def test_levels_noisy_about_a_law_not_the_models_do_not_mislead_the_belief():
+    """Hits and misses across the cone (by the true source's cone), each hit's level at the
+    plume's own law (its 0.3 m length, not the model's 1 m), falling across the wind, spread
+    about it by a factor of e as measured: on six seeds the source within 1.2 m each time, and
+    nearer on average than by the hits and misses alone (0.65 against 0.81 m here)."""
+    source = np.array([0.5, 5.5])
+    errors = []
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        levels, cone = belief(), SourceBelief((-10.0, 10.0, 0.0, 40.0), cell_m=1.0, level_sigma=None)
+        cone.reset((1, 1))
+        k = np.argmin(np.linalg.norm(levels.cells_ne_m - source, axis=1))
+        for _ in range(300):
+            x, y = rng.uniform(1.0, 25.0), rng.uniform(-4.0, 4.0)
+            pos = source + [y, x]
+            hit = rng.random() < levels.hit_probability(pos, EAST, np.array(0.3))[k]
+            w = 0.5 + 0.3 * x  # the cone's width there: the level's crosswind fall
+            level = 2000.0 / (x + 0.3) * np.exp(-0.5 * y * y / (w * w) + rng.normal(0.0, 1.0))
+            for b in (levels, cone):
+                fold(b, pos, hit, level=level)
+        errors.append([np.linalg.norm(b.local_mean()[0, 0] - source) for b in (levels, cone)])
+    errors = np.array(errors)
+    assert errors[:, 0].max() < 1.2 and errors[:, 0].mean() < errors[:, 1].mean()
+
+
+@pytest.mark.parametrize("glitch", [1e6, 3e38])
+def test_one_odd_level_among_many_does_not_move_the_source(glitch):
+    """A sensor's glitch, or a peer's NAMED_VALUE_FLOAT at float32's largest, 20 m downwind: its
+    scale is clamped to LEVEL_CLAMP_SIGMAS of what the readings before it implied (unclamped,
+    one such reading took the estimate from 5.45 m to 0.83 m east)."""
+    b = belief()
+    along_the_axis(b, (0.5, 5.5), 2000.0)
+    fold(b, [0.5, 25.5], True, level=glitch)
+    assert np.linalg.norm(b.local_mean()[0, 0] - (0.5, 5.5)) < 1.0
+
+
+def test_a_robot_left_out_with_a_nan_position_does_not_poison_its_belief():
+    b = belief()
+    b.reset((1, 2))
+    b.update(np.array([[[0.0, 10.0], [np.nan, 5.0]]]), np.array([[True, True]]), np.broadcast_to(EAST, (1, 2, 2)),
+             np.full((1, 2), 0.3), 0.5, use=np.array([[True, False]]), level=np.array([[50.0, 60.0]]))
+    assert np.isfinite(b.log_post).all()
+
+
 @given(st.floats(1e-3, 1e5), st.floats(0.1, 0.6))
 @settings(max_examples=30, deadline=None)
 def test_the_source_strength_does_not_move_the_posterior(scale, tan):
-    """Its scale is left free: the same levels times any factor give the same posterior."""
+    """Its scale is left free: the same levels times any factor give the same posterior, and not
+    the cone's alone (the levels count)."""
     a, b = belief(), belief()
     along_the_axis(a, (0.5, 5.5), 2000.0, tan=tan)
     along_the_axis(b, (0.5, 5.5), 2000.0 * scale, tan=tan)
     assert np.allclose(a.log_post, b.log_post, atol=1e-6 * max(1.0, np.abs(a.log_post).max()))
+    cone = SourceBelief((-10.0, 10.0, 0.0, 40.0), cell_m=1.0, level_sigma=None)
+    cone.reset((1, 1))
+    along_the_axis(cone, (0.5, 5.5), 2000.0, tan=tan)
+    assert not np.allclose(a.log_post, cone.log_post, atol=1e-3)
 
 
 def test_a_miss_an_unknown_level_or_a_reading_left_out_says_nothing_of_levels():
