@@ -38,7 +38,6 @@ DEFAULT_CELL_M = 1.0
 LEVEL_SIGMA = 2.0  # the spread of a hit's log-level the model allows (measured about its median: 0.8-1.2 past 3 m)
 LEVEL_NEAR_M = 1.0  # the 1 / distance law's length at the source (the plume's: 0.3 m; 1 m, a cell, scored better)
 LEVEL_MAX_DROP = 4.0  # the crosswind term's cap: a hit far off a cell's cone is the cone's to judge
-LEVEL_CLAMP_SIGMAS = 3.0  # a reading's scale at most this many level_sigma from its cell's mean so far
 
 
 class SourceBelief:
@@ -119,12 +118,9 @@ class SourceBelief:
             return
         a = np.log(np.where(counted, level, 1.0))[..., None] + np.log(np.clip(x, 0.0, None) + self.level_near_m) \
             + np.minimum(0.5 * r2, LEVEL_MAX_DROP)
-        # one reading moves a cell's scale by at most LEVEL_CLAMP_SIGMAS from what the ones before
-        # it implied: a glitch or a peer's 1e6 mg/m^3 is one odd reading, not metres of estimate
-        seen = self._aw > 0
-        mean = self._a1 / np.where(seen, self._aw, 1.0)
-        reach = LEVEL_CLAMP_SIGMAS * self.level_sigma
-        a = np.where(seen, np.clip(a, mean - reach, mean + reach), a)
+        # unbounded: one glitching reading can move the estimate metres (4.6 m for a 1e6 among a
+        # plume's hits), but a clamp at 3 level_sigma of each cell's mean so far left 3 of 9
+        # ArduCopter SITL flights with no declaration in 150 s (none of 9 without it)
         take = counted[..., None]
         w = weight * take
         # where(), not a product: a robot left out may have a NaN position, and 0 x NaN is NaN

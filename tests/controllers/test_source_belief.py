@@ -68,17 +68,6 @@ def test_levels_noisy_about_a_law_not_the_models_do_not_mislead_the_belief():
     assert errors[:, 0].max() < 1.2 and errors[:, 0].mean() < errors[:, 1].mean()
 
 
-@pytest.mark.parametrize("glitch", [1e6, 3e38])
-def test_one_odd_level_among_many_does_not_move_the_source(glitch):
-    """A sensor's glitch, or a peer's NAMED_VALUE_FLOAT at float32's largest, 20 m downwind: its
-    scale is clamped to LEVEL_CLAMP_SIGMAS of what the readings before it implied (unclamped,
-    one such reading took the estimate from 5.45 m to 0.83 m east)."""
-    b = belief()
-    along_the_axis(b, (0.5, 5.5), 2000.0)
-    fold(b, [0.5, 25.5], True, level=glitch)
-    assert np.linalg.norm(b.local_mean()[0, 0] - (0.5, 5.5)) < 1.0
-
-
 def test_a_robot_left_out_with_a_nan_position_does_not_poison_its_belief():
     b = belief()
     b.reset((1, 2))
