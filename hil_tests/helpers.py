@@ -145,6 +145,43 @@ def check_flown_apart(summaries: list[dict], cfg, seek_state_heard: bool = True)
     return vehicles
 
 
+def flight_story(summary: dict, messages: list[str], last: int = 40) -> str:
+    """What an assertion about a flight prints when it fails: each vehicle's outcome and where it
+    ended, and the run's last `messages` (the runner's log): a flight on a real autopilot is not
+    flown again the same way, so what CI printed is all there is to go on."""
+    keys = ("outcome", "final_distance_m", "closest_to_source_m", "final_position_ne_m", "path_length_m", "time_s",
+            "held_off_by", "closest_approach_m", "safety_interventions", "safety_violations", "error")
+    rows = [f"{v['vehicle']}: " + ", ".join(f"{k} {v.get(k)}" for k in keys) for v in summary["vehicles"]]
+    return "\n".join(["", *rows, f"the last {min(last, len(messages))} of {len(messages)} messages:",
+                      *messages[-last:]])
+
+
+def assert_round_the_walls(summary: dict, cfg, story: str) -> None:
+    """A flight of configs/turbulent_walls.yaml (the chicane in the site map), by every position
+    each vehicle sent (its .tlog, take-off and landing too): none within wall_clearance_m of a
+    wall, no move through one, no safety violation; the vehicles slid along them (the walls layer
+    acted for two at least) and one got round both (the first stands 12 m east of the source)
+    to within 2 m of the source (whether it declared it is the belief's, which knows no walls;
+    a finder that declares stops up to about 1 m short)."""
+    from gasswarm.experiments.run_report import tlog_tracks
+    from gasswarm.mavlink.tlog import read_tlog
+
+    walls = cfg.site.build()
+    msgs = {n: read_tlog(Path(p)) for n, p in summary["tlogs"].items()}
+    tracks = tlog_tracks(msgs, {v.name: v.sysid for v in cfg.vehicles}, cfg.origin.build(),
+                         getattr(cfg.autopilot, "speedup", 1.0))
+    assert set(tracks) == {v.name for v in cfg.vehicles}, story
+    for name, (_, ne) in tracks.items():
+        closest = min(walls.clearance_m(p) for p in ne)
+        assert closest >= cfg.safety.wall_clearance_m, f"{name}: {closest:.2f} m from a wall{story}"
+        assert not any(walls.crossed(a, b) for a, b in zip(ne[:-1], ne[1:])), f"{name} crossed a wall{story}"
+    for v in summary["vehicles"]:
+        assert v["error"] is None and not v["safety_violations"], story
+    assert sum(v["safety_interventions"].get("walls", 0) > 0 for v in summary["vehicles"]) >= 2, story
+    first = min(summary["vehicles"], key=lambda v: v["closest_to_source_m"])
+    assert first["closest_to_source_m"] < 2.0 and first["final_position_ne_m"][1] < 12.0, story
+
+
 def assert_shared_for_its_seek(v: dict, vehicles: list[dict], sysids: dict[str, int], share_frac: float = 0.8,
                                heard_frac: float = 0.5, least: int = 10) -> None:
     """A turbulent flight's vehicle summary `v`: it shared its reading every SHARE_PERIOD_S of its

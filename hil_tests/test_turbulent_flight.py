@@ -13,8 +13,8 @@ from gasswarm.config import parse_scenario
 from gasswarm.mavlink.shared_reading import COMPANION_COMPID, is_gas_reading
 from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.conftest import free_base_port
-from hil_tests.helpers import (ROOT, SPEEDUP, assert_scored_as_the_simulator, assert_shared_for_its_seek, fly_per_drone,
-                              free_udp_port)
+from hil_tests.helpers import (ROOT, SPEEDUP, assert_scored_as_the_simulator, assert_round_the_walls,
+                              assert_shared_for_its_seek, flight_story, fly_per_drone, free_udp_port)
 
 
 def assert_the_others_queue_behind_the_finder(vehicles: list[dict]) -> None:
@@ -120,3 +120,17 @@ def test_one_bridge_per_drone_hears_the_others_readings_through_a_router(mock_fa
     # the router carries each bridge's seek state too: the waiting two hear that the finder is there
     assert_the_others_queue_behind_the_finder(vehicles)
     assert mock.stats()["min_separation"]["distance_m"] >= cfg.safety.min_separation_m
+
+
+def test_the_swarm_goes_round_the_site_s_walls_and_never_comes_near_them(tmp_path):
+    """configs/turbulent_walls.yaml on the mock: the chicane of the simulator's walls setting in
+    the site map, judged by assert_round_the_walls (four runs on the mock: all three vehicles
+    round both walls every time, the closest of them 0.06-1.21 m from the source)."""
+    data = yaml.safe_load((ROOT / "configs" / "turbulent_walls.yaml").read_text())
+    data["autopilot"].update(base_port=free_base_port(3, "tcp"), speedup=SPEEDUP)
+    data["output"]["dir"] = str(tmp_path)
+    cfg = parse_scenario(data)
+    messages: list[str] = []
+    summary = SwarmRunner(cfg, live=False, log=messages.append).run()
+    assert_round_the_walls(summary, cfg, flight_story(summary, messages))
+    assert summary["autopilot"]["min_separation"]["distance_m"] >= cfg.safety.min_separation_m

@@ -3,9 +3,9 @@
 A seek and the flight home are both a Leg: a controller flown tick by tick until it is done,
 the time is up, the run is aborted, the link is lost or the vehicle handed over. Each tick: the
 link supervised, the state extrapolated to now, the sensors read (a seek), the controller asked,
-the altitude held (here, once), the command passed through the safety envelope and sent. No
-wait is longer than one control period, so an abort, the flight time and the link are checked
-at least at the control rate whatever the sensors do.
+the altitude held (here, once), the site's walls followed, the command passed through the
+safety envelope and sent. No wait is longer than one control period, so an abort, the flight
+time and the link are checked at least at the control rate whatever the sensors do.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.reading_sharing import exchange_readings
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M, SwarmPicture
 from gasswarm.bridge.vehicle_run import VehicleRun
+from gasswarm.bridge.wall_following import follow_walls
 from gasswarm.config.flight import FlightConfig
 from gasswarm.controllers.base import Controller
 from gasswarm.core.clock import ScaledClock
@@ -103,6 +104,7 @@ class GuidanceLoop:
             cmd = leg.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
+            wanted[:2] = follow_walls(r.envelope.limits, here.pos_ne_m, wanted[:2])
             # the acceleration limit over the time that really passed (sensor-triggered ticks
             # come faster than the control period)
             dt_s = period if last_sent_s is None else max(now - last_sent_s, 0.0)

@@ -54,7 +54,7 @@ class SwarmRunner:
         self.live = live
         self.clock = ScaledClock(cfg.autopilot.speedup)
         self.frame = cfg.origin.build()
-        self.plume = cfg.plume.build()
+        self.plume = cfg.build_plume()
         self.abort = threading.Event()
         self.interrupted = False
         self.messages: list[str] = []
@@ -318,11 +318,13 @@ class SwarmRunner:
     # ------------------------------------------------------------------ results
     def _finish(self, log_path: Path) -> dict:
         tracks = {r.name: np.array(r.track).reshape(-1, 2) for r in self.runs}
+        site = self.cfg.site.build()  # the site's walls: drawn, and what the shortest way goes round
+        walls = None if site is None else site.as_array()
         plot_path = None
         if any(len(t) for t in tracks.values()):
             plot_path = plot_trajectories(self.run_dir / "trajectories.png", self.plume, tracks,
-                                          self.cfg.flight.altitude_m, f"{self.cfg.name}: {self.cfg.controller.kind}")
-        walls = getattr(self.plume, "walls_m", None)  # a puff plume's: what the shortest way goes round
+                                          self.cfg.flight.altitude_m, f"{self.cfg.name}: {self.cfg.controller.kind}",
+                                          walls)
         vehicles = [r.summary(self.plume.source_ne_m, walls) for r in self.runs]
         summary = {"scenario": self.cfg.name, "run_dir": str(self.run_dir), "flight_log": str(log_path),
                    "log_lines": self.guidance.flight_log.lines, "plot": str(plot_path) if plot_path else None,

@@ -16,7 +16,10 @@ Whatever the controller asks, the setpoint that leaves the bridge respects, in t
    once (core/halfplanes.py), the speed towards each limited to `min(fence_gain_per_s * b,
    b / (T + s / 2a))` at distance b inside its stand-off, flying at speed s: the straight
    stop from s (T of response, then braking at a along the velocity) ends short of every edge.
-   Outside, the way back is straight in, towards the nearest point of the fence;
+   Outside, the way back is straight in, towards the nearest point of the fence. The site
+   map's walls (line segments) obey the same law at their nearest points, wall_clearance_m
+   in place of the fence's edge (the law's stand-off beyond it): a command into a wall slides
+   along it and round its end;
 4. the altitude band, the same way in the vertical;
 5. the hard bounds: whatever the layers added, |v_h| <= max_speed_mps and |v_z| <= max_climb_mps.
 A command that is not finite (NaN, inf) becomes a stop before any layer ("nonfinite"). The
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gasswarm.core.envelope_limits import RETURN_SPEED_MPS, EnvelopeLimits, braking_decel, separation_caps
+from gasswarm.core.geofence import EdgeDistances
 from gasswarm.core.halfplanes import closest_in_halfplanes
 
 CHANGED_MPS = 0.01  # a layer that moves the command by less than this did not act
@@ -134,8 +138,12 @@ class SafetyEnvelope:
         if L.min_separation_m and len(neighbours_ned_m):
             v = step("separation", self._separation(v, pos, np.asarray(neighbours_ned_m, dtype=float), give_way,
                                                     neighbour_ids, neighbour_radii_m))
-        if L.fence is not None:
-            v = step("fence", self._fence(v, pos[:2]))
+        if L.fence is not None or L.walls is not None:
+            new, names = self._fence(v, pos[:2])
+            d = new - v
+            if math.sqrt(float(d @ d)) > CHANGED_MPS:
+                acted.extend(n for n in names if n not in acted)
+            v = new
         if L.alt_min_m is not None or L.alt_max_m is not None:
             v = step("altitude", self._altitude(v, alt_rel_m))
         v = step("speed", self._speed(v))  # the hard bounds, whatever the barriers added
@@ -261,23 +269,45 @@ class SafetyEnvelope:
         return np.where(room >= 0, np.minimum(L.fence_gain_per_s * room, stop),
                         np.maximum(L.fence_gain_per_s * room, -RETURN_SPEED_MPS))
 
-    def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> np.ndarray:
-        """Every edge's law at once: the closest command that keeps them all. Outside, straight
-        back in towards the nearest point of the fence (the nearest edge's normal alone kept the
-        speed along the edge: at an acute corner a vehicle spent 99.5 s of 120 outside)."""
+    def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+        """Every edge's law at once, the fence's and the walls': the closest command that keeps
+        them all, and which of the two could bind ('fence', 'walls'). A wall's edge is the
+        nearest point of its segment, wall_clearance_m off it standing for the fence's edge: a
+        command into a wall slides along it, round its end. Outside the fence, straight back in towards its nearest point
+        (the nearest edge's normal alone kept the speed along the edge: at an acute corner a
+        vehicle spent 99.5 s of 120 outside), within the walls' laws."""
         L = self.limits
-        fence = L.fence
+        fence, walls = L.fence, (L.walls if L.walls is not None and len(L.walls) else None)
         wanted = v[:2].copy()
         wanted_speed = min(float(np.hypot(*wanted)), L.max_speed_mps)
-        inside = fence.inside(pos_ne)
-        if inside and self.fence_caps(np.array([fence.clearance_m(pos_ne)]), wanted_speed)[0] >= wanted_speed:
-            return v  # no edge's law can bind (most ticks: far from the fence)
-        edges = fence.edges(pos_ne)
-        nearest = int(np.argmin(edges.distance_m))
-        if not inside and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside
-            inward = edges.towards[nearest]
-            speed = min(max(RETURN_SPEED_MPS, float(wanted @ inward)), L.max_speed_mps)
-            return np.array([*(inward * speed), v[2]])
+        names: tuple[str, ...] = ()
+        parts = []
+        if fence is not None:
+            inside = fence.inside(pos_ne)
+            # most ticks are far from the fence, where no edge's law can bind
+            if not (inside and self.fence_caps(np.array([fence.clearance_m(pos_ne)]), wanted_speed)[0] >= wanted_speed):
+                edges = fence.edges(pos_ne)
+                nearest = int(np.argmin(edges.distance_m))
+                if not inside and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside
+                    inward = edges.towards[nearest]
+                    speed = min(max(RETURN_SPEED_MPS, float(wanted @ inward)), L.max_speed_mps)
+                    wanted, wanted_speed, names = inward * speed, speed, ("fence",)
+                    if walls is None:
+                        return np.array([*wanted, v[2]]), names
+                else:
+                    parts.append(edges)
+                    names = ("fence",)
+        if walls is not None:
+            w = walls.edges(pos_ne)
+            # as the fence's law reads a distance: the line wall_clearance_m off the wall is its edge
+            w = EdgeDistances(w.distance_m - L.wall_clearance_m, w.towards, w.nearest_ne_m)
+            if np.any(self.fence_caps(w.distance_m, wanted_speed) < wanted_speed):
+                parts.append(w)  # all of them: a solve at another speed may find others binding
+                names += ("walls",)
+        if not parts:
+            return np.array([*wanted, v[2]]), names
+        edges = EdgeDistances(*(np.concatenate([getattr(e, f) for e in parts]) for f in
+                                ("distance_m", "towards", "nearest_ne_m")))
         # the law depends on the speed flown: at the wanted speed; then at the speed that left,
         # whose stops are shorter; without either, at the top speed (out of a stand-off)
         best, ok = self._within_fence_law(wanted, edges, wanted_speed)
@@ -292,7 +322,7 @@ class SafetyEnvelope:
             size = float(np.hypot(*best))
             if not ok and size > L.max_speed_mps:  # no command keeps every edge (a corner too tight
                 best = best * (L.max_speed_mps / size)  # for the stand-off): the least bad, bounded
-        return np.array([best[0], best[1], v[2]])
+        return np.array([best[0], best[1], v[2]]), names
 
     def _within_fence_law(self, wanted: np.ndarray, edges, speed: float) -> tuple[np.ndarray, bool]:
         """The command nearest `wanted` that keeps every edge's law taken at `speed`, and no
@@ -327,6 +357,10 @@ class SafetyEnvelope:
         out = []
         if L.fence is not None and not L.fence.inside(np.asarray(pos_ned_m)[:2]):
             out.append(("geofence", f"outside the geofence at NE {np.round(pos_ned_m[:2], 2).tolist()} m"))
+        if L.walls is not None and len(L.walls):
+            d = L.walls.clearance_m(np.asarray(pos_ned_m)[:2])
+            if d < L.wall_clearance_m:
+                out.append(("wall", f"{d:.2f} m from a wall, inside wall_clearance_m {L.wall_clearance_m:g}"))
         if L.alt_max_m is not None and alt_rel_m > L.alt_max_m + ALT_TOLERANCE_M:
             out.append(("altitude", f"altitude {alt_rel_m:.2f} m above alt_max_m {L.alt_max_m:g}"))
         if L.alt_min_m is not None and alt_rel_m < L.alt_min_m - ALT_TOLERANCE_M:

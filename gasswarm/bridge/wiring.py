@@ -70,7 +70,7 @@ def vehicle_runs(cfg: ScenarioConfig, conns: list[tuple[str, int]], frame: Local
     keeps each as it comes, so what was built before a vehicle that fails is closed too."""
     geometry = cfg.sensors.build_geometry()
     seeds = np.random.SeedSequence(cfg.seed).spawn(len(cfg.vehicles))
-    limits = cfg.safety.build()
+    limits = cfg.build_limits()
     peers = PeerPolicy(frozenset(p.sysid for p in cfg.peers),
                        {p.sysid: p.signing.key() for p in cfg.peers if p.signing is not None},
                        speed_bound_mps=cfg.safety.max_speed_mps)

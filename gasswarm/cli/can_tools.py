@@ -126,7 +126,7 @@ def simulate(cfg: ScenarioConfig, dropouts, duration_s: float | None) -> int:
         raise ConfigError("can-sim flies with vehicles someone else started: it needs `autopilot: {kind: external}` "
                           "with each vehicle's connection")
     clock = ScaledClock(cfg.autopilot.speedup)
-    plume = cfg.plume.build()
+    plume = cfg.build_plume()
     frame = cfg.origin.build()
     say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
     links, boards, buses = [], [], []

@@ -9,6 +9,7 @@ from pydantic import Field
 
 from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 from gasswarm.core.calibration import DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_GAMMA
+from gasswarm.core.walls import Walls
 from gasswarm.fields.plumes import GaussianPlume, PlumeModel, SqrtDistancePlume
 from gasswarm.fields.puff_plume import PUFF, PuffPlume
 
@@ -22,7 +23,8 @@ class SqrtPlumeConfig(Strict):
     beta: PositiveFloat = DEFAULT_BETA
     gamma: float = DEFAULT_GAMMA
 
-    def build(self) -> PlumeModel:
+    def build(self, walls: Walls | None = None) -> PlumeModel:
+        """`walls` (the site map's): this field is a function of distance alone, no air goes round them."""
         return SqrtDistancePlume(self.source_ne_m, self.alpha, self.beta, self.gamma)
 
 
@@ -38,7 +40,8 @@ class GaussianPlumeConfig(Strict):
     stability: Literal["A", "B", "C", "D", "E", "F"] = "D"
     sigma0_m: PositiveFloat = 0.5
 
-    def build(self) -> PlumeModel:
+    def build(self, walls: Walls | None = None) -> PlumeModel:
+        """`walls` (the site map's): a steady plume along the mean wind, no air goes round them."""
         return GaussianPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps,
                              self.wind_speed_mps, self.wind_from_deg, self.stability, self.sigma0_m)
 
@@ -64,15 +67,12 @@ class PuffPlumeConfig(Strict):
     # the meander varies across this region (north_min, north_max, east_min, east_max), m; None:
     # one meander for the whole field
     meander_region_m: tuple[float, float, float, float] | None = None
-    # [n0, e0, n1, e1] segments the air goes round (the plume only: vehicles are kept off them by nothing
-    # but the geofence)
-    walls_m: list[tuple[float, float, float, float]] = []
-
-    def build(self) -> PlumeModel:
+    def build(self, walls: Walls | None = None) -> PlumeModel:
+        """`walls`: the site map's (config/site.py), which the puffs go round."""
         plume = PuffPlume(self.source_ne_m, self.source_height_m, self.emission_rate_gps, self.release_rate_hz,
                          self.wind_speed_mps, self.wind_from_deg, self.meander_sigma_mps, self.meander_tau_s,
                          self.puff_walk_mps, self.sigma0_m, self.diffusivity_m2ps, self.max_age_s,
                          rng=np.random.default_rng(self.seed), meander_region_m=self.meander_region_m,
-                         walls_m=self.walls_m or None)
+                         walls_m=None if walls is None else walls.as_array())
         plume.warm_up(self.warm_up_s)
         return plume

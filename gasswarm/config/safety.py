@@ -9,6 +9,7 @@ from pydantic import Field, model_validator
 from gasswarm.config.base import NEPoint, PositiveFloat, Strict
 from gasswarm.core.envelope_limits import DEFAULT_MAX_ACCEL_MPS2, EnvelopeLimits
 from gasswarm.core.geofence import CircleFence, Geofence, PolygonFence
+from gasswarm.core.walls import Walls
 
 
 class CircleFenceConfig(Strict):
@@ -50,6 +51,9 @@ class SafetyConfig(Strict):
     response_time_s: float = Field(0.0, ge=0, le=10)
     geofence: Annotated[Union[CircleFenceConfig, PolygonFenceConfig], Field(discriminator="kind")] | None = None
     fence_gain_per_s: PositiveFloat = 0.5
+    # no vehicle comes within this of a wall of the site map (site.walls_ne_m): its size and its
+    # position's error; the envelope aims 1 m further off (as it stops 1 m inside the fence)
+    wall_clearance_m: PositiveFloat = 1.0
     alt_min_m: float | None = Field(None, ge=0)
     alt_max_m: float | None = Field(None, gt=0)
     # what every vehicle still flying is told on an abort (Ctrl-C, SIGTERM, internal error)
@@ -61,11 +65,12 @@ class SafetyConfig(Strict):
             raise ValueError(f"alt_min_m ({self.alt_min_m:g}) must be below alt_max_m ({self.alt_max_m:g})")
         return self
 
-    def build(self) -> EnvelopeLimits:
+    def build(self, walls: Walls | None = None) -> EnvelopeLimits:
+        """`walls`: the site map's (config/site.py)."""
         return EnvelopeLimits(self.max_speed_mps, self.max_climb_mps, self.max_accel_mps2, self.min_separation_m,
                               self.separation_gain_per_s, separation_buffer_m=self.separation_buffer_m,
                               braking_decel_mps2=self.braking_decel_mps2,
                               response_time_s=self.response_time_s,
                               fence=self.geofence.build() if self.geofence else None,
                               fence_gain_per_s=self.fence_gain_per_s, alt_min_m=self.alt_min_m,
-                              alt_max_m=self.alt_max_m)
+                              alt_max_m=self.alt_max_m, walls=walls, wall_clearance_m=self.wall_clearance_m)

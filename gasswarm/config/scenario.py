@@ -15,6 +15,7 @@ from gasswarm.config.gcs import GcsConfig
 from gasswarm.config.plumes import GaussianPlumeConfig, PuffPlumeConfig, SqrtPlumeConfig
 from gasswarm.config.safety import SafetyConfig
 from gasswarm.config.sensor_registry import DEFAULT as DEFAULT_SENSORS, SensorsConfig
+from gasswarm.config.site import SiteConfig
 from gasswarm.config.vehicle import PeerConfig, VehicleConfig
 from gasswarm.controllers.swarm_belief import STANDOFF_PAST_KEEP_M
 from gasswarm.core.local_frame import LocalFrame
@@ -52,8 +53,17 @@ class ScenarioConfig(Strict):
     peers: list[PeerConfig] = Field(default_factory=list)
     flight: FlightConfig = FlightConfig()
     safety: SafetyConfig = SafetyConfig()
+    site: SiteConfig = SiteConfig()  # the site map: walls the envelope keeps the vehicles off
     output: OutputConfig = OutputConfig()
     gcs: GcsConfig = GcsConfig()
+
+    def build_plume(self):
+        """The simulated plume, in the site's walls (a puff plume's air goes round them)."""
+        return self.plume.build(self.site.build())
+
+    def build_limits(self):
+        """The safety envelope's limits, the site's walls among them."""
+        return self.safety.build(self.site.build())
 
     def sitl_swarm(self, log_dir):
         """The SITL instances of `autopilot: {kind: sitl}`, one per vehicle at the geodetic point of
@@ -94,6 +104,7 @@ class ScenarioConfig(Strict):
                     raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is outside "
                                      "safety.geofence")
         self._starts_apart()
+        self._starts_off_walls()
         self._mox_read_once()
         self._standoff_past_separation()
         if self.autopilot.kind == "sitl":
@@ -130,6 +141,22 @@ class ScenarioConfig(Strict):
                              f"{keep:g} m between vehicles (safety.min_separation_m {self.safety.min_separation_m:g} + "
                              f"separation_buffer_m {self.safety.separation_buffer_m:g}), so vehicles waiting nearer "
                              f"would hold the finder off the source; set controller.standoff_m to {least:g} or more")
+
+    def _starts_off_walls(self) -> None:
+        """A vehicle that starts within safety.wall_clearance_m of a wall is in breach before it
+        flies: the site map or the start is wrong."""
+        walls = self.site.build()
+        if walls is None:
+            return
+        for i, v in enumerate(self.vehicles):
+            if v.start_ne_m is None:
+                continue
+            d = walls.edges(v.start_ne_m).distance_m
+            k = int(np.argmin(d))
+            if d[k] < self.safety.wall_clearance_m:
+                raise ValueError(f"vehicles[{i}] ({v.name}): start_ne_m {list(v.start_ne_m)} is {d[k]:.2f} m from "
+                                 f"site.walls_ne_m[{k}] {list(self.site.walls_ne_m[k])}, inside safety.wall_clearance_m "
+                                 f"({self.safety.wall_clearance_m:g} m): start it further off, or correct the map")
 
     def _starts_apart(self) -> None:
         """Vehicles that start closer than min_separation_m are a mistake: the separation layer

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gasswarm.core.geofence import Geofence
+from gasswarm.core.walls import Walls
 
 DEFAULT_MAX_ACCEL_MPS2 = 5.0
 RETURN_SPEED_MPS = 1.0  # back inside the fence / band, or apart, at this speed once outside
@@ -35,6 +36,10 @@ class EnvelopeLimits:
     fence: Geofence | None = None
     fence_gain_per_s: float = 0.5
     fence_standoff_m: float = 1.0  # the vehicle stops this far inside the fence
+    # the site map's walls (core/walls.py): no vehicle within wall_clearance_m of one (its size and
+    # its position's error); the fence's law aims fence_standoff_m further off, sliding along it
+    walls: Walls | None = None
+    wall_clearance_m: float = 1.0
     alt_min_m: float | None = None
     alt_max_m: float | None = None
     alt_gain_per_s: float = 0.5
@@ -49,6 +54,11 @@ def stopping_speed(limits: EnvelopeLimits, room_m):
     root of v T + v^2 / 2a = room, sqrt(2 a room) when T = 0."""
     a, t = braking_decel(limits), limits.response_time_s
     return a * (np.sqrt(t * t + 2.0 * np.asarray(room_m) / a) - t)
+
+
+def stopping_distance_m(limits: EnvelopeLimits, speed_mps: float) -> float:
+    """How far the vehicle goes from speed_mps before it stands: v T + v^2 / 2a."""
+    return speed_mps * limits.response_time_s + speed_mps ** 2 / (2.0 * braking_decel(limits))
 
 
 def separation_caps(limits: EnvelopeLimits, gap_m) -> np.ndarray:

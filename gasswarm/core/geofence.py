@@ -25,6 +25,23 @@ class EdgeDistances:
     nearest_ne_m: np.ndarray  # (k, 2) that point
 
 
+def nearest_on_segments(pos_ne_m, starts: np.ndarray, spans: np.ndarray, span_sq: np.ndarray,
+                        on_segment: np.ndarray) -> EdgeDistances:
+    """From one position to each segment starts + t spans (t in [0, 1]; (k, 2) arrays, span_sq
+    their squared lengths): the nearest point, its distance and the unit vector to it
+    (`on_segment` (k, 2) where the position lies on the segment itself). A fence's edges and a
+    site's walls (core/walls.py) are both such segments."""
+    p = np.asarray(pos_ne_m, dtype=float)[:2]
+    t = np.clip(((p - starts) * spans).sum(-1) / span_sq, 0.0, 1.0)
+    nearest = starts + t[:, None] * spans
+    gap = nearest - p
+    d = np.hypot(gap[:, 0], gap[:, 1])
+    towards = np.array(on_segment, dtype=float, copy=True)
+    far = d > 1e-9
+    towards[far] = gap[far] / d[far, None]
+    return EdgeDistances(d, towards, nearest)
+
+
 class Geofence:
     """A region of the shared NE plane (metres), bounded by straight edges."""
 
@@ -40,17 +57,7 @@ class Geofence:
         straight move whose component towards it stays below the distance cannot cross it,
         whatever the polygon's shape (the nearest point of a segment q has (x - p).(q - p) >=
         |q - p|^2 for every point x of it)."""
-        p = np.asarray(pos_ne_m, dtype=float)[:2]
-        a = self._starts
-        ab = self._spans
-        t = np.clip(((p - a) * ab).sum(-1) / self._span_sq, 0.0, 1.0)
-        nearest = a + t[:, None] * ab
-        gap = nearest - p
-        d = np.hypot(gap[:, 0], gap[:, 1])
-        towards = self._outward.copy()
-        far = d > 1e-9
-        towards[far] = gap[far] / d[far, None]
-        return EdgeDistances(d, towards, nearest)
+        return nearest_on_segments(pos_ne_m, self._starts, self._spans, self._span_sq, self._outward)
 
     def clearance_m(self, pos_ne_m: np.ndarray) -> float:
         """A lower bound of the distance from a position inside to every edge (cheap where it

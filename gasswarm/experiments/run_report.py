@@ -179,10 +179,11 @@ def write_report(run_dir: Path, out_dir: Path | None = None, gcs_sysid: int = Li
     cfg, summary, rows = load_run(run_dir)
     out = Path(out_dir or run_dir / "report")
     out.mkdir(parents=True, exist_ok=True)
-    plume = cfg.plume.build()
+    plume = cfg.build_plume()
     tracks = {n: np.array([[r["pos_n_m"], r["pos_e_m"]] for r in rs]).reshape(-1, 2) for n, rs in rows.items()}
+    site = cfg.site.build()
     pngs = {"tracks": plot_trajectories(out / "tracks.png", plume, tracks, cfg.flight.altitude_m,
-                                        f"{cfg.name}: {cfg.controller.kind}"),
+                                        f"{cfg.name}: {cfg.controller.kind}", None if site is None else site.as_array()),
             "readings": plot_readings(out / "readings.png", rows),
             "velocity": plot_velocity(out / "velocity.png", rows)}
     speedup = getattr(cfg.autopilot, "speedup", 1.0)

@@ -49,12 +49,15 @@ def reflect_across_walls(start: np.ndarray, end: np.ndarray, walls: np.ndarray) 
 
 
 def slide_along_walls(pos: np.ndarray, vel: np.ndarray, walls: np.ndarray, reach_m: float,
-                      bounds_m: tuple[float, float, float, float] | None = None) -> np.ndarray:
+                      bounds_m: tuple[float, float, float, float] | None = None,
+                      closed_ends: np.ndarray | None = None) -> np.ndarray:
     """vel (E, P, 2) of things at pos (E, P, 2) with the part into the nearest wall turned along
     it, where that wall is within reach_m: the same speed, along the wall, towards its nearer end
     when the motion is square on to it. Air flows round a wall this way (a slip condition, no
     wake), and a robot with a range sensor follows one. An end within reach_m of the room's
-    edge (bounds_m: north_min, north_max, east_min, east_max) is closed: it goes the other way."""
+    edge (bounds_m: north_min, north_max, east_min, east_max), or marked in closed_ends (E, K, 2)
+    bool (each wall's first and second end), is closed: it goes the other way, square on or not
+    (along a wall towards a closed end it would stand in the corner)."""
     if walls.shape[-2] == 0:
         return vel
     d = distance_to_walls(pos, walls)  # (E, P, K)
@@ -71,13 +74,21 @@ def slide_along_walls(pos: np.ndarray, vel: np.ndarray, walls: np.ndarray, reach
     along = (vel * t).sum(-1, keepdims=True)
     speed = np.linalg.norm(vel, axis=-1, keepdims=True)
     da, db = np.linalg.norm(pos - a, axis=-1, keepdims=True), np.linalg.norm(pos - b, axis=-1, keepdims=True)
+    shut_a = shut_b = np.zeros(da.shape, dtype=bool)
     if bounds_m is not None:
         n0, n1, e0, e1 = bounds_m
         closed = lambda p: ((p[..., :1] - n0 < reach_m) | (n1 - p[..., :1] < reach_m)  # noqa: E731
                             | (p[..., 1:] - e0 < reach_m) | (e1 - p[..., 1:] < reach_m))
-        da, db = np.where(closed(a), np.inf, da), np.where(closed(b), np.inf, db)
+        shut_a, shut_b = closed(a), closed(b)
+    if closed_ends is not None:
+        ends = np.take_along_axis(np.asarray(closed_ends, dtype=bool)[:, None], k[..., None, None], axis=2)[:, :, 0]
+        shut_a, shut_b = shut_a | ends[..., :1], shut_b | ends[..., 1:]
+    da, db = np.where(shut_a, np.inf, da), np.where(shut_b, np.inf, db)
     to_end = np.where(da < db, -1.0, 1.0)
     direction = np.where(np.abs(along) > 0.2 * speed, np.sign(along), to_end)
+    # along it towards a closed end: the other way, unless that is closed too
+    direction = np.where((direction < 0) & shut_a & ~shut_b, 1.0, np.where((direction > 0) & shut_b & ~shut_a,
+                                                                           -1.0, direction))
     return np.where(near[..., None] & into, direction * t * speed, vel)
 
 

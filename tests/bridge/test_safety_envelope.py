@@ -6,6 +6,7 @@ import pytest
 from gasswarm.bridge.safety_envelope import SafetyEnvelope, separation_range_for
 from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.geofence import CircleFence, PolygonFence
+from gasswarm.core.walls import Walls
 
 DT = 0.1
 
@@ -302,3 +303,43 @@ def test_outside_the_fence_the_way_back_is_straight_in_not_along_the_edge():
     e = fence.edges(pos[:2])
     inward = e.towards[int(np.argmin(e.distance_m))]
     assert v[:2] @ inward == pytest.approx(np.hypot(*v[:2])) and np.hypot(*v[:2]) >= 1.0  # straight in
+
+
+# ------------------------------------------------------------------ the site map's walls
+def test_full_speed_into_a_wall_stops_short_of_its_clearance_and_never_crosses():
+    walls = Walls(((20.0, -10.0, 20.0, 10.0),))  # across the way north
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=5.0, max_accel_mps2=3.0, walls=walls, wall_clearance_m=1.5))
+    track = fly(env, lambda p: [5.0, 0.0, 0.0], [0.0, 0.0, -5.0])
+    assert not any(walls.crossed(a[:2], b[:2]) for a, b in zip(track[:-1], track[1:]))
+    assert min(walls.clearance_m(p[:2]) for p in track) > 1.5  # never within the clearance
+    assert track[-1][0] > 17.0  # it did go most of the way, to about the stand-off beyond (1 m)
+
+
+def test_an_oblique_command_into_a_wall_slides_along_it_and_round_its_end():
+    walls = Walls(((20.0, -10.0, 20.0, 10.0),))
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=3.0, max_accel_mps2=3.0, walls=walls))
+    track = fly(env, lambda p: [2.0, 1.0, 0.0], [0.0, 0.0, -5.0], steps=600)
+    assert not any(walls.crossed(a[:2], b[:2]) for a, b in zip(track[:-1], track[1:]))
+    assert track[-1][0] > 25.0 and track[-1][1] > 10.0  # along it, round its east end, and on north
+    r = env.apply(np.array([2.0, 1.0, 0.0]), np.array([18.5, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT)
+    assert "walls" in r.acted and "fence" not in r.acted
+
+
+def test_within_the_stand_off_beyond_a_wall_s_clearance_is_pushed_off_and_inside_it_is_a_breach():
+    walls = Walls(((0.0, -10.0, 0.0, 10.0),))
+    env = SafetyEnvelope(EnvelopeLimits(walls=walls, wall_clearance_m=2.0))  # and the stand-off, 1 m
+    for north in (2.5, 0.4):
+        r = env.apply(np.zeros(3), np.array([north, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT)
+        assert r.vel_ned_mps[0] > 0.2 and r.acted == ("walls",)  # away from it, north
+    assert env.violations(np.array([2.5, 0.0, -5.0]), 5.0, np.empty((0, 3))) == []
+    assert [k for k, _ in env.violations(np.array([1.9, 0.0, -5.0]), 5.0, np.empty((0, 3)))] == ["wall"]
+
+
+def test_a_fence_and_a_wall_hold_at_once_in_the_corner_they_make():
+    fence = PolygonFence(((-30.0, -30.0), (30.0, -30.0), (30.0, 30.0), (-30.0, 30.0)))
+    walls = Walls(((0.0, -30.0, 0.0, 10.0),))  # from the fence's south-west side, half across
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=5.0, max_accel_mps2=3.0, fence=fence, walls=walls))
+    track = fly(env, lambda p: [2.0, -4.0, 0.0], [-10.0, 0.0, -5.0])  # towards the corner at (0, -30)
+    assert all(fence.inside(p[:2]) for p in track)
+    assert not any(walls.crossed(a[:2], b[:2]) for a, b in zip(track[:-1], track[1:]))
+    assert min(walls.clearance_m(p[:2]) for p in track) > 1.0  # the default clearance

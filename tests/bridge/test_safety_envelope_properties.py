@@ -2,8 +2,9 @@
 (NaN and inf too), the neighbours (0-30, anywhere, given way to or not, discs of any size) and
 the fence (convex or concave, corners of 15-170 degrees), what leaves is finite, within
 max_speed_mps and max_climb_mps, within every edge's stopping law at once, and from outside the
-fence it points back in. Then closed loop: the mock's fitted PX4 SIH and ArduCopter responses,
-flown into random corners at full speed, never leave the fence."""
+fence it points back in; and within every wall's law, the site map's. Then closed loop: the
+mock's fitted PX4 SIH and ArduCopter responses, flown into random corners at full speed, never
+leave the fence, and flown at random walls never reach them."""
 
 import math
 
@@ -13,9 +14,11 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from gasswarm.bridge.safety_envelope import RETURN_SPEED_MPS, SafetyEnvelope
+from gasswarm.bridge.wall_following import follow_walls
 from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.geofence import CircleFence, PolygonFence
 from gasswarm.core.halfplanes import closest_in_halfplanes
+from gasswarm.core.walls import Walls
 from gasswarm.autopilots.dynamics import MultirotorDynamics
 from gasswarm.autopilots.mock.motion import PHYSICS_STEP_S as STEP_S  # the mock's own step
 from gasswarm.core.response import ARDUCOPTER_SITL, PX4_SIH
@@ -213,3 +216,77 @@ def test_the_review_s_corners_hold(flavour, angle_deg):
     t = math.radians(angle_deg) / 2
     fence = PolygonFence(((0.0, 0.0), (-200.0, -200.0 * math.tan(t)), (-200.0, 200.0 * math.tan(t))))
     assert fly_into(fence, flavour, (-60.0, 0.0), 0.0, seconds=120.0) <= 0.01
+
+
+# ------------------------------------------------------------------ the site map's walls
+wall_segments = st.tuples(moderate, moderate, moderate, moderate).filter(lambda w: math.hypot(w[2] - w[0], w[3] - w[1]) > 1.0)
+
+
+@PROPERTY
+@given(st.lists(wall_segments, min_size=1, max_size=4), st.one_of(st.none(), fences), st.floats(0.3, 3.0),
+       st.tuples(anything, anything, anything), st.tuples(moderate, moderate))
+def test_what_leaves_keeps_every_wall_s_stopping_law(segments, fence, clearance, wanted, pos_ne):
+    """Outside every wall's clearance (and inside the fence, if any), whatever the command: finite,
+    within the speed, and its speed towards each wall's nearest point within that wall's law
+    taken at the speed that leaves, when some command keeps them all."""
+    walls = Walls(tuple(segments))
+    pos = np.array([*pos_ne, -5.0])
+    assume(walls.clearance_m(pos[:2]) >= clearance and (fence is None or fence.inside(pos[:2])))
+    L = EnvelopeLimits(max_speed_mps=5.0, fence=fence, walls=walls, wall_clearance_m=clearance)
+    env = SafetyEnvelope(L)
+    v = env.apply(np.array(wanted, dtype=float), pos, 5.0, np.empty((0, 3)), DT).vel_ned_mps
+    assert np.all(np.isfinite(v)) and math.hypot(v[0], v[1]) <= L.max_speed_mps + 1e-9
+    e = walls.edges(pos[:2])
+    shifted = e.distance_m - clearance
+    fence_rows = (fence.edges(pos[:2]).towards, env.fence_caps(fence.edges(pos[:2]).distance_m, L.max_speed_mps)) \
+        if fence is not None else (np.empty((0, 2)), np.empty(0))
+    _, feasible = closest_in_halfplanes(np.zeros(2), np.concatenate([e.towards, fence_rows[0]]),
+                                        np.concatenate([env.fence_caps(shifted, L.max_speed_mps), fence_rows[1]]))
+    if feasible:
+        h = v[:2]
+        assert np.all(e.towards @ h <= env.fence_caps(shifted, float(np.hypot(*h))) + 1e-6)
+
+
+def fly_at_wall(flavour: str, wall, start_ne, heading_rad: float, seconds: float = 30.0, follow: bool = False):
+    """The fitted response of `flavour` flown at full speed along a heading past one wall, the
+    envelope (and with `follow` the guidance's wall-following before it) deciding at 10 Hz on
+    positions a tick old: (the closest it came to the wall, whether a step crossed it)."""
+    model, kw = SHIPPED[flavour]
+    walls = Walls((wall,))
+    L = EnvelopeLimits(**kw, walls=walls, wall_clearance_m=1.0)
+    dyn = MultirotorDynamics.responding_like(model)
+    dyn.pos_ned_m = np.array([start_ne[0], start_ne[1], -5.0])
+    env = SafetyEnvelope(L)
+    env.reset(np.zeros(3))
+    wanted = np.array([math.cos(heading_rad), math.sin(heading_rad), 0.0]) * L.max_speed_mps
+    seen = [dyn.pos_ned_m.copy()] * 2
+    cmd, closest, crossed = np.zeros(3), math.inf, False
+    for k in range(int(seconds / STEP_S)):
+        if k % round(DT / STEP_S) == 0:
+            ask = wanted.copy()
+            if follow:
+                ask[:2] = follow_walls(L, seen[-2][:2], ask[:2])
+            cmd = env.apply(ask, seen[-2], 5.0, np.empty((0, 3)), DT).vel_ned_mps
+            seen.append(dyn.pos_ned_m.copy())
+        before = dyn.pos_ned_m[:2].copy()
+        dyn.step(cmd, STEP_S)
+        closest = min(closest, walls.clearance_m(dyn.pos_ned_m[:2]))
+        crossed |= walls.crossed(before, dyn.pos_ned_m[:2])
+    return closest, crossed
+
+
+@CLOSED_LOOP
+@given(st.sampled_from(["px4", "ardupilot"]), st.floats(0.0, 2 * math.pi), st.floats(-1.4, 1.4),
+       st.floats(5.0, 30.0), st.floats(2.0, 40.0), st.booleans())
+def test_the_fitted_responses_flown_at_a_wall_never_reach_it(flavour, turn, aim, depth_m, length_m, follow):
+    """A wall `length_m` long across the way at any angle; the vehicle starts `depth_m` from its
+    middle and flies at the shipped max_speed at it (aim: off square, radians), with and without
+    the wall-following: never through it, never within its clearance (1 m) by more than 0.01 m,
+    as it never leaves a fence by more."""
+    n = np.array([math.cos(turn), math.sin(turn)])  # from the wall towards the start
+    t = np.array([-n[1], n[0]])
+    a, b = -t * length_m / 2, t * length_m / 2
+    start = n * depth_m
+    heading = math.atan2(-n[1], -n[0]) + aim
+    closest, crossed = fly_at_wall(flavour, (*a, *b), start, heading, follow=follow)
+    assert not crossed and closest >= 1.0 - 0.01, closest

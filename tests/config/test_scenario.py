@@ -381,3 +381,36 @@ def test_a_belief_controllers_level_sigma_reaches_its_belief_and_null_turns_the_
 
     msg = errors_for(negative, tmp_path)
     assert "controller" in msg and "level_sigma" in msg and "-1" in msg and "Traceback" not in msg
+
+
+# ------------------------------------------------------------------ the site map
+def test_the_site_s_walls_reach_the_envelope_and_the_puffs(tmp_path):
+    data = demo_dict()
+    data["site"] = {"walls_ne_m": [[-10.0, 12.0, 2.0, 12.0]]}
+    data["safety"]["wall_clearance_m"] = 1.5
+    cfg = parse_scenario(data)
+    limits = cfg.build_limits()
+    assert limits.walls.segments_ne_m == ((-10.0, 12.0, 2.0, 12.0),) and limits.wall_clearance_m == 1.5
+    assert cfg.build_plume().source_ne_m is not None  # a Gaussian plume: no air goes round, it builds all the same
+    data["plume"] = {"kind": "puff", "warm_up_s": 5.0}
+    assert parse_scenario(data).build_plume().walls_m.shape == (1, 1, 4)  # the puffs' walls: the site's
+    assert parse_scenario(demo_dict()).build_limits().walls is None
+
+
+@pytest.mark.parametrize("wall,field,why", [([0.0, 1.0, 2.0], "site.walls_ne_m[0][3]", "Field required"),
+                                            ([1.0, 1.0, 1.0, 1.0], "site.walls_ne_m", "wall 0 .* at least 0.01 m apart"),
+                                            ([0.0, 0.0, float("nan"), 1.0], "site.walls_ne_m", "wall 0 .* finite")])
+def test_a_wall_that_is_no_segment_is_named(tmp_path, wall, field, why):
+    import re
+
+    msg = errors_for(lambda d: d.update(site={"walls_ne_m": [wall]}), tmp_path)
+    assert field in msg and re.search(why, msg), msg
+
+
+def test_a_vehicle_that_starts_inside_a_wall_s_clearance_is_a_config_error(tmp_path):
+    def near(d):
+        d["site"] = {"walls_ne_m": [[-20.0, 30.5, 20.0, 30.5]]}
+        d["vehicles"][1]["start_ne_m"] = [0.0, 30.0]
+
+    msg = errors_for(near, tmp_path)
+    assert "vehicles[1] (bravo)" in msg and "0.50 m from site.walls_ne_m[0]" in msg and "wall_clearance_m (1 m)" in msg

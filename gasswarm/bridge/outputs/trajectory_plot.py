@@ -14,8 +14,9 @@ from gasswarm.fields.plumes import PlumeModel  # noqa: E402
 
 
 def plot_trajectories(path: Path, plume: PlumeModel, tracks: dict[str, np.ndarray], height_m: float,
-                      title: str = "") -> Path:
-    """tracks: vehicle name -> (T, 2) positions [north, east] in metres. East is drawn along x."""
+                      title: str = "", walls_ne_m: np.ndarray | None = None) -> Path:
+    """tracks: vehicle name -> (T, 2) positions [north, east] in metres; walls_ne_m: the site
+    map's (K, 4) [n0, e0, n1, e1] segments, drawn black. East is drawn along x."""
     pts = np.concatenate([t for t in tracks.values() if len(t)] + [plume.source_ne_m[None, :]])
     lo, hi = pts.min(axis=0) - 8.0, pts.max(axis=0) + 8.0
     n_grid, e_grid = np.meshgrid(np.linspace(lo[0], hi[0], 200), np.linspace(lo[1], hi[1], 200), indexing="ij")
@@ -31,6 +32,8 @@ def plot_trajectories(path: Path, plume: PlumeModel, tracks: dict[str, np.ndarra
         line, = ax.plot(track[:, 1], track[:, 0], lw=1.8, label=name)
         ax.plot(track[0, 1], track[0, 0], "o", color=line.get_color())
         ax.plot(track[-1, 1], track[-1, 0], "s", color=line.get_color(), mec="k")
+    for k, (n0, e0, n1, e1) in enumerate(np.zeros((0, 4)) if walls_ne_m is None else np.asarray(walls_ne_m)):
+        ax.plot([e0, e1], [n0, n1], "-", color="k", lw=3, label="walls" if k == 0 else None)
     ax.plot(plume.source_ne_m[1], plume.source_ne_m[0], "*", ms=18, color="k", label="true source")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")

@@ -1,0 +1,42 @@
+"""Wall-following: a command into a wall of the site map turns along it, to an open end."""
+
+import numpy as np
+import pytest
+
+from gasswarm.bridge.wall_following import closed_ends, follow_walls
+from gasswarm.core.envelope_limits import EnvelopeLimits
+from gasswarm.core.geofence import PolygonFence
+from gasswarm.core.walls import Walls
+
+ROOM = PolygonFence(((-10.0, -5.0), (10.0, -5.0), (10.0, 35.0), (-10.0, 35.0)))
+CHICANE = Walls(((-10.0, 12.0, 2.0, 12.0), (-2.0, 20.0, 10.0, 20.0)))
+
+
+def test_the_chicane_s_ends_at_the_room_s_side_are_closed_and_the_others_open():
+    np.testing.assert_array_equal(closed_ends(EnvelopeLimits(fence=ROOM, walls=CHICANE)), [[True, False], [False, True]])
+    # with no fence the room's side closes nothing; a gap to another wall narrower than 2 (clearance + stand-off) does
+    np.testing.assert_array_equal(closed_ends(EnvelopeLimits(walls=CHICANE)), [[False, False], [False, False]])
+    close = Walls(((0.0, 0.0, 0.0, 10.0), (3.0, 10.0, 3.0, 20.0)))
+    np.testing.assert_array_equal(closed_ends(EnvelopeLimits(walls=close)), [[False, True], [True, False]])
+
+
+def test_square_on_it_turns_to_the_open_end_at_the_same_speed():
+    limits = EnvelopeLimits(fence=ROOM, walls=CHICANE, max_speed_mps=2.0)
+    # 2 m east of the second wall, at north 4: its ends at -2 (open) and 10 (closed by the room) are 6 m away each
+    v = follow_walls(limits, np.array([4.0, 22.0]), np.array([0.0, -1.0]))
+    np.testing.assert_allclose(v, [-1.0, 0.0], atol=1e-9)
+
+
+def test_along_it_towards_a_closed_end_it_turns_back():
+    limits = EnvelopeLimits(fence=ROOM, walls=CHICANE, max_speed_mps=2.0)
+    v = follow_walls(limits, np.array([6.0, 22.0]), np.array([0.5, -1.0]))  # into it, a little north: the closed end
+    assert v[0] < 0 and abs(v[1]) < 1e-9 and np.hypot(*v) == pytest.approx(np.hypot(0.5, 1.0))
+
+
+@pytest.mark.parametrize("pos,vel", [((4.0, 30.0), (0.0, -1.0)),  # far from every wall
+                                     ((4.0, 22.0), (0.0, 1.0)),  # near one, flying away from it
+                                     ((4.0, 22.0), (0.0, 0.0))])  # hovering
+def test_far_from_a_wall_or_not_into_it_the_command_is_untouched(pos, vel):
+    limits = EnvelopeLimits(fence=ROOM, walls=CHICANE)
+    np.testing.assert_array_equal(follow_walls(limits, np.array(pos), np.array(vel)), vel)
+    np.testing.assert_array_equal(follow_walls(EnvelopeLimits(), np.array(pos), np.array(vel)), vel)  # no walls
