@@ -124,8 +124,8 @@ def test_one_bridge_per_drone_hears_the_others_readings_through_a_router(mock_fa
 
 def test_the_swarm_goes_round_the_site_s_walls_and_never_comes_near_them(tmp_path):
     """configs/turbulent_walls.yaml on the mock: the chicane of the simulator's walls setting in
-    the site map, judged by assert_round_the_walls (four runs on the mock: all three vehicles
-    round both walls every time, the closest of them 0.06-1.21 m from the source)."""
+    the site map, judged by assert_round_the_walls (four runs by hand at 10x: all three vehicles
+    round both walls every time, the closest of each run 0.16-0.53 m from the source)."""
     data = yaml.safe_load((ROOT / "configs" / "turbulent_walls.yaml").read_text())
     data["autopilot"].update(base_port=free_base_port(3, "tcp"), speedup=SPEEDUP)
     data["output"]["dir"] = str(tmp_path)

@@ -104,11 +104,16 @@ class GuidanceLoop:
             cmd = leg.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
-            wanted[:2] = follow_walls(r.envelope.limits, here.pos_ne_m, wanted[:2])
+            along = follow_walls(r.envelope.limits, here.pos_ne_m, wanted[:2], r.wall_held)
+            followed = bool(np.any(along != wanted[:2]))
+            wanted[:2] = along
             # the acceleration limit over the time that really passed (sensor-triggered ticks
             # come faster than the control period)
             dt_s = period if last_sent_s is None else max(now - last_sent_s, 0.0)
             vel, limits = self._envelope(r, wanted, here, now, dt_s)
+            if followed:  # the command turned along a wall: logged and counted as a layer's
+                limits = (*limits, "wall_follow")
+                r.interventions["wall_follow"] = r.interventions.get("wall_follow", 0) + 1
             if r.abandoned:  # a hung controller came back after its vehicle was sent away
                 return ""
             # sensor-to-setpoint latency: a tick that read the sensors

@@ -18,8 +18,8 @@ Whatever the controller asks, the setpoint that leaves the bridge respects, in t
    stop from s (T of response, then braking at a along the velocity) ends short of every edge.
    Outside, the way back is straight in, towards the nearest point of the fence. The site
    map's walls (line segments) obey the same law at their nearest points, wall_clearance_m
-   in place of the fence's edge (the law's stand-off beyond it): a command into a wall slides
-   along it and round its end;
+   in place of the fence's edge (the law's stand-off beyond it): an oblique command into a
+   wall slides along it (square on it stops; bridge/wall_following.py turns it first);
 4. the altitude band, the same way in the vertical;
 5. the hard bounds: whatever the layers added, |v_h| <= max_speed_mps and |v_z| <= max_climb_mps.
 A command that is not finite (NaN, inf) becomes a stop before any layer ("nonfinite"). The
@@ -271,17 +271,19 @@ class SafetyEnvelope:
 
     def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
         """Every edge's law at once, the fence's and the walls': the closest command that keeps
-        them all, and which of the two could bind ('fence', 'walls'). A wall's edge is the
-        nearest point of its segment, wall_clearance_m off it standing for the fence's edge: a
-        command into a wall slides along it, round its end. Outside the fence, straight back in towards its nearest point
-        (the nearest edge's normal alone kept the speed along the edge: at an acute corner a
-        vehicle spent 99.5 s of 120 outside), within the walls' laws."""
+        them all, and which of the two bound it ('fence', 'walls': one of its laws active at the
+        result). A wall's edge is the nearest point of its segment, the line wall_clearance_m
+        off it standing for the fence's edge: an oblique command into a wall slides along it
+        (square on, it stops: bridge/wall_following.py turns it first). Outside the fence,
+        straight back in towards its nearest point (the nearest edge's normal alone kept the
+        speed along the edge: at an acute corner a vehicle spent 99.5 s of 120 outside), within
+        the walls' laws and never further out."""
         L = self.limits
         fence, walls = L.fence, (L.walls if L.walls is not None and len(L.walls) else None)
         wanted = v[:2].copy()
         wanted_speed = min(float(np.hypot(*wanted)), L.max_speed_mps)
-        names: tuple[str, ...] = ()
-        parts = []
+        parts, kinds = [], []
+        back_in = None  # outside the fence: the way in, a constraint of the walls' solve
         if fence is not None:
             inside = fence.inside(pos_ne)
             # most ticks are far from the fence, where no edge's law can bind
@@ -289,47 +291,58 @@ class SafetyEnvelope:
                 edges = fence.edges(pos_ne)
                 nearest = int(np.argmin(edges.distance_m))
                 if not inside and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside
-                    inward = edges.towards[nearest]
-                    speed = min(max(RETURN_SPEED_MPS, float(wanted @ inward)), L.max_speed_mps)
-                    wanted, wanted_speed, names = inward * speed, speed, ("fence",)
-                    if walls is None:
-                        return np.array([*wanted, v[2]]), names
+                    back_in = edges.towards[nearest]
+                    speed = min(max(RETURN_SPEED_MPS, float(wanted @ back_in)), L.max_speed_mps)
+                    wanted, wanted_speed = back_in * speed, speed
                 else:
                     parts.append(edges)
-                    names = ("fence",)
+                    kinds.append("fence")
         if walls is not None:
             w = walls.edges(pos_ne)
             # as the fence's law reads a distance: the line wall_clearance_m off the wall is its edge
             w = EdgeDistances(w.distance_m - L.wall_clearance_m, w.towards, w.nearest_ne_m)
-            if np.any(self.fence_caps(w.distance_m, wanted_speed) < wanted_speed):
-                parts.append(w)  # all of them: a solve at another speed may find others binding
-                names += ("walls",)
+            # every wall whose law could bind at the top speed (the fallback's solve, below)
+            if np.any(self.fence_caps(w.distance_m, L.max_speed_mps) < L.max_speed_mps):
+                parts.append(w)
+                kinds.append("walls")
         if not parts:
-            return np.array([*wanted, v[2]]), names
+            return np.array([*wanted, v[2]]), ("fence",) if back_in is not None else ()
         edges = EdgeDistances(*(np.concatenate([getattr(e, f) for e in parts]) for f in
                                 ("distance_m", "towards", "nearest_ne_m")))
+        kind = np.concatenate([[k] * len(e.distance_m) for k, e in zip(kinds, parts)])
+        extra = None if back_in is None else (-back_in[None], np.zeros(1))  # its speed inwards >= 0
         # the law depends on the speed flown: at the wanted speed; then at the speed that left,
         # whose stops are shorter; without either, at the top speed (out of a stand-off)
-        best, ok = self._within_fence_law(wanted, edges, wanted_speed)
+        used = wanted_speed
+        best, ok = self._within_fence_law(wanted, edges, wanted_speed, extra)
         if ok:
             size = float(np.hypot(*best))
             if size < wanted_speed - CHANGED_MPS:
-                again, ok_again = self._within_fence_law(wanted, edges, size)
+                again, ok_again = self._within_fence_law(wanted, edges, size, extra)
                 if ok_again and np.sum((again - wanted) ** 2) < np.sum((best - wanted) ** 2):
-                    best = again
+                    best, used = again, size
         else:
-            best, ok = self._within_fence_law(wanted, edges, L.max_speed_mps)
+            used = L.max_speed_mps
+            best, ok = self._within_fence_law(wanted, edges, L.max_speed_mps, extra)
             size = float(np.hypot(*best))
             if not ok and size > L.max_speed_mps:  # no command keeps every edge (a corner too tight
                 best = best * (L.max_speed_mps / size)  # for the stand-off): the least bad, bounded
+        active = edges.towards @ best >= self.fence_caps(edges.distance_m, used) - CHANGED_MPS
+        names = ("fence",) if back_in is not None else ()
+        names += tuple(k for k in ("fence", "walls") if k not in names and np.any(active & (kind == k)))
+        if not names:  # changed with no law active at the result (a bounded least-bad one): both may have
+            names = tuple(dict.fromkeys(kinds))
         return np.array([best[0], best[1], v[2]]), names
 
-    def _within_fence_law(self, wanted: np.ndarray, edges, speed: float) -> tuple[np.ndarray, bool]:
+    def _within_fence_law(self, wanted: np.ndarray, edges, speed: float,
+                          extra: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, bool]:
         """The command nearest `wanted` that keeps every edge's law taken at `speed`, and no
-        faster than that."""
+        faster than that; `extra`: (normals, bounds) kept as well, n . v <= b."""
         caps = self.fence_caps(edges.distance_m, speed)
         binding = caps < speed + CHANGED_MPS  # an edge whose law allows the whole speed cannot bind
         normals, bounds = edges.towards[binding], caps[binding]
+        if extra is not None:
+            normals, bounds = np.concatenate([normals, extra[0]]), np.concatenate([bounds, extra[1]])
         if np.all(bounds >= 0):  # scaled down, the command keeps every such law: no need to bound it first
             h, ok = closest_in_halfplanes(wanted, normals, bounds)
             size = float(np.hypot(*h))

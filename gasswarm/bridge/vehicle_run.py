@@ -56,6 +56,8 @@ class VehicleRun:
     violations: dict = field(default_factory=dict)  # breach -> ticks in breach
     breaching: set = field(default_factory=set)
     interventions: dict = field(default_factory=dict)  # envelope layer -> ticks it changed the command
+    # the way it follows a wall along ([wall index, direction], NaN: none; bridge/wall_following.py)
+    wall_held: np.ndarray = field(default_factory=lambda: np.full((1, 1, 2), np.nan))
     track: list = field(default_factory=list)  # its position (NE m) every tick it was flown, the seek first
     track_t_s: list = field(default_factory=list)  # when (the run's seconds), point by point
     seek_points: int = 0  # how many of the track's points are its seek's

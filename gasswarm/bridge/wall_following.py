@@ -14,39 +14,63 @@ from gasswarm.fields.walls import slide_along_walls
 WALL_FOLLOW_MARGIN_M = 0.5
 
 
-def follow_walls(limits: EnvelopeLimits, pos_ne_m: np.ndarray, vel_ne_mps: np.ndarray) -> np.ndarray:
-    """The wall-following rule of the simulator's robots (fields/walls.py): near a wall of the
-    site map, the part of a command into it turns along it at the same speed, towards its nearer
-    open end when the command is square on, and away from an end that is closed (closed_ends).
-    The envelope alone would keep the vehicle off the wall but stop it there, square on; this
-    goes round, as the simulator's robots do."""
+def follow_walls(limits: EnvelopeLimits, pos_ne_m: np.ndarray, vel_ne_mps: np.ndarray,
+                 held: np.ndarray | None = None) -> np.ndarray:
+    """The wall-following rule of the simulator's robots (fields/walls.py): where a command would
+    take the vehicle near a wall of the site map (its straight line over the reach below comes
+    within the clearance and the envelope's stand-off of one), the part of it into the nearest
+    wall turns along it at the same speed, towards its nearer open end when the command is
+    square on, and away from an end that is closed (closed_ends). The envelope alone would keep
+    the vehicle off the wall but stop it there, square on; this goes round, as the simulator's
+    robots do. `held` ((1, 1, 2), the vehicle's own, NaN at first): the way it chose along a
+    wall, kept while its command still leads into that wall's side (a goal behind the wall's
+    middle: a fresh choice each tick swung it between the goal's side and the nearer end, and
+    it stood at the wall; past the end, a fresh choice turned it back along the wall)."""
     walls = limits.walls
     if walls is None or not len(walls):
         return vel_ne_mps
     speed = float(np.hypot(*vel_ne_mps))
-    reach = limits.wall_clearance_m + limits.fence_standoff_m + WALL_FOLLOW_MARGIN_M + stopping_distance_m(limits, speed)
-    if speed == 0.0 or walls.clearance_m(pos_ne_m) > reach:
+    if speed == 0.0:
         return vel_ne_mps
-    pos = np.asarray(pos_ne_m, dtype=float)[None, None, :2]
-    return slide_along_walls(pos, np.asarray(vel_ne_mps, dtype=float)[None, None], walls.as_array()[None], reach,
-                             closed_ends=closed_ends(limits)[None])[0, 0]
+    aim = limits.wall_clearance_m + limits.fence_standoff_m
+    reach = aim + WALL_FOLLOW_MARGIN_M + stopping_distance_m(limits, speed)
+    pos, vel = np.asarray(pos_ne_m, dtype=float)[:2], np.asarray(vel_ne_mps, dtype=float)
+    clear = walls.distance_to_move_m(pos, pos + vel * (reach / speed)) >= aim
+    if held is not None and np.isfinite(held).all():
+        k = int(held[0, 0, 0])
+        row = walls.as_array()[k]
+        t = (row[2:] - row[:2]) / np.hypot(*(row[2:] - row[:2]))
+        normal = np.array([-t[1], t[0]])
+        into = float(vel @ normal) * np.sign(float((pos - row[:2]) @ normal)) < 0
+        if not into:
+            held[...] = np.nan  # it no longer leads into that wall's side (it is round): a fresh choice
+    if clear:  # the way on is clear (past a wall's end, say): as commanded, the way chosen kept
+        return vel_ne_mps
+    # every wall in reach (the probe above judged that): the nearest one's rule
+    return slide_along_walls(pos[None, None], vel[None, None], walls.as_array()[None], np.inf,
+                             closed_ends=closed_ends(limits)[None], held=held)[0, 0]
 
 
 @lru_cache(maxsize=16)
 def closed_ends(limits: EnvelopeLimits) -> np.ndarray:
     """(K, 2) bool: each wall's first and second end is closed, no way round it: outside the
     fence, or the gap from it to the fence or to another wall narrower than a vehicle needs to
-    pass (its clearance and the envelope's stand-off on both sides)."""
+    pass. (Two walls that cross leave their ends open, and a vehicle sliding along one stops at
+    the other: not handled.)"""
     walls = limits.walls
     rows = walls.as_array()
-    need = 2.0 * (limits.wall_clearance_m + limits.fence_standoff_m)
+    # to pass, a vehicle keeps the clearance and the envelope's stand-off off the wall's end, and
+    # the stand-off off the fence (or the same off the other wall)
+    past_fence = limits.wall_clearance_m + 2.0 * limits.fence_standoff_m
+    between_walls = 2.0 * (limits.wall_clearance_m + limits.fence_standoff_m)
     shut = np.zeros((len(rows), 2), dtype=bool)
     for k, row in enumerate(rows):
         for j, end in enumerate((row[:2], row[2:])):
             fence = limits.fence
-            if fence is not None and (not fence.inside(end) or float(np.min(fence.edges(end).distance_m)) < need):
+            if fence is not None and (not fence.inside(end) or float(np.min(fence.edges(end).distance_m)) < past_fence):
                 shut[k, j] = True
                 continue
             others = np.delete(walls.edges(end).distance_m, k)
-            shut[k, j] = bool(len(others) and np.min(others) < need)
+            shut[k, j] = bool(len(others) and np.min(others) < between_walls)
+    shut.setflags(write=False)  # cached: one array for every caller
     return shut

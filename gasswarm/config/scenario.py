@@ -144,10 +144,15 @@ class ScenarioConfig(Strict):
 
     def _starts_off_walls(self) -> None:
         """A vehicle that starts within safety.wall_clearance_m of a wall is in breach before it
-        flies: the site map or the start is wrong."""
+        flies: the site map or the start is wrong. And an abort's RTL is the autopilot's, which
+        knows no walls."""
         walls = self.site.build()
         if walls is None:
             return
+        if self.safety.safe_action == "rtl":
+            raise ValueError("safety.safe_action 'rtl' with site.walls_ne_m: on an abort the autopilot's own RTL flies "
+                             "straight home, through any wall of the site map (the bridge's envelope is the only layer "
+                             "that knows them); use 'land' (flight.on_source: rtl is flown by the bridge, round them)")
         for i, v in enumerate(self.vehicles):
             if v.start_ne_m is None:
                 continue

@@ -1,7 +1,9 @@
 """Walls: the site map's line segments in the shared NE plane (metres), [n0, e0, n1, e1] each,
 that no vehicle may fly through; the distance and direction from a position to each, as the
 safety envelope's fence layer steers on (a fence's edge and a wall obey one law,
-core/geofence.py's nearest point of a segment), and whether a straight move crosses one."""
+core/geofence.py's nearest point of a segment), and whether a straight move crosses one. The
+batched forms (crossings, distance_to_walls: moves (E, P, 2), walls (E, K, 4)) are the
+simulator's too (fields/walls.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +14,31 @@ import numpy as np
 from gasswarm.core.geofence import EdgeDistances, nearest_on_segments
 
 MIN_WALL_LENGTH_M = 0.01
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def crossings(start: np.ndarray, end: np.ndarray, walls: np.ndarray, slack: float = 0.0) -> np.ndarray:
+    """(E, P, K) bool: the move start -> end (E, P, 2) crosses wall k (its length stretched by
+    `slack`, a fraction, at both ends)."""
+    a, b = walls[:, None, :, :2], walls[:, None, :, 2:]  # (E, 1, K, 2)
+    p, q = start[:, :, None, :], end[:, :, None, :]  # (E, P, 1, 2)
+    r, s = q - p, b - a
+    den = _cross(r, s)
+    ok = np.abs(den) > 1e-12  # parallel moves never cross
+    safe = np.where(ok, den, 1.0)
+    t, u = _cross(a - p, s) / safe, _cross(a - p, r) / safe
+    return ok & (t >= 0) & (t <= 1) & (u >= -slack) & (u <= 1 + slack)
+
+
+def distance_to_walls(points: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """(E, P, K) distance (m) from points (E, P, 2) to each wall segment."""
+    a, s = walls[:, None, :, :2], walls[:, None, :, 2:] - walls[:, None, :, :2]
+    rel = points[:, :, None, :] - a
+    along = np.clip((rel * s).sum(-1) / np.maximum((s * s).sum(-1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(rel - along[..., None] * s, axis=-1)
 
 
 @dataclass(frozen=True)
@@ -25,6 +52,9 @@ class Walls:
 
     def __post_init__(self):
         seg = np.asarray(self.segments_ne_m, dtype=float).reshape(-1, 4)
+        # tuples of floats, whatever was given: hashable and compared by value (a list or an
+        # array made the limits that hold these unhashable, and == ambiguous)
+        object.__setattr__(self, "segments_ne_m", tuple(tuple(float(x) for x in row) for row in seg))
         for k, row in enumerate(seg):
             if not np.all(np.isfinite(row)):
                 raise ValueError(f"wall {k} {row.tolist()}: every coordinate must be a finite number of metres")
@@ -52,25 +82,33 @@ class Walls:
         """The distance to the nearest wall (inf with none)."""
         return float(np.min(self.edges(pos_ne_m).distance_m)) if len(self) else float("inf")
 
+    def distance_to_move_m(self, start_ne_m, end_ne_m) -> float:
+        """How near the straight move start -> end comes to a wall (0: it touches or crosses one;
+        inf with none)."""
+        if not len(self):
+            return float("inf")
+        if self.crossed(start_ne_m, end_ne_m):
+            return 0.0
+        move = np.concatenate([np.asarray(start_ne_m, dtype=float)[:2], np.asarray(end_ne_m, dtype=float)[:2]])
+        ends = distance_to_walls(move.reshape(1, 2, 2), self._rows[None])  # the move's ends to the walls
+        corners = distance_to_walls(self._rows.reshape(1, -1, 2), move.reshape(1, 1, 4))  # the walls' ends to it
+        return float(min(ends.min(), corners.min()))
+
     def crossed(self, start_ne_m, end_ne_m) -> bool:
-        """Whether the straight move start -> end touches or crosses a wall."""
+        """Whether the straight move start -> end touches or crosses a wall: crossings() (a move
+        parallel to a wall never crosses it there), and a move along a wall's own line through it."""
         if not len(self):
             return False
         p = np.asarray(start_ne_m, dtype=float)[:2]
         r = np.asarray(end_ne_m, dtype=float)[:2] - p
         if float(r @ r) < 1e-24:  # no move: on a wall or not
             return self.clearance_m(p) < 1e-12
-        a, s = self._starts, self._spans
-        den = r[0] * s[:, 1] - r[1] * s[:, 0]
-        ok = np.abs(den) > 1e-12
-        safe = np.where(ok, den, 1.0)
-        q = a - p
-        t = (q[:, 0] * s[:, 1] - q[:, 1] * s[:, 0]) / safe
-        u = (q[:, 0] * r[1] - q[:, 1] * r[0]) / safe
-        if np.any(ok & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)):
+        if crossings(p[None, None], (p + r)[None, None], self._rows[None]).any():
             return True
         # parallel and on the wall's line: the move's and the wall's stretches of it overlap
-        inline = ~ok & (np.abs(q[:, 0] * r[1] - q[:, 1] * r[0]) <= 1e-12)
+        a, s = self._starts, self._spans
+        q = a - p
+        inline = (np.abs(_cross(r, s)) <= 1e-12) & (np.abs(_cross(q, r)) <= 1e-12)
         if not inline.any():
             return False
         rr = float(r @ r)

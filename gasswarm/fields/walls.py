@@ -1,34 +1,12 @@
-"""Walls as line segments [n0, e0, n1, e1] (m): which moves cross them, and how far a point is
-from them. Batched: moves (E, P, 2), walls (E, K, 4)."""
+"""Walls as line segments [n0, e0, n1, e1] (m): how things go round them (reflected, slid along),
+which points see which, the shortest way round. Batched: moves (E, P, 2), walls (E, K, 4). Which
+moves cross them and how far a point is from them: core/walls.py, imported here."""
 
 from __future__ import annotations
 
 import numpy as np
 
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-
-def crossings(start: np.ndarray, end: np.ndarray, walls: np.ndarray, slack: float = 0.0) -> np.ndarray:
-    """(E, P, K) bool: the move start -> end (E, P, 2) crosses wall k (its length stretched by
-    `slack`, a fraction, at both ends)."""
-    a, b = walls[:, None, :, :2], walls[:, None, :, 2:]  # (E, 1, K, 2)
-    p, q = start[:, :, None, :], end[:, :, None, :]  # (E, P, 1, 2)
-    r, s = q - p, b - a
-    den = _cross(r, s)
-    ok = np.abs(den) > 1e-12  # parallel moves never cross
-    safe = np.where(ok, den, 1.0)
-    t, u = _cross(a - p, s) / safe, _cross(a - p, r) / safe
-    return ok & (t >= 0) & (t <= 1) & (u >= -slack) & (u <= 1 + slack)
-
-
-def distance_to_walls(points: np.ndarray, walls: np.ndarray) -> np.ndarray:
-    """(E, P, K) distance (m) from points (E, P, 2) to each wall segment."""
-    a, s = walls[:, None, :, :2], walls[:, None, :, 2:] - walls[:, None, :, :2]
-    rel = points[:, :, None, :] - a
-    along = np.clip((rel * s).sum(-1) / np.maximum((s * s).sum(-1), 1e-12), 0.0, 1.0)
-    return np.linalg.norm(rel - along[..., None] * s, axis=-1)
+from gasswarm.core.walls import crossings, distance_to_walls  # noqa: F401 - the simulator's names for them
 
 
 def reflect_across_walls(start: np.ndarray, end: np.ndarray, walls: np.ndarray) -> np.ndarray:
@@ -50,19 +28,24 @@ def reflect_across_walls(start: np.ndarray, end: np.ndarray, walls: np.ndarray) 
 
 def slide_along_walls(pos: np.ndarray, vel: np.ndarray, walls: np.ndarray, reach_m: float,
                       bounds_m: tuple[float, float, float, float] | None = None,
-                      closed_ends: np.ndarray | None = None) -> np.ndarray:
+                      closed_ends: np.ndarray | None = None, held: np.ndarray | None = None) -> np.ndarray:
     """vel (E, P, 2) of things at pos (E, P, 2) with the part into the nearest wall turned along
     it, where that wall is within reach_m: the same speed, along the wall, towards its nearer end
     when the motion is square on to it. Air flows round a wall this way (a slip condition, no
     wake), and a robot with a range sensor follows one. An end within reach_m of the room's
     edge (bounds_m: north_min, north_max, east_min, east_max), or marked in closed_ends (E, K, 2)
     bool (each wall's first and second end), is closed: it goes the other way, square on or not
-    (along a wall towards a closed end it would stand in the corner)."""
+    (along a wall towards a closed end it would stand in the corner). `held` (E, P, 2), [wall
+    index, direction] or NaN, read and updated in place: the way chosen along a wall is kept
+    until the thing is out of its reach (without it, a command towards a goal behind a wall with
+    both ends open swung between the goal's side and the nearer end, and stood at the wall)."""
     if walls.shape[-2] == 0:
         return vel
     d = distance_to_walls(pos, walls)  # (E, P, K)
     k = np.argmin(d, axis=-1)
     near = np.take_along_axis(d, k[..., None], -1)[..., 0] < reach_m
+    if held is not None:
+        held[~near] = np.nan  # out of reach of every wall: a new choice next time
     if not near.any():
         return vel
     w = np.take_along_axis(walls[:, None], k[..., None, None], axis=2)[:, :, 0]  # (E, P, 4)
@@ -86,10 +69,16 @@ def slide_along_walls(pos: np.ndarray, vel: np.ndarray, walls: np.ndarray, reach
     da, db = np.where(shut_a, np.inf, da), np.where(shut_b, np.inf, db)
     to_end = np.where(da < db, -1.0, 1.0)
     direction = np.where(np.abs(along) > 0.2 * speed, np.sign(along), to_end)
+    if held is not None:  # the way chosen along this wall before, while still in its reach
+        same = (held[..., :1] == k[..., None]) & np.isfinite(held[..., 1:])
+        direction = np.where(same, held[..., 1:], direction)
     # along it towards a closed end: the other way, unless that is closed too
     direction = np.where((direction < 0) & shut_a & ~shut_b, 1.0, np.where((direction > 0) & shut_b & ~shut_a,
                                                                            -1.0, direction))
-    return np.where(near[..., None] & into, direction * t * speed, vel)
+    turned = near[..., None] & into
+    if held is not None:
+        held[...] = np.where(turned, np.concatenate([k[..., None].astype(float), direction], axis=-1), held)
+    return np.where(turned, direction * t * speed, vel)
 
 
 def visible(points: np.ndarray, targets: np.ndarray, walls: np.ndarray) -> np.ndarray:

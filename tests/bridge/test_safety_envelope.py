@@ -322,7 +322,45 @@ def test_an_oblique_command_into_a_wall_slides_along_it_and_round_its_end():
     assert not any(walls.crossed(a[:2], b[:2]) for a, b in zip(track[:-1], track[1:]))
     assert track[-1][0] > 25.0 and track[-1][1] > 10.0  # along it, round its east end, and on north
     r = env.apply(np.array([2.0, 1.0, 0.0]), np.array([18.5, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT)
-    assert "walls" in r.acted and "fence" not in r.acted
+    assert "walls" in r.acted
+
+
+def test_each_barrier_is_named_only_when_its_law_bound_the_command():
+    """In the corner a wall makes with the fence's side, a command into the side only: 'fence'
+    (the reviewer's case: both were named whenever a wall was near)."""
+    fence = PolygonFence(((-10.0, -5.0), (10.0, -5.0), (10.0, 35.0), (-10.0, 35.0)))
+    walls = Walls(((-10.0, 12.0, 2.0, 12.0),))
+    env = SafetyEnvelope(EnvelopeLimits(fence=fence, walls=walls))
+    assert env.apply(np.array([-1.0, 0.0, 0.0]), np.array([-8.5, 15.0, -5.0]), 5.0, np.empty((0, 3)), DT).acted \
+        == ("fence",)
+    env.reset()
+    assert env.apply(np.array([0.0, -1.0, 0.0]), np.array([-5.0, 15.0, -5.0]), 5.0, np.empty((0, 3)), DT).acted \
+        == ("walls",)
+
+
+def test_a_push_off_the_fence_keeps_a_near_wall_s_law():
+    """The reviewer's case: the fence's stand-off pushes the vehicle south, towards a wall at 45
+    degrees 2.35 m off whose law the wanted speed did not reach; the fallback solve at the top
+    speed left it out (0.247 m/s towards it against 0.175 allowed)."""
+    fence = PolygonFence(((-30.0, -30.0), (10.0, -30.0), (10.0, 30.0), (-30.0, 30.0)))
+    here = np.array([9.6, 0.0])
+    u = np.array([-1.0, -1.0]) / np.sqrt(2.0)  # from here to the wall's nearest point
+    foot, along = here + 2.35 * u, np.array([1.0, -1.0]) / np.sqrt(2.0)
+    walls = Walls(((*(foot - 5.0 * along), *(foot + 5.0 * along)),))
+    limits = EnvelopeLimits(max_speed_mps=5.0, fence=fence, walls=walls)
+    env = SafetyEnvelope(limits)
+    v = env.apply(np.array([-0.1, 0.05, 0.0]), np.array([*here, -5.0]), 5.0, np.empty((0, 3)), DT).vel_ned_mps
+    e = walls.edges(here)
+    speed = float(np.hypot(*v[:2]))
+    assert float(e.towards[0] @ v[:2]) <= env.fence_caps(e.distance_m - limits.wall_clearance_m, speed)[0] + 1e-6
+
+
+def test_outside_the_fence_the_way_back_in_keeps_the_walls_and_never_goes_further_out():
+    fence = PolygonFence(((-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)))
+    walls = Walls(((9.0, -10.0, 9.0, 10.0),))  # a wall along the fence's north side, 1 m in
+    env = SafetyEnvelope(EnvelopeLimits(fence=fence, walls=walls))
+    v = env.apply(np.array([1.0, 0.0, 0.0]), np.array([10.5, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT).vel_ned_mps
+    assert v[0] >= -1e-9  # not further out; and not on towards the wall faster than its law
 
 
 def test_within_the_stand_off_beyond_a_wall_s_clearance_is_pushed_off_and_inside_it_is_a_breach():

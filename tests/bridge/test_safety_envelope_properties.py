@@ -240,39 +240,47 @@ def test_what_leaves_keeps_every_wall_s_stopping_law(segments, fence, clearance,
     shifted = e.distance_m - clearance
     fence_rows = (fence.edges(pos[:2]).towards, env.fence_caps(fence.edges(pos[:2]).distance_m, L.max_speed_mps)) \
         if fence is not None else (np.empty((0, 2)), np.empty(0))
+    # feasible within the top speed (in a narrow corner of two walls the ways off both may all be
+    # faster: hypothesis found one at 5.4 m/s against 5; the least bad is taken there)
     _, feasible = closest_in_halfplanes(np.zeros(2), np.concatenate([e.towards, fence_rows[0]]),
-                                        np.concatenate([env.fence_caps(shifted, L.max_speed_mps), fence_rows[1]]))
+                                        np.concatenate([env.fence_caps(shifted, L.max_speed_mps), fence_rows[1]]),
+                                        max_norm=L.max_speed_mps)
     if feasible:
         h = v[:2]
         assert np.all(e.towards @ h <= env.fence_caps(shifted, float(np.hypot(*h))) + 1e-6)
 
 
-def fly_at_wall(flavour: str, wall, start_ne, heading_rad: float, seconds: float = 30.0, follow: bool = False):
-    """The fitted response of `flavour` flown at full speed along a heading past one wall, the
-    envelope (and with `follow` the guidance's wall-following before it) deciding at 10 Hz on
-    positions a tick old: (the closest it came to the wall, whether a step crossed it)."""
+def fly_at_wall(flavour: str, wall, start_ne, heading_rad: float, seconds: float = 30.0, follow: bool = False,
+                fence=None):
+    """The fitted response of `flavour` flown at full speed along a heading past one wall (or
+    several: a tuple of them), the envelope (and with `follow` the guidance's wall-following
+    before it) deciding at 10 Hz on positions a tick old: (the closest it came to a wall,
+    whether a step crossed one, the farthest it got outside `fence`)."""
     model, kw = SHIPPED[flavour]
-    walls = Walls((wall,))
-    L = EnvelopeLimits(**kw, walls=walls, wall_clearance_m=1.0)
+    walls = Walls(wall if isinstance(wall[0], tuple) else (wall,))
+    L = EnvelopeLimits(**kw, walls=walls, wall_clearance_m=1.0, fence=fence)
     dyn = MultirotorDynamics.responding_like(model)
     dyn.pos_ned_m = np.array([start_ne[0], start_ne[1], -5.0])
     env = SafetyEnvelope(L)
     env.reset(np.zeros(3))
     wanted = np.array([math.cos(heading_rad), math.sin(heading_rad), 0.0]) * L.max_speed_mps
     seen = [dyn.pos_ned_m.copy()] * 2
-    cmd, closest, crossed = np.zeros(3), math.inf, False
+    cmd, closest, crossed, out = np.zeros(3), math.inf, False, 0.0
+    held = np.full((1, 1, 2), np.nan)
     for k in range(int(seconds / STEP_S)):
         if k % round(DT / STEP_S) == 0:
             ask = wanted.copy()
             if follow:
-                ask[:2] = follow_walls(L, seen[-2][:2], ask[:2])
+                ask[:2] = follow_walls(L, seen[-2][:2], ask[:2], held)
             cmd = env.apply(ask, seen[-2], 5.0, np.empty((0, 3)), DT).vel_ned_mps
             seen.append(dyn.pos_ned_m.copy())
         before = dyn.pos_ned_m[:2].copy()
         dyn.step(cmd, STEP_S)
         closest = min(closest, walls.clearance_m(dyn.pos_ned_m[:2]))
         crossed |= walls.crossed(before, dyn.pos_ned_m[:2])
-    return closest, crossed
+        if fence is not None:
+            out = max(out, fence.distance_outside(dyn.pos_ned_m[:2]))
+    return closest, crossed, out
 
 
 @CLOSED_LOOP
@@ -288,5 +296,21 @@ def test_the_fitted_responses_flown_at_a_wall_never_reach_it(flavour, turn, aim,
     a, b = -t * length_m / 2, t * length_m / 2
     start = n * depth_m
     heading = math.atan2(-n[1], -n[0]) + aim
-    closest, crossed = fly_at_wall(flavour, (*a, *b), start, heading, follow=follow)
+    closest, crossed, _ = fly_at_wall(flavour, (*a, *b), start, heading, follow=follow)
     assert not crossed and closest >= 1.0 - 0.01, closest
+
+
+ROOM = PolygonFence(((-10.0, -5.0), (10.0, -5.0), (10.0, 35.0), (-10.0, 35.0)))  # configs/turbulent_walls.yaml's
+CHICANE = ((-10.0, 12.0, 2.0, 12.0), (-2.0, 20.0, 10.0, 20.0))
+
+
+@CLOSED_LOOP
+@given(st.sampled_from(["px4", "ardupilot"]), st.floats(-7.0, 7.0), st.floats(23.0, 32.0), st.floats(0.0, 2 * math.pi),
+       st.booleans())
+def test_the_fitted_responses_in_the_chicane_keep_the_fence_and_the_walls_at_once(flavour, n0, e0, heading, follow):
+    """The room and walls of configs/turbulent_walls.yaml: from anywhere between the second wall
+    and the room's east side, at full speed in any direction for 40 s (into the corners that the
+    walls make with the fence too): never out of the fence, never through a wall, never inside a
+    wall's clearance, by more than 0.01 m."""
+    closest, crossed, out = fly_at_wall(flavour, CHICANE, (n0, e0), heading, seconds=40.0, follow=follow, fence=ROOM)
+    assert not crossed and closest >= 1.0 - 0.01 and out <= 0.01, (closest, out)

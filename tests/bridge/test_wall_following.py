@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from gasswarm.bridge.safety_envelope import SafetyEnvelope
 from gasswarm.bridge.wall_following import closed_ends, follow_walls
 from gasswarm.core.envelope_limits import EnvelopeLimits
 from gasswarm.core.geofence import PolygonFence
@@ -40,3 +41,26 @@ def test_far_from_a_wall_or_not_into_it_the_command_is_untouched(pos, vel):
     limits = EnvelopeLimits(fence=ROOM, walls=CHICANE)
     np.testing.assert_array_equal(follow_walls(limits, np.array(pos), np.array(vel)), vel)
     np.testing.assert_array_equal(follow_walls(EnvelopeLimits(), np.array(pos), np.array(vel)), vel)  # no walls
+
+
+def test_a_goal_behind_a_wall_open_at_both_ends_is_reached_round_one():
+    """The reviewer's case: a vehicle at (-8, 1) for a goal at (8, 0) behind a wall from (0, -10)
+    to (0, 10). Without keeping the way it chose, it swung between the goal's side and the
+    nearer end, and stood at the wall (-2.5 m, e 1.9-2.3) for good."""
+    walls = Walls(((0.0, -10.0, 0.0, 10.0),))
+    limits = EnvelopeLimits(max_speed_mps=2.0, walls=walls)
+    env = SafetyEnvelope(limits)
+    pos, vel, held = np.array([-8.0, 1.0, -5.0]), np.zeros(3), np.full((1, 1, 2), np.nan)
+    goal, track = np.array([8.0, 0.0]), []
+    for _ in range(1500):
+        to_goal = goal - pos[:2]
+        want = to_goal / max(np.linalg.norm(to_goal), 1e-9) * min(1.0, np.linalg.norm(to_goal))
+        want = follow_walls(limits, pos[:2], want, held)
+        cmd = env.apply(np.array([*want, 0.0]), pos, 5.0, np.empty((0, 3)), 0.1).vel_ned_mps
+        vel += (cmd - vel) * 0.3
+        before = pos[:2].copy()
+        pos = pos + vel * 0.1
+        assert not walls.crossed(before, pos[:2])
+        track.append(pos[:2].copy())
+    assert np.linalg.norm(pos[:2] - goal) < 0.5
+    assert min(walls.clearance_m(p) for p in track) > limits.wall_clearance_m

@@ -391,7 +391,9 @@ def test_the_site_s_walls_reach_the_envelope_and_the_puffs(tmp_path):
     cfg = parse_scenario(data)
     limits = cfg.build_limits()
     assert limits.walls.segments_ne_m == ((-10.0, 12.0, 2.0, 12.0),) and limits.wall_clearance_m == 1.5
-    assert cfg.build_plume().source_ne_m is not None  # a Gaussian plume: no air goes round, it builds all the same
+    from gasswarm.fields.plumes import GaussianPlume
+
+    assert isinstance(cfg.build_plume(), GaussianPlume)  # no air goes round its walls: it builds all the same
     data["plume"] = {"kind": "puff", "warm_up_s": 5.0}
     assert parse_scenario(data).build_plume().walls_m.shape == (1, 1, 4)  # the puffs' walls: the site's
     assert parse_scenario(demo_dict()).build_limits().walls is None
@@ -414,3 +416,12 @@ def test_a_vehicle_that_starts_inside_a_wall_s_clearance_is_a_config_error(tmp_p
 
     msg = errors_for(near, tmp_path)
     assert "vehicles[1] (bravo)" in msg and "0.50 m from site.walls_ne_m[0]" in msg and "wall_clearance_m (1 m)" in msg
+
+
+def test_an_abort_s_rtl_with_walls_on_the_map_is_a_config_error(tmp_path):
+    def rtl(d):
+        d["site"] = {"walls_ne_m": [[-5.0, 20.0, 5.0, 20.0]]}
+        d["safety"]["safe_action"] = "rtl"
+
+    msg = errors_for(rtl, tmp_path)
+    assert "safety.safe_action 'rtl' with site.walls_ne_m" in msg and "use 'land'" in msg
