@@ -77,6 +77,7 @@ class GuidanceLoop:
         start = next_tick = self.clock.now()
         r.holding = False  # a leg starts on its own: the last one's final stop is not a hold to resume from
         r.queued_since_s = None
+        r.wall_held[...] = np.nan  # the way along a wall is chosen afresh each leg
         prev = None
         last_sent_s: float | None = None  # when the envelope last passed a command
         while True:
@@ -104,8 +105,9 @@ class GuidanceLoop:
             cmd = leg.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
-            along = follow_walls(r.envelope.limits, here.pos_ne_m, wanted[:2], r.wall_held)
-            followed = bool(np.any(along != wanted[:2]))
+            with np.errstate(all="ignore"):  # a controller's inf or NaN is the envelope's to stop
+                along = follow_walls(r.envelope.limits, here.pos_ne_m, wanted[:2], r.wall_held)
+            followed = bool(np.all(np.isfinite(wanted[:2])) and not np.array_equal(along, wanted[:2]))
             wanted[:2] = along
             # the acceleration limit over the time that really passed (sensor-triggered ticks
             # come faster than the control period)

@@ -272,7 +272,7 @@ class SafetyEnvelope:
     def _fence(self, v: np.ndarray, pos_ne: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
         """Every edge's law at once, the fence's and the walls': the closest command that keeps
         them all, and which of the two bound it ('fence', 'walls': one of its laws active at the
-        result). A wall's edge is the nearest point of its segment, the line wall_clearance_m
+        result; both, when the command changed with none active: a least-bad one). A wall's edge is the nearest point of its segment, the line wall_clearance_m
         off it standing for the fence's edge: an oblique command into a wall slides along it
         (square on, it stops: bridge/wall_following.py turns it first). Outside the fence,
         straight back in towards its nearest point (the nearest edge's normal alone kept the
@@ -286,8 +286,10 @@ class SafetyEnvelope:
         back_in = None  # outside the fence: the way in, a constraint of the walls' solve
         if fence is not None:
             inside = fence.inside(pos_ne)
-            # most ticks are far from the fence, where no edge's law can bind
-            if not (inside and self.fence_caps(np.array([fence.clearance_m(pos_ne)]), wanted_speed)[0] >= wanted_speed):
+            # most ticks are far from the fence, where no edge's law can bind; with walls, at the top
+            # speed (a wall's push, solved at it, must keep the fence's laws too)
+            test = wanted_speed if walls is None else L.max_speed_mps
+            if not (inside and self.fence_caps(np.array([fence.clearance_m(pos_ne)]), test)[0] >= test):
                 edges = fence.edges(pos_ne)
                 nearest = int(np.argmin(edges.distance_m))
                 if not inside and edges.distance_m[nearest] > 1e-9:  # on an edge counts as inside

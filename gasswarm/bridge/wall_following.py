@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -12,6 +13,10 @@ from gasswarm.fields.walls import slide_along_walls
 # a command into a wall turns along it from this far beyond where the envelope aims to stop it,
 # plus the distance the vehicle needs to stop (the envelope's law would otherwise stop it square on)
 WALL_FOLLOW_MARGIN_M = 0.5
+# the way chosen along a wall is forgotten this many probe reaches from it (past the end of a wall
+# 20 m long, with the goal behind its middle, the way round went 5.3 m from the end: 1 reach
+# forgot it there, and it turned back)
+HELD_REACH_FACTOR = 2.0
 
 
 def follow_walls(limits: EnvelopeLimits, pos_ne_m: np.ndarray, vel_ne_mps: np.ndarray,
@@ -22,19 +27,21 @@ def follow_walls(limits: EnvelopeLimits, pos_ne_m: np.ndarray, vel_ne_mps: np.nd
     wall turns along it at the same speed, towards its nearer open end when the command is
     square on, and away from an end that is closed (closed_ends). The envelope alone would keep
     the vehicle off the wall but stop it there, square on; this goes round, as the simulator's
-    robots do. `held` ((1, 1, 2), the vehicle's own, NaN at first): the way it chose along a
-    wall, kept while its command still leads into that wall's side (a goal behind the wall's
-    middle: a fresh choice each tick swung it between the goal's side and the nearer end, and
-    it stood at the wall; past the end, a fresh choice turned it back along the wall)."""
+    robots do. `held` ((1, 1, 2), the vehicle's own, NaN at first; the guidance clears it at
+    each leg): the way it chose along a wall, kept, over the command's own lean along it, while
+    the command still leads into that wall's side and the vehicle is within its reach (a goal
+    behind the wall's middle: a fresh choice each tick swung it between the goal's side and the
+    nearer end, and it stood at the wall; past the end, a fresh choice turned it back along
+    the wall). The cost: a goal that moves to the other side is reached round the end chosen."""
     walls = limits.walls
     if walls is None or not len(walls):
         return vel_ne_mps
-    speed = float(np.hypot(*vel_ne_mps))
-    if speed == 0.0:
-        return vel_ne_mps
-    aim = limits.wall_clearance_m + limits.fence_standoff_m
-    reach = aim + WALL_FOLLOW_MARGIN_M + stopping_distance_m(limits, speed)
     pos, vel = np.asarray(pos_ne_m, dtype=float)[:2], np.asarray(vel_ne_mps, dtype=float)
+    speed = float(np.hypot(*vel))
+    if not (math.isfinite(speed) and speed > 0.0 and np.all(np.isfinite(pos))):
+        return vel_ne_mps  # a stop, or the envelope's to stop (non-finite)
+    aim = limits.wall_clearance_m + limits.fence_standoff_m
+    reach = aim + WALL_FOLLOW_MARGIN_M + stopping_distance_m(limits, min(speed, limits.max_speed_mps))
     clear = walls.distance_to_move_m(pos, pos + vel * (reach / speed)) >= aim
     if held is not None and np.isfinite(held).all():
         k = int(held[0, 0, 0])
@@ -42,8 +49,10 @@ def follow_walls(limits: EnvelopeLimits, pos_ne_m: np.ndarray, vel_ne_mps: np.nd
         t = (row[2:] - row[:2]) / np.hypot(*(row[2:] - row[:2]))
         normal = np.array([-t[1], t[0]])
         into = float(vel @ normal) * np.sign(float((pos - row[:2]) @ normal)) < 0
-        if not into:
-            held[...] = np.nan  # it no longer leads into that wall's side (it is round): a fresh choice
+        if not into or float(walls.edges(pos).distance_m[k]) > HELD_REACH_FACTOR * (reach + aim):
+            # it no longer leads into that wall's side (it is round), or it is well out of the
+            # probe's reach (past an end, the way round takes it some metres beyond it)
+            held[...] = np.nan
     if clear:  # the way on is clear (past a wall's end, say): as commanded, the way chosen kept
         return vel_ne_mps
     # every wall in reach (the probe above judged that): the nearest one's rule

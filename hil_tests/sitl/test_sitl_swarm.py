@@ -29,10 +29,10 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
     messages: list[str] = []
     summary = SwarmRunner(cfg, live=False, log=messages.append).run()
     story = flight_story(summary, messages)
-    rows = read_log(Path(summary["flight_log"]))
     keep = cfg.safety.min_separation_m + cfg.safety.separation_buffer_m
-    for v in summary["vehicles"]:
+    for v in summary["vehicles"]:  # whatever else: no error, no breach, never within min_separation_m
         assert v["error"] is None and v["closest_to_source_m"] is not None, story
+        assert not v["safety_violations"] and v["closest_approach_m"] >= cfg.safety.min_separation_m, story
     # PX4 SIH: one vehicle in about four runs loses the plume near the source and ends
     # no_progress a few metres short (issue 10, open): allowed once, near the source, on PX4
     lost = [v for v in summary["vehicles"] if v["outcome"] == "no_progress"]
@@ -45,11 +45,9 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
     # short of it (59a2e39's CI run, below)
     closest = min(v["closest_to_source_m"] for v in summary["vehicles"])
     assert closest < 2.0 or (lost and lost[0]["closest_to_source_m"] == closest), story
+    rows = read_log(Path(summary["flight_log"]))
     for v, vcfg in zip(summary["vehicles"], cfg.vehicles):
         why = f"{v['vehicle']} (the assertion's vehicle); the flight:{story}"
-        assert v["error"] is None, why
-        assert not v["safety_violations"], why
-        assert v["closest_approach_m"] >= cfg.safety.min_separation_m, why
         if v in lost:  # its way says nothing of the method's (issue 10)
             continue
         assert v["outcome"] in AT_SOURCE, why

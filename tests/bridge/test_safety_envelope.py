@@ -360,7 +360,29 @@ def test_outside_the_fence_the_way_back_in_keeps_the_walls_and_never_goes_furthe
     walls = Walls(((9.0, -10.0, 9.0, 10.0),))  # a wall along the fence's north side, 1 m in
     env = SafetyEnvelope(EnvelopeLimits(fence=fence, walls=walls))
     v = env.apply(np.array([1.0, 0.0, 0.0]), np.array([10.5, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT).vel_ned_mps
-    assert v[0] >= -1e-9  # not further out; and not on towards the wall faster than its law
+    # not further out (5889be9 sent it out at 0.25 m/s); not in either, where every way in is
+    # into the wall's stand-off: the strip between them cannot be flown (docs/safety.md)
+    assert abs(v[0]) <= 1e-9
+    # with room for it, straight back in
+    walls = Walls(((5.0, -10.0, 5.0, 10.0),))
+    env = SafetyEnvelope(EnvelopeLimits(fence=fence, walls=walls))
+    v = env.apply(np.array([1.0, 0.0, 0.0]), np.array([10.5, 0.0, -5.0]), 5.0, np.empty((0, 3)), DT).vel_ned_mps
+    assert v[0] <= -0.99
+
+
+def test_a_wall_s_push_at_a_hover_keeps_the_fence_s_law():
+    """The second review's case: at the fence's stand-off, hovering, a wall 1.05 m off at 45
+    degrees pushes it off; solved at the top speed without the fence's edges, the push went
+    0.336 m/s towards the fence where its law allows none."""
+    fence = PolygonFence(((-30.0, -30.0), (30.0, -30.0), (30.0, 10.0), (-30.0, 10.0)))  # an edge at e = 10
+    here = np.array([0.0, 9.0])
+    u = np.array([-1.0, -1.0]) / np.sqrt(2.0)
+    foot, along = here + 1.05 * u, np.array([1.0, -1.0]) / np.sqrt(2.0)
+    walls = Walls(((*(foot - 5.0 * along), *(foot + 5.0 * along)),))
+    env = SafetyEnvelope(EnvelopeLimits(max_speed_mps=3.0, fence=fence, walls=walls))
+    v = env.apply(np.zeros(3), np.array([*here, -5.0]), 5.0, np.empty((0, 3)), DT).vel_ned_mps
+    assert v[1] <= 1e-6  # not towards the fence's east edge, whose stand-off it stands at
+    assert float(walls.edges(here).towards[0] @ v[:2]) < 0  # off the wall
 
 
 def test_within_the_stand_off_beyond_a_wall_s_clearance_is_pushed_off_and_inside_it_is_a_breach():

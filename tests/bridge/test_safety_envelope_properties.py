@@ -247,7 +247,11 @@ def test_what_leaves_keeps_every_wall_s_stopping_law(segments, fence, clearance,
                                         max_norm=L.max_speed_mps)
     if feasible:
         h = v[:2]
-        assert np.all(e.towards @ h <= env.fence_caps(shifted, float(np.hypot(*h))) + 1e-6)
+        speed = float(np.hypot(*h))
+        assert np.all(e.towards @ h <= env.fence_caps(shifted, speed) + 1e-6)
+        if fence is not None:  # and the fence's laws with them
+            f = fence.edges(pos[:2])
+            assert np.all(f.towards @ h <= env.fence_caps(f.distance_m, speed) + 1e-6)
 
 
 def fly_at_wall(flavour: str, wall, start_ne, heading_rad: float, seconds: float = 30.0, follow: bool = False,

@@ -64,3 +64,19 @@ def test_a_goal_behind_a_wall_open_at_both_ends_is_reached_round_one():
         track.append(pos[:2].copy())
     assert np.linalg.norm(pos[:2] - goal) < 0.5
     assert min(walls.clearance_m(p) for p in track) > limits.wall_clearance_m
+
+
+def test_the_way_chosen_is_forgotten_far_from_the_wall():
+    limits = EnvelopeLimits(walls=CHICANE)
+    held = np.array([[[1.0, 1.0]]])  # along the second wall, north
+    follow_walls(limits, np.array([0.0, 60.0]), np.array([0.0, -1.0]), held)  # 40 m east of it, still towards it
+    assert np.isnan(held).all()
+
+
+@pytest.mark.parametrize("vel", [(2e154, 0.0), (float("nan"), 1.0), (float("inf"), 0.0)])
+def test_an_absurd_command_passes_through_for_the_envelope_to_stop(vel):
+    """A controller's NaN, inf or 2e154 (whose square overflowed a Python float and ended the
+    flight, the second review found) is the envelope's to turn into a stop: no exception here."""
+    limits = EnvelopeLimits(fence=ROOM, walls=CHICANE)
+    out = follow_walls(limits, np.array([4.0, 22.0]), np.array(vel), np.full((1, 1, 2), np.nan))
+    np.testing.assert_array_equal(out, vel)
