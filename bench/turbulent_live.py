@@ -2,7 +2,8 @@
 
 Flies `configs/turbulent_demo.yaml` (three vehicles, the swarm method, a puff plume) `--runs`
 times on the mock, ArduCopter SITL (5x) or PX4 SIH (1x, with `sitl_px4.yaml`'s safety section
-but its fence: 4 m kept between vehicles), from one bridge or, with `--per-drone` (SITL only),
+but its fence: 4 m kept between vehicles; and its velocity-bias correction, since 2026-12-24),
+from one bridge or, with `--per-drone` (SITL only),
 as one `gasswarm fly --vehicle` process per drone on one mavlink-router network. Each run is
 scored twice, as the simulator scores its runs:
 - until declared: the vehicle that declared the source (`source_found`), its path efficiency
@@ -12,7 +13,8 @@ scored twice, as the simulator scores its runs:
 Then the simulator's 50 runs of the matching setting ("as flown (3 m apart, 150 s)", or "as
 flown on PX4 (4 m apart, 150 s)") both ways, and each live figure's ratio to it.
 
-Run: `python bench/turbulent_live.py --autopilot ardupilot|px4|mock [--runs 3] [--per-drone]`
+Run: `python bench/turbulent_live.py --autopilot ardupilot|px4|mock [--runs 3] [--per-drone]
+[--config configs/turbulent_walls.yaml]` (with walls: each run's nearest approach to a wall too)
 (ARDUPILOT_SITL / PX4_SITL name the binaries, else the workplace's shared/sitl beside the
 checkout; `--per-drone` needs mavlink-routerd, which `make test` builds). Run it on an idle
 machine: on a busy one the vehicles declared nothing (docs/turbulent.md).
@@ -51,8 +53,8 @@ SETTING = {"mock": "as flown (3 m apart, 150 s)", "ardupilot": "as flown (3 m ap
            "px4": "as flown on PX4 (4 m apart, 150 s)"}
 
 
-def scenario(autopilot: str, out_dir: str) -> dict:
-    data = yaml.safe_load((ROOT / "configs" / "turbulent_demo.yaml").read_text())
+def scenario(autopilot: str, out_dir: str, config: Path = ROOT / "configs" / "turbulent_demo.yaml") -> dict:
+    data = yaml.safe_load(Path(config).read_text())
     data["autopilot"]["speedup"] = SPEEDUP[autopilot]
     if autopilot != "mock":
         sitl = yaml.safe_load((ROOT / "configs" / f"sitl_{autopilot}.yaml").read_text())
@@ -60,7 +62,11 @@ def scenario(autopilot: str, out_dir: str) -> dict:
         if not os.environ.get(ENV_BINARY[autopilot]):
             data["autopilot"]["binary"] = str(SHARED[autopilot])
         if autopilot == "px4":  # its braking and response, and the 4 m it keeps; the demo's fence
-            data["safety"] = {**data["safety"], **{k: v for k, v in sitl["safety"].items() if k != "geofence"}}
+            data["safety"] = {**data["safety"], **{k: v for k, v in sitl["safety"].items()
+                                                   if k not in ("geofence", "safe_action")}}
+            # and its velocity-bias correction (SIH's creep; without it, past the chicane's walls one
+            # vehicle came 0.66 m from a wall in one run of two, inside the 1 m clearance)
+            data["flight"] = dict(data["flight"], velocity_bias_tau_s=sitl["flight"]["velocity_bias_tau_s"])
             safety = SafetyConfig.model_validate(data["safety"])  # stand-offs beyond the 4 m, as in the simulator
             keep = safety.min_separation_m + safety.separation_buffer_m
             data["controller"] = dict(data["controller"], standoff_m=least_standoff_m(keep))
@@ -96,6 +102,21 @@ def per_drone(data: dict, tmp: Path) -> list[dict]:
     return [s["vehicles"][0] for s in summaries]
 
 
+def nearest_wall_m(summary: dict, cfg) -> float | None:
+    """The nearest any vehicle came to a wall of the site map, by every position it sent (its
+    .tlog); None without walls."""
+    from gasswarm.experiments.run_report import tlog_tracks
+    from gasswarm.mavlink.tlog import read_tlog
+
+    walls = cfg.site.build()
+    if walls is None:
+        return None
+    msgs = {n: read_tlog(Path(p)) for n, p in summary["tlogs"].items()}
+    tracks = tlog_tracks(msgs, {v.name: v.sysid for v in cfg.vehicles}, cfg.origin.build(),
+                         getattr(cfg.autopilot, "speedup", 1.0))
+    return round(min(walls.clearance_m(p) for _, ne in tracks.values() for p in ne), 3)
+
+
 def scored(vehicles: list[dict], starts: dict) -> dict:
     """A run's two scores: the declared finder's, and SniffySquad's arrival (the first within
     ARRIVAL_RADIUS_M; per drone, first by each bridge's own clock, which starts with its process)."""
@@ -121,21 +142,30 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--per-drone", action="store_true", help="one bridge per drone through mavlink-router (SITL)")
     ap.add_argument("--sim-runs", type=int, default=50)
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "turbulent_demo.yaml",
+                    help="another turbulent scenario (configs/turbulent_walls.yaml: compared with the simulator's "
+                         "walls setting, whose maps vary the walls and the source; the config is one map)")
     args = ap.parse_args()
     if args.per_drone and args.autopilot == "mock":
         ap.error("--per-drone flies SITL autopilots (the mock's per-drone flight is hil_tests/test_turbulent_flight.py)")
     rows = []
     for k in range(args.runs):
         with tempfile.TemporaryDirectory(prefix="turbulent-live-") as tmp:
-            data = scenario(args.autopilot, tmp)
+            data = scenario(args.autopilot, tmp, args.config)
             starts = {v["name"]: v["start_ne_m"] for v in data["vehicles"]}
+            walls_m = None
             if args.per_drone:
                 vehicles = per_drone(copy.deepcopy(data), Path(tmp))
             else:
-                vehicles = SwarmRunner(parse_scenario(data), live=False, log=lambda m: None).run()["vehicles"]
+                cfg = parse_scenario(data)
+                summary = SwarmRunner(cfg, live=False, log=lambda m: None).run()
+                vehicles, walls_m = summary["vehicles"], nearest_wall_m(summary, cfg)
             rows.append(scored(vehicles, starts))
+            if walls_m is not None:
+                rows[-1]["nearest_wall_m"] = walls_m
             print(json.dumps({"run": k, **rows[-1]}), flush=True)
-    setting = next(s for s in tb.SETTINGS if s.name == SETTING[args.autopilot])
+    walled = bool(yaml.safe_load(Path(args.config).read_text()).get("site", {}).get("walls_ne_m"))
+    setting = next(s for s in tb.SETTINGS if s.name == ("walls (chicane)" if walled else SETTING[args.autopilot]))
     seed = tb.map_index(setting)
     arrival = tb.fly(setting, "swarm_belief", args.sim_runs, seed)[0]
     declared = tb.fly_to_declaration(setting, "swarm_belief", args.sim_runs, seed)
