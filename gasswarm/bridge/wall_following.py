@@ -45,10 +45,8 @@ def follow_walls(limits: EnvelopeLimits, pos_ne_m: np.ndarray, vel_ne_mps: np.nd
     clear = walls.distance_to_move_m(pos, pos + vel * (reach / speed)) >= aim
     if held is not None and np.isfinite(held).all():
         k = int(held[0, 0, 0])
-        row = walls.as_array()[k]
-        t = (row[2:] - row[:2]) / np.hypot(*(row[2:] - row[:2]))
-        normal = np.array([-t[1], t[0]])
-        into = float(vel @ normal) * np.sign(float((pos - row[:2]) @ normal)) < 0
+        normal, first_end = walls.normal(k), np.asarray(walls.segments_ne_m[k][:2])
+        into = float(vel @ normal) * np.sign(float((pos - first_end) @ normal)) < 0
         if not into or float(walls.edges(pos).distance_m[k]) > HELD_REACH_FACTOR * (reach + aim):
             # it no longer leads into that wall's side (it is round), or it is well out of the
             # probe's reach (past an end, the way round takes it some metres beyond it)

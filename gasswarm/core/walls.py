@@ -70,6 +70,11 @@ class Walls:
     def __len__(self) -> int:
         return len(self._starts)
 
+    def normal(self, k: int) -> np.ndarray:
+        """Wall k's unit left-hand normal (NE), the side a position is on by the sign of (p - its
+        first end) . normal."""
+        return self._normals[k].copy()
+
     def as_array(self) -> np.ndarray:
         """(K, 4) [n0, e0, n1, e1] rows, as the simulator's fields take them (fields/walls.py)."""
         return self._rows.copy()
