@@ -11,7 +11,8 @@ scored twice, as the simulator scores its runs:
 - SniffySquad's arrival (the run's `search_score`): the first vehicle within 0.5 m of the true
   source, and its path until then.
 Then the simulator's 50 runs of the matching setting ("as flown (3 m apart, 150 s)", or "as
-flown on PX4 (4 m apart, 150 s)") both ways, and each live figure's ratio to it.
+flown on PX4 (4 m apart, 150 s)"; with walls "walls, as flown (3 m apart, 150 s)") both ways, and
+each live figure's ratio to it.
 
 Run: `python bench/turbulent_live.py --autopilot ardupilot|px4|mock [--runs 3] [--per-drone]
 [--config configs/turbulent_walls.yaml]` (with walls: each run's nearest approach to a wall too)
@@ -51,6 +52,9 @@ SHARED = {"ardupilot": ROOT.parent / "shared" / "sitl" / "ardupilot" / "arducopt
 SPEEDUP = {"mock": 10.0, "ardupilot": 5.0, "px4": 1.0}  # PX4 SIH runs at 1x
 SETTING = {"mock": "as flown (3 m apart, 150 s)", "ardupilot": "as flown (3 m apart, 150 s)",
            "px4": "as flown on PX4 (4 m apart, 150 s)"}
+# a config with walls: the simulator's chicane as the bridge flies it (3 m kept, 150 s); there
+# is no 4 m walls setting for PX4, whose safety section keeps 4 m
+WALLED_SETTING = "walls, as flown (3 m apart, 150 s)"
 
 
 def scenario(autopilot: str, out_dir: str, config: Path = ROOT / "configs" / "turbulent_demo.yaml") -> dict:
@@ -144,7 +148,7 @@ def main() -> int:
     ap.add_argument("--sim-runs", type=int, default=50)
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "turbulent_demo.yaml",
                     help="another turbulent scenario (configs/turbulent_walls.yaml: compared with the simulator's "
-                         "walls setting, whose maps vary the walls and the source; the config is one map)")
+                         "walls setting as flown, whose maps vary the walls and the source; the config is one map)")
     args = ap.parse_args()
     if args.per_drone and args.autopilot == "mock":
         ap.error("--per-drone flies SITL autopilots (the mock's per-drone flight is hil_tests/test_turbulent_flight.py)")
@@ -165,7 +169,7 @@ def main() -> int:
                 rows[-1]["nearest_wall_m"] = walls_m
             print(json.dumps({"run": k, **rows[-1]}), flush=True)
     walled = bool(yaml.safe_load(Path(args.config).read_text()).get("site", {}).get("walls_ne_m"))
-    setting = next(s for s in tb.SETTINGS if s.name == ("walls (chicane)" if walled else SETTING[args.autopilot]))
+    setting = next(s for s in tb.SETTINGS if s.name == (WALLED_SETTING if walled else SETTING[args.autopilot]))
     seed = tb.map_index(setting)
     arrival = tb.fly(setting, "swarm_belief", args.sim_runs, seed)[0]
     declared = tb.fly_to_declaration(setting, "swarm_belief", args.sim_runs, seed)

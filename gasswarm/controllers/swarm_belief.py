@@ -104,9 +104,17 @@ class SwarmBeliefController(InfotaxisController):
         # with the bridge's separation layer keeping them metres apart)
         own_d = np.linalg.norm(place - obs.pos_ne_m, axis=-1)
         leader = np.ones(shape, dtype=bool)
+        wait_rank, waiting = rank, n
         if obs.shared is not None:
             peer_d = np.linalg.norm(obs.shared.pos_ne_m - place[..., None, :], axis=-1)
             leader = own_d <= peer_d.min(axis=-1)
+            # a waiting robot's side: its rank across the wind among the others that wait, the one
+            # nearest the place (the searcher) left out; ranked with it, two of three took the same
+            # side and stood 3 m apart, one of them so near the place that the separation kept the
+            # searcher from the source (in the walls setting as flown, 6 of its 12 misses)
+            searcher = np.arange(peer_d.shape[-1]) == np.argmin(peer_d, axis=-1)[..., None]
+            wait_rank = ((other_c < own_c[..., None]) & ~searcher).sum(-1).astype(float)
+            waiting = n - 1
         # never wider than the posterior: once it is tighter than declare_m the spiral passes
         # within declare_m of the place, where the robot may declare it (a spiral grown to 2 m
         # kept the live finders circling 1.5-2.5 m out for 40 s after they had been at the source)
@@ -114,7 +122,7 @@ class SwarmBeliefController(InfotaxisController):
                             np.fmax(0.4, spread))  # a NaN spread: the smallest spiral, not a NaN one
         self._phase = self._phase + self.speed_mps * obs.dt_s / radius
         circle = radius[..., None] * np.stack([np.cos(self._phase), np.sin(self._phase)], axis=-1)
-        side = np.where(rank >= (n - 1) / 2, 1.0, -1.0)[..., None]
+        side = np.where(wait_rank >= (waiting - 1) / 2, 1.0, -1.0)[..., None]
         wait = place + self.standoff_m * (0.8 * u + 0.6 * side * cross)
         search = np.where(leader[..., None], place + circle, wait)
         target = np.where(committed[..., None], search, mean + offset[..., None] * cross)

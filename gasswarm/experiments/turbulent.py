@@ -47,11 +47,15 @@ SETTINGS = (
     # the same with sitl_px4.yaml's safety: a 2 m buffer (4 m kept), braking at 0.5 m/s^2 after 1.4 s
     replace(BASE, name="as flown on PX4 (4 m apart, 150 s)", min_separation_m=2.0, separation_buffer_m=2.0,
             braking_decel_mps2=0.5, response_time_s=1.4, max_speed_mps=3.0, time_limit_s=150.0),
+    # the chicane as configs/turbulent_walls.yaml flies it: the separation layer's 3 m, and 150 s
+    # (SniffySquad's robots, which need only not touch, jam at a wall: moves cancelled)
+    replace(BASE, name="walls, as flown (3 m apart, 150 s)", obstacles=True, min_separation_m=2.0, time_limit_s=150.0),
 )
 # a setting flown on another's maps and plumes: the two MOX readings compared run for run; the
-# separation as flown against SniffySquad's on the same sources (the starts kept further apart)
+# separation as flown against SniffySquad's on the same sources and walls (the starts kept further apart)
 SAME_MAPS_AS = {"MOX lag (raw readings)": "MOX lag (TGS2620)", "as flown (3 m apart, 150 s)": "wind 1.0 m/s",
-               "as flown on PX4 (4 m apart, 150 s)": "wind 1.0 m/s"}
+               "as flown on PX4 (4 m apart, 150 s)": "wind 1.0 m/s",
+               "walls, as flown (3 m apart, 150 s)": "walls (chicane)"}
 
 
 def controller_params(name: str, setting: TurbulentSetting) -> dict:

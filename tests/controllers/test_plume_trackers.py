@@ -210,6 +210,28 @@ def test_the_others_wait_standoff_m_downwind_of_the_likeliest_place(standoff):
     assert wait[1] > place[1] and wait[0] < place[0]  # downwind (east), on its own side of the peer (south)
 
 
+def test_the_two_that_wait_take_opposite_sides_of_the_wind_wherever_the_searcher_is():
+    """Three robots, the searcher at the place and both others south of it: each waiter ranks
+    itself among the waiters only. Ranked with the searcher, both took the south side and stood
+    3 m apart there, one so near the place that the separation kept the searcher off the source
+    (the walls setting as flown: 6 of its 12 misses)."""
+    place = np.array([0.0, 5.0])
+    searcher, a, b = (0.0, 5.2), (-2.0, 9.0), (-4.0, 9.0)
+
+    def waits(own, others):
+        ctl = SwarmBeliefController(TightBelief(place, 0.5), 5.0)
+        heard = SharedReadings(np.array([[others]], dtype=float), np.zeros((1, 1, 2)), np.ones((1, 1, 2), bool))
+        ctl.decide_batch(obs(0.0, pos=own, shared=heard))
+        assert ctl.searching.tolist() == [[False]]
+        return ctl.target_ne_m[0, 0]
+
+    wait_a, wait_b = waits(a, [searcher, b]), waits(b, [searcher, a])
+    for w in (wait_a, wait_b):
+        assert np.linalg.norm(w - place) == pytest.approx(3.5) and w[1] > place[1]  # downwind, standoff_m out
+    assert wait_a[0] > place[0] > wait_b[0]  # the nearer one north of the wind's line, the other south
+    assert np.linalg.norm(wait_a - wait_b) > 3.0  # further apart than the separation kept as flown
+
+
 @pytest.mark.parametrize("keep, least", [(None, 3.5), (3.0, 3.5), (4.0, 4.5), (6.0, 6.5)])
 def test_the_least_standoff_is_past_the_separation_kept(keep, least):
     assert least_standoff_m(keep) == least

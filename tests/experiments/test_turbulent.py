@@ -118,3 +118,24 @@ def test_the_settings_as_flown_fly_the_default_setting_s_sources():
         # the swarm method's waiting robots beyond it, as a scenario must have them
         assert tb.build_controller("swarm_belief", setting).standoff_m == max(3.5, keep + 0.5)
     assert tb.build_controller("swarm_belief", tb.BASE).standoff_m == 3.5
+
+
+def test_the_walls_as_flown_fly_the_chicane_s_maps_with_the_separation_layer():
+    """The chicane as configs/turbulent_walls.yaml flies it: the same sources and walls as
+    "walls (chicane)", the robots starting (and kept) 3 m apart, where the chicane's own robots
+    need only not touch and jam at a wall (their moves cancelled)."""
+    flown_setting = next(s for s in tb.SETTINGS if s.name == "walls, as flown (3 m apart, 150 s)")
+    chicane = next(s for s in tb.SETTINGS if s.name == "walls (chicane)")
+    assert tb.map_index(flown_setting) == tb.SETTINGS.index(chicane)
+    assert flown_setting.obstacles and flown_setting.wall_slide and flown_setting.time_limit_s == 150.0
+    _, flown = tb.fly(flown_setting, "swarm_belief", 4, seed=tb.map_index(flown_setting))
+    _, base = tb.fly(chicane, "swarm_belief", 4, seed=tb.map_index(chicane))
+    np.testing.assert_array_equal(flown.sources, base.sources)
+    np.testing.assert_array_equal(flown.walls, base.walls)
+    keep = flown_setting.min_separation_m + flown_setting.separation_buffer_m
+    track = np.array(flown.trajectory)  # (T, E, R, 2)
+    start = track[0]
+    assert min(np.linalg.norm(start[:, i] - start[:, j], axis=-1).min() for i in range(3) for j in range(i)) >= keep
+    # kept apart in flight by the separation layer's law (a push inside the gap: a little short of it)
+    closest = min(np.linalg.norm(track[:, :, i] - track[:, :, j], axis=-1).min() for i in range(3) for j in range(i))
+    assert closest > flown_setting.min_separation_m, closest
