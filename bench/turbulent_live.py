@@ -40,12 +40,10 @@ sys.path.insert(0, str(ROOT))
 from gasswarm.autopilots.sitl import ENV_BINARY, SitlSwarm, plan_instances  # noqa: E402
 from gasswarm.bridge.runner import SwarmRunner  # noqa: E402
 from gasswarm.config import parse_scenario  # noqa: E402
-from gasswarm.config.safety import SafetyConfig  # noqa: E402
-from gasswarm.controllers.swarm_belief import least_standoff_m  # noqa: E402
 from gasswarm.core.local_frame import LocalFrame  # noqa: E402
 from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M, arrival_efficiency  # noqa: E402
 from gasswarm.experiments import turbulent as tb  # noqa: E402
-from hil_tests.helpers import fly_per_drone, free_udp_port, mavlink_router  # noqa: E402
+from hil_tests.helpers import fly_per_drone, free_udp_port, mavlink_router, turbulent_on_sitl  # noqa: E402
 
 SHARED = {"ardupilot": ROOT.parent / "shared" / "sitl" / "ardupilot" / "arducopter",
           "px4": ROOT.parent / "shared" / "sitl" / "px4" / "bin" / "px4"}
@@ -62,18 +60,10 @@ def scenario(autopilot: str, out_dir: str, config: Path = ROOT / "configs" / "tu
     data["autopilot"]["speedup"] = SPEEDUP[autopilot]
     if autopilot != "mock":
         sitl = yaml.safe_load((ROOT / "configs" / f"sitl_{autopilot}.yaml").read_text())
-        data["autopilot"] = dict(sitl["autopilot"], speedup=SPEEDUP[autopilot])
+        section = dict(sitl["autopilot"], speedup=SPEEDUP[autopilot])
         if not os.environ.get(ENV_BINARY[autopilot]):
-            data["autopilot"]["binary"] = str(SHARED[autopilot])
-        if autopilot == "px4":  # its braking and response, and the 4 m it keeps; the demo's fence
-            data["safety"] = {**data["safety"], **{k: v for k, v in sitl["safety"].items()
-                                                   if k not in ("geofence", "safe_action")}}
-            # and its velocity-bias correction (SIH's creep; without it, past the chicane's walls one
-            # vehicle came 0.66 m from a wall in one run of two, inside the 1 m clearance)
-            data["flight"] = dict(data["flight"], velocity_bias_tau_s=sitl["flight"]["velocity_bias_tau_s"])
-            safety = SafetyConfig.model_validate(data["safety"])  # stand-offs beyond the 4 m, as in the simulator
-            keep = safety.min_separation_m + safety.separation_buffer_m
-            data["controller"] = dict(data["controller"], standoff_m=least_standoff_m(keep))
+            section["binary"] = str(SHARED[autopilot])
+        data = turbulent_on_sitl(data, autopilot, section)  # PX4: its safety section, the scenario's fence
     data["output"] = {"dir": out_dir}
     return data
 

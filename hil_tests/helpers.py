@@ -280,6 +280,27 @@ class Mavproxy:
                 self.proc.wait()
 
 
+def turbulent_on_sitl(data: dict, flavour: str, autopilot: dict) -> dict:
+    """A turbulent scenario (configs/turbulent_*.yaml, `data`) on SITL, `autopilot` its autopilot
+    section. On PX4 SIH, sitl_px4.yaml's safety section but the scenario's fence (its braking,
+    response and the 4 m it keeps), its velocity-bias correction (SIH's creep: without it, past
+    the chicane's walls one vehicle came 0.66 m from a wall in one run of two, inside the 1 m
+    clearance), and the swarm method's stand-off beyond the 4 m, as in the simulator."""
+    from gasswarm.config.safety import SafetyConfig
+    from gasswarm.controllers.swarm_belief import least_standoff_m
+
+    data = dict(data, autopilot=dict(autopilot))
+    if flavour == "px4":
+        sitl = yaml.safe_load((ROOT / "configs" / "sitl_px4.yaml").read_text())
+        data["safety"] = {**data["safety"], **{k: v for k, v in sitl["safety"].items()
+                                               if k not in ("geofence", "safe_action")}}
+        data["flight"] = dict(data["flight"], velocity_bias_tau_s=sitl["flight"]["velocity_bias_tau_s"])
+        safety = SafetyConfig.model_validate(data["safety"])
+        keep = safety.min_separation_m + safety.separation_buffer_m
+        data["controller"] = dict(data["controller"], standoff_m=least_standoff_m(keep))
+    return data
+
+
 def demo_config(flavour: str, tmp_path: Path, **autopilot) -> dict:
     data = yaml.safe_load((ROOT / "configs" / "demo.yaml").read_text())
     transport = "tcp" if flavour == "ardupilot" else "udp"

@@ -36,6 +36,8 @@ from gasswarm.core.batch import BatchCommand, BatchObservation
 
 STANDOFF_M = 3.5  # the waiting robots' distance from the likeliest place, unless the robots keep more apart
 STANDOFF_PAST_KEEP_M = 0.5  # beyond the separation kept: the finder must come that near the place
+# a peer further than this many stand-offs from the likeliest place is not one of those waiting there
+WAITING_REACH_STANDOFFS = 3.0
 
 
 def least_standoff_m(keep_apart_m: float | None) -> float:
@@ -104,17 +106,24 @@ class SwarmBeliefController(InfotaxisController):
         # with the bridge's separation layer keeping them metres apart)
         own_d = np.linalg.norm(place - obs.pos_ne_m, axis=-1)
         leader = np.ones(shape, dtype=bool)
-        wait_rank, waiting = rank, n
+        side = np.where(rank >= (n - 1) / 2, 1.0, -1.0)  # heard none: its rank among none
         if obs.shared is not None:
             peer_d = np.linalg.norm(obs.shared.pos_ne_m - place[..., None, :], axis=-1)
+            peer_d = np.where(np.isfinite(peer_d), peer_d, np.inf)  # a peer at no known place is near nothing
             leader = own_d <= peer_d.min(axis=-1)
-            # a waiting robot's side: its rank across the wind among the others that wait, the one
-            # nearest the place (the searcher) left out; ranked with it, two of three took the same
-            # side and stood 3 m apart, one of them so near the place that the separation kept the
-            # searcher from the source (in the walls setting as flown, 6 of its 12 misses)
+            # a waiting robot's side: its rank across the wind among the others that wait (the one
+            # nearest the place, the searcher, left out, and any heard too far from the place to
+            # be waiting: landed, or last heard elsewhere); ranked with the searcher, two of three
+            # took the same side and stood 3 m apart, one so near the place that the separation
+            # kept the searcher from the source (the walls setting as flown: 6 of its 12 misses).
+            # The only one waiting: on its own side of the searcher
             searcher = np.arange(peer_d.shape[-1]) == np.argmin(peer_d, axis=-1)[..., None]
-            wait_rank = ((other_c < own_c[..., None]) & ~searcher).sum(-1).astype(float)
-            waiting = n - 1
+            waiters = ~searcher & (peer_d <= WAITING_REACH_STANDOFFS * self.standoff_m)
+            wait_rank = ((other_c < own_c[..., None]) & waiters).sum(-1)
+            waiting = 1 + waiters.sum(-1)
+            searcher_c = np.where(searcher, other_c, 0.0).sum(-1)
+            side = np.where(waiting > 1, np.where(wait_rank >= (waiting - 1) / 2, 1.0, -1.0),
+                            np.where(own_c >= searcher_c, 1.0, -1.0))
         # never wider than the posterior: once it is tighter than declare_m the spiral passes
         # within declare_m of the place, where the robot may declare it (a spiral grown to 2 m
         # kept the live finders circling 1.5-2.5 m out for 40 s after they had been at the source)
@@ -122,8 +131,7 @@ class SwarmBeliefController(InfotaxisController):
                             np.fmax(0.4, spread))  # a NaN spread: the smallest spiral, not a NaN one
         self._phase = self._phase + self.speed_mps * obs.dt_s / radius
         circle = radius[..., None] * np.stack([np.cos(self._phase), np.sin(self._phase)], axis=-1)
-        side = np.where(wait_rank >= (waiting - 1) / 2, 1.0, -1.0)[..., None]
-        wait = place + self.standoff_m * (0.8 * u + 0.6 * side * cross)
+        wait = place + self.standoff_m * (0.8 * u + 0.6 * side[..., None] * cross)
         search = np.where(leader[..., None], place + circle, wait)
         target = np.where(committed[..., None], search, mean + offset[..., None] * cross)
         n0, n1, e0, e1 = self.belief.bounds_m  # never outside the search area, however many are heard

@@ -16,7 +16,7 @@ from gasswarm.experiments.run_report import pair_distances, tlog_tracks
 from gasswarm.mavlink.tlog import read_tlog
 from hil_tests.sitl.conftest import ROOT, heading_span_rad, sitl_config
 from hil_tests.helpers import (MAVPROXY, assert_round_the_walls, assert_scored_as_the_simulator, assert_shared_for_its_seek, check_flown_apart,
-                              flight_story, fly_per_drone)
+                              flight_story, fly_per_drone, turbulent_on_sitl)
 
 # fixed ports (SITL's 5760 + 10 i and 14540 + i; the demo's mock on the same): one at a time,
 # on one pytest-xdist worker (`make test` runs two)
@@ -139,6 +139,24 @@ def test_the_swarm_goes_round_the_site_s_walls_on_ardupilot_sitl(tmp_path):
     # 50 s more, so that a slower run still gets round (a declaration ends it sooner)
     data["flight"]["max_flight_time_s"] = 200.0
     cfg = parse_scenario(data)
+    messages: list[str] = []
+    summary = SwarmRunner(cfg, live=False, log=messages.append).run()
+    story = flight_story(summary, messages)
+    assert_round_the_walls(summary, cfg, story)
+    assert summary["final_separation_m"]["distance_m"] >= cfg.safety.min_separation_m, story
+
+
+def test_the_swarm_goes_round_the_site_s_walls_on_px4_sih(tmp_path):
+    """The same chicane on three PX4 SIH instances at 1x, with sitl_px4.yaml's safety (4 m kept,
+    its braking and response) and velocity-bias correction: by every position sent, never within
+    the wall clearance. By hand (bench/turbulent_live.py, 5 runs with the correction): nearest a
+    wall 1.76-1.94 m where measured; without it one vehicle came 0.66 m from one, inside the 1 m."""
+    data = yaml.safe_load((ROOT / "configs" / "turbulent_walls.yaml").read_text())
+    data = turbulent_on_sitl(data, "px4", sitl_config("px4", tmp_path)["autopilot"])
+    data["output"]["dir"] = str(tmp_path)
+    data["flight"]["max_flight_time_s"] = 200.0  # as on ArduCopter: a slower run still gets round
+    cfg = parse_scenario(data)
+    assert cfg.flight.velocity_bias_tau_s is not None  # the correction this clearance depends on
     messages: list[str] = []
     summary = SwarmRunner(cfg, live=False, log=messages.append).run()
     story = flight_story(summary, messages)

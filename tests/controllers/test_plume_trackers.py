@@ -230,6 +230,23 @@ def test_the_two_that_wait_take_opposite_sides_of_the_wind_wherever_the_searcher
         assert np.linalg.norm(w - place) == pytest.approx(3.5) and w[1] > place[1]  # downwind, standoff_m out
     assert wait_a[0] > place[0] > wait_b[0]  # the nearer one north of the wind's line, the other south
     assert np.linalg.norm(wait_a - wait_b) > 3.0  # further apart than the separation kept as flown
+    # a peer heard far from the place (landed, or last heard elsewhere) is not one of those waiting
+    far = (30.0, 30.0)
+    np.testing.assert_allclose(waits(a, [searcher, b, far]), wait_a)
+    np.testing.assert_allclose(waits(b, [far, a, searcher]), wait_b)
+
+
+@pytest.mark.parametrize("own, north", [((-3.0, 9.0), False), ((3.0, 9.0), True)])
+def test_the_only_one_waiting_waits_on_its_own_side_of_the_searcher(own, north):
+    """Two robots (or the others too far off to be waiting): the waiter keeps to its side of the
+    searcher, north or south of it, whichever it is on (the reviewer's case: ranked among the
+    waiters alone, it always took the south side and crossed the wind's line to get there)."""
+    place = np.array([0.0, 5.0])
+    ctl = SwarmBeliefController(TightBelief(place, 0.5), 5.0)
+    heard = SharedReadings(np.array([[[[0.0, 5.2], [-30.0, 30.0]]]]), np.zeros((1, 1, 2)), np.ones((1, 1, 2), bool))
+    ctl.decide_batch(obs(0.0, pos=own, shared=heard))
+    wait = ctl.target_ne_m[0, 0]
+    assert (wait[0] > place[0]) == north and wait[1] > place[1], wait
 
 
 @pytest.mark.parametrize("keep, least", [(None, 3.5), (3.0, 3.5), (4.0, 4.5), (6.0, 6.5)])
