@@ -146,6 +146,8 @@ def test_the_swarm_goes_round_the_site_s_walls_on_ardupilot_sitl(tmp_path):
     assert summary["final_separation_m"]["distance_m"] >= cfg.safety.min_separation_m, story
 
 
+# 1x: up to 200 s of seek (per leg), SIH's boot, take-off and landing on top: past the suite's 180 s
+@pytest.mark.timeout(420)
 def test_the_swarm_goes_round_the_site_s_walls_on_px4_sih(tmp_path):
     """The same chicane on three PX4 SIH instances at 1x, with sitl_px4.yaml's safety (4 m kept,
     its braking and response) and velocity-bias correction: by every position sent, never within

@@ -220,7 +220,8 @@ def test_the_two_that_wait_take_opposite_sides_of_the_wind_wherever_the_searcher
 
     def waits(own, others):
         ctl = SwarmBeliefController(TightBelief(place, 0.5), 5.0)
-        heard = SharedReadings(np.array([[others]], dtype=float), np.zeros((1, 1, 2)), np.ones((1, 1, 2), bool))
+        k = len(others)
+        heard = SharedReadings(np.array([[others]], dtype=float), np.zeros((1, 1, k)), np.ones((1, 1, k), bool))
         ctl.decide_batch(obs(0.0, pos=own, shared=heard))
         assert ctl.searching.tolist() == [[False]]
         return ctl.target_ne_m[0, 0]
@@ -236,14 +237,17 @@ def test_the_two_that_wait_take_opposite_sides_of_the_wind_wherever_the_searcher
     np.testing.assert_allclose(waits(b, [far, a, searcher]), wait_b)
 
 
+@pytest.mark.parametrize("far", [False, True])
 @pytest.mark.parametrize("own, north", [((-3.0, 9.0), False), ((3.0, 9.0), True)])
-def test_the_only_one_waiting_waits_on_its_own_side_of_the_searcher(own, north):
-    """Two robots (or the others too far off to be waiting): the waiter keeps to its side of the
+def test_the_only_one_waiting_waits_on_its_own_side_of_the_searcher(own, north, far):
+    """Two robots (or the third too far off to be waiting): the waiter keeps to its side of the
     searcher, north or south of it, whichever it is on (the reviewer's case: ranked among the
     waiters alone, it always took the south side and crossed the wind's line to get there)."""
     place = np.array([0.0, 5.0])
     ctl = SwarmBeliefController(TightBelief(place, 0.5), 5.0)
-    heard = SharedReadings(np.array([[[[0.0, 5.2], [-30.0, 30.0]]]]), np.zeros((1, 1, 2)), np.ones((1, 1, 2), bool))
+    peers = [[0.0, 5.2], [-30.0, 30.0]] if far else [[0.0, 5.2]]
+    k = len(peers)
+    heard = SharedReadings(np.array([[peers]]), np.zeros((1, 1, k)), np.ones((1, 1, k), bool))
     ctl.decide_batch(obs(0.0, pos=own, shared=heard))
     wait = ctl.target_ne_m[0, 0]
     assert (wait[0] > place[0]) == north and wait[1] > place[1], wait
