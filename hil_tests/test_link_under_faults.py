@@ -57,6 +57,26 @@ def test_a_denied_command_is_not_retried(mock_factory):
         link.close()
 
 
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_a_command_whose_ack_is_lost_is_confirmed_by_the_vehicle_s_state(mock_factory, flavour):
+    from gasswarm.bridge.link.vehicle_link import LinkTimeout
+
+    mock = mock_factory(flavour, faults=LinkFaults(ack_loss_pct=100.0))
+    said: list[str] = []
+    link = link_to(mock, LinkSettings(ack_attempts=3), log=said.append)
+    try:
+        link.clock.sleep(1.0)  # the first HEARTBEATs: the mode and arming state are known
+        link.set_mode("LAND")  # the mode in the HEARTBEAT ends the retries, not an ACK
+        assert mock.vehicles[0].mode == "LAND" and link.mode == "LAND"
+        assert any("no COMMAND_ACK for MAV_CMD_DO_SET_MODE, but the vehicle shows it done" in m for m in said)
+        # a command whose effect the bridge cannot see still needs its ACK
+        with pytest.raises(LinkTimeout, match="no COMMAND_ACK for MAV_CMD_SET_MESSAGE_INTERVAL after 3 attempts"):
+            link.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 2e5)
+        assert mock.vehicles[0].stats.commands[M.MAV_CMD_SET_MESSAGE_INTERVAL] == 3
+    finally:
+        link.close()
+
+
 def test_tcp_link_reconnects_when_the_autopilot_closes_it(mock_factory):
     mock = mock_factory("ardupilot")
     link = link_to(mock)

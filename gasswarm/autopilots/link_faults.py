@@ -39,6 +39,7 @@ class LinkFaults(BaseModel):
     gps_loss_at_s: float | None = Field(None, ge=0)  # no position for gps_loss_s: EKF failsafe, land
     gps_loss_s: float = Field(5.0, gt=0)
     refuse_pct: float = Percent  # COMMAND_LONG/INT answered MAV_RESULT_TEMPORARILY_REJECTED
+    ack_loss_pct: float = Percent  # a COMMAND_ACK never sent, the command itself carried out
     deny_commands: tuple[str, ...] = ()  # MAV_CMD names (e.g. COMPONENT_ARM_DISARM) always DENIED
     vehicles: tuple[int, ...] = ()  # sysids hit by the timed faults; empty: all of them
 

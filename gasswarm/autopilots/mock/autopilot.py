@@ -97,6 +97,8 @@ class MockAutopilot:
                     link.deliver = vehicle.handle
                 if self.faults.refuse_pct or denied:
                     vehicle.forced_result = self._refusals(rngs[i], denied)
+                if self.faults.ack_loss_pct:
+                    vehicle.ack_lost = lambda rng=rngs[i]: rng.uniform(0, 100) < self.faults.ack_loss_pct
                 self.vehicles.append(vehicle)
                 self.links.append(link)
         except OSError:

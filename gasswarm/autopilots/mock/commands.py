@@ -41,6 +41,8 @@ class MockCommands:
             result = self.forced_result(msg.command)
             if result is None:
                 result = self._command(msg.command, params, now_s)
+            if self.ack_lost():
+                return
             self.mav.command_ack_send(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             if msg.target_system in (0, self.sysid):

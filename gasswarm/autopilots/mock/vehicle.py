@@ -69,6 +69,7 @@ class MockVehicle(MockCommands, MockFailsafes, MockMotion, MockTelemetry):
         self.gps_lost_until_s = -math.inf
         # fault injection: a command id -> MAV_RESULT to answer instead, or None to handle it
         self.forced_result: Callable[[int], int | None] = lambda command: None
+        self.ack_lost: Callable[[], bool] = lambda: False  # the fault that loses an ACK, not its command
 
 
 class _Writer:

@@ -20,11 +20,15 @@ VEHICLE_TIME_SLACK = 4.0
 
 class CommandProtocol:
     def command(self, command: int, *params: float, timeout_s: float | None = None,
-                retry_rejected: bool = True) -> None:
+                retry_rejected: bool = True, done: Callable[[], bool] | None = None) -> None:
         """COMMAND_LONG, waiting for its COMMAND_ACK; raises CommandRefused or LinkTimeout.
 
         Sent again (bounded by ack_attempts) when no ACK comes or the autopilot answers
-        TEMPORARILY_REJECTED ("try again later"); every command we send is idempotent."""
+        TEMPORARILY_REJECTED ("try again later"); every command we send is idempotent.
+        `done`: the vehicle's own state says the command took effect (the mode in its
+        HEARTBEAT): then an ACK lost on the way back ends the retries as an ACCEPTED would,
+        where eight lost round trips in a row (1 in 3,500 at 20 % loss each way) failed a
+        vehicle that had landed as told."""
         s = self.settings
         name = command_name(command)
         timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
@@ -37,6 +41,9 @@ class CommandProtocol:
             self._send_command(command, params, confirmation=attempt)
             result = self._wait_ack(command, gen, timeout_s)
             if result is None:
+                if done is not None and done():
+                    self.log(f"{self.name}: no COMMAND_ACK for {name}, but the vehicle shows it done")
+                    return
                 continue
             if result == M.MAV_RESULT_ACCEPTED:
                 return

@@ -20,7 +20,7 @@ ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it chang
 
 class FlightProcedures:
     def set_mode(self, mode: str) -> None:
-        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode))
+        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=lambda: self._mode == mode)
         self._wait_for(lambda: self._mode == mode, 5.0, f"mode {mode} in HEARTBEAT")
 
     def request_streams(self, wait: bool = True) -> None:
@@ -55,7 +55,7 @@ class FlightProcedures:
         for attempt in range(1, s.arm_attempts + 1):
             try:
                 # arm() has its own, slower retry for an autopilot that is not ready yet
-                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, retry_rejected=False)
+                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, retry_rejected=False, done=lambda: self._armed)
             except CommandRefused as e:
                 if attempt == s.arm_attempts:
                     raise
@@ -118,7 +118,7 @@ class FlightProcedures:
         # first would let PX4's offboard-loss failsafe race the RTL on a slow link
         try:
             if self.flavour is PX4:
-                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=lambda: self._mode == "RTL")
             else:
                 self.set_mode("RTL")
         finally:
@@ -128,7 +128,8 @@ class FlightProcedures:
         try:  # as in return_to_launch: keep streaming zero until LAND is accepted
             if self.flavour is PX4:
                 nan = math.nan
-                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
+                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan,
+                             done=lambda: self._mode == self.flavour.land_mode)
             else:
                 self.set_mode(self.flavour.land_mode)
         finally:

@@ -264,6 +264,12 @@ def test_forced_results_answer_in_place_of_the_vehicle(h):
     assert h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 1e5) == M.MAV_RESULT_ACCEPTED
 
 
+def test_a_lost_ack_fault_carries_the_command_out_and_answers_nothing(h):
+    h.run(3.0)
+    h.v.ack_lost = lambda: True
+    assert h.command(M.MAV_CMD_DO_SET_MODE, *h.v.flavour.mode_params("LAND")) is None and h.v.mode == "LAND"
+
+
 def _gcs_heartbeat(h: Harness):
     return lambda: h.send(h.gcs.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE))
 
