@@ -33,6 +33,7 @@ class SwarmPicture:
         self.runs = runs  # the runner's list: vehicles added later are seen
         self._cache: tuple | None = None
         self._index: dict[str, int] = {}  # name -> its row in the cached picture
+        self._rows: list[tuple[VehicleRun | None, PeerView | None]] = []  # each row's run, or its peer
         self._done_at_source: set[str] = set()  # vehicles flown here at the source (VehicleRun.at_source)
         self._peer_at_source = False  # a peer's bridge announced its seek ended at the source
         self._tree: tuple = (cKDTree(np.zeros((0, 2))), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
@@ -82,7 +83,7 @@ class SwarmPicture:
         cached = self._cache
         if cached is not None and 0.0 <= now - cached[0] < POSITIONS_REUSE_S:
             return cached[1:]
-        names, out, settled, ids, radii = [], [], [], [], []
+        names, out, settled, ids, radii, rows = [], [], [], [], [], []
         for other in self.runs:
             link = other.link
             s = link.state()
@@ -95,6 +96,7 @@ class SwarmPicture:
                 settled.append(other.phase not in FLOWN_BY_US)  # flown by us: a peer
                 ids.append(link.sysid)
                 radii.append(0.0)
+                rows.append((other, None))
         heard = self.heard_peers(set(ids))
         self._done_at_source = {o.name for o in self.runs if o.at_source and o.phase is not Phase.RETURNING}
         self._peer_at_source = any(p.at_source for p in heard.values())
@@ -104,10 +106,12 @@ class SwarmPicture:
             settled.append(not peer.flown)  # a bridge flies it: a peer that keeps clear too
             ids.append(sysid)
             radii.append(peer.radius_m)
+            rows.append((None, peer))
         positions, settled = np.array(out).reshape(-1, 3), np.array(settled, dtype=bool)
         ids, radii = np.array(ids, dtype=int), np.array(radii, dtype=float)
         self._cache = (now, names, positions, settled, ids, radii)
         self._index = {name: k for k, name in enumerate(names)}
+        self._rows = rows
         # the tree holds the points; a disc (a silent peer) or a position that cannot be placed
         # is everyone's neighbour (the envelope keeps clear of the one, leaves out the other)
         point = (radii == 0) & np.all(np.isfinite(positions), axis=1)
@@ -140,31 +144,40 @@ class SwarmPicture:
         keep = limits.min_separation_m + limits.separation_buffer_m
         recent = now - r.separation_acted_s <= HELD_OFF_RECENT_S
         reach = keep + (keep if recent else 0.0) + HELD_OFF_MARGIN_M if reach_m is None else reach_m
-        for other in self.runs:
-            s = other.link.state() if other is not r else None
-            # it ended at the source (found it, or held off there itself), or it stands further
-            # up the field (a higher reading now): ahead in the queue, not a vehicle that happens
-            # to be near while both are lost. (Readings alone: on PX4 SIH the second of a queue,
-            # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
-            # third's 57 at 10.2 m, and the third ended no_progress.)
-            # (a finder flying home is no longer at the source: it is a peer passing by)
-            at_source = (other.outcome == "source_found" if finder_only
-                         else other.at_source if at_source_only else other.outcome in AT_SOURCE) \
-                and other.phase is not Phase.RETURNING
-            ahead = at_source or (not (at_source_only or finder_only) and level(other) >= level(r))
-            if s is not None and other.phase not in BEFORE_FLIGHT and ahead \
-                    and float(np.linalg.norm(s.pos_ne_m - here.pos_ne_m)) <= reach:
-                return other.name
-        # a vehicle another bridge flies: ahead if its bridge announced its seek ended at the
-        # source, or (not at_source_only) if no bridge flies it any more (landed, hovering after
-        # a hand-over); its readings are not heard
-        for sysid, peer in self.heard_peers({o.link.sysid for o in self.runs}).items():
-            if at_source_only or finder_only:  # a placed peer only: a silent one's disc may be anywhere
-                ahead, radius = (peer.found if finder_only else peer.at_source) and peer.radius_m == 0, 0.0
-            else:
-                ahead, radius = peer.at_source or not peer.flown, peer.radius_m
-            if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here.pos_ne_m)) <= reach + radius:
-                return peer_name(sysid)
+        # from the cached picture, every vehicle at once: each waiting vehicle asking every tick,
+        # each asking every link for its state, was O(N^2) and 36 % of the bridge at 250
+        names, positions, _, ids, radii = self.positions(now)
+        ours = {o.link.sysid for o in self.runs}  # one not placed yet, heard on another link: not a peer
+        gap = np.hypot(*(positions[:, :2] - np.asarray(here.pos_ne_m, dtype=float)[:2]).T)
+        own = self._index.get(r.name)
+        # ours first (the runner's order), then the peers by sysid: as the picture lists them
+        for k in np.flatnonzero(gap <= reach + radii):
+            if k == own:
+                continue
+            other, peer = self._rows[k]
+            if other is not None:
+                # it ended at the source (found it, or held off there itself), or it stands further
+                # up the field (a higher reading now): ahead in the queue, not a vehicle that happens
+                # to be near while both are lost. (Readings alone: on PX4 SIH the second of a queue,
+                # 0.2 m off the narrow plume's axis 4.6 m from the source, read 51 against the
+                # third's 57 at 10.2 m, and the third ended no_progress.)
+                # (a finder flying home is no longer at the source: it is a peer passing by)
+                at_source = (other.outcome == "source_found" if finder_only
+                             else other.at_source if at_source_only else other.outcome in AT_SOURCE) \
+                    and other.phase is not Phase.RETURNING
+                ahead = at_source or (not (at_source_only or finder_only) and level(other) >= level(r))
+                if other.phase not in BEFORE_FLIGHT and ahead and gap[k] <= reach:
+                    return other.name
+            # a vehicle another bridge flies: ahead if its bridge announced its seek ended at the
+            # source, or (not at_source_only) if no bridge flies it any more (landed, hovering after
+            # a hand-over); its readings are not heard
+            elif ids[k] in ours:
+                continue
+            elif at_source_only or finder_only:  # a placed peer only: a silent one's disc may be anywhere
+                if (peer.found if finder_only else peer.at_source) and peer.radius_m == 0 and gap[k] <= reach:
+                    return names[k]
+            elif peer.at_source or not peer.flown:
+                return names[k]
         return None
 
     def is_at_source(self, name: str) -> bool:

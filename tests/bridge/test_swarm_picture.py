@@ -1,5 +1,6 @@
 """The swarm picture's KD-tree neighbours are exactly the vehicles a scan of all of them finds
-within reach (hypothesis), discs and unplaceable positions always included."""
+within reach (hypothesis), discs and unplaceable positions always included; who holds a vehicle
+off, from the picture, is who a scan of every vehicle names."""
 
 from types import SimpleNamespace
 
@@ -71,3 +72,41 @@ def test_disc_and_unplaced_are_always_neighbours():
     # the far one left out; the one that cannot be placed and the disc kept
     assert sorted(ids.tolist()) == [3, 9] and radii[ids.tolist().index(9)] == 6.0
     assert pic.nearest_m(pic.runs[0], 0.0, np.zeros(2)) == 50.0  # a disc is no placed vehicle
+
+
+def scanned_held_off_by(pic: SwarmPicture, r, here_ne_m, reach_m, at_source_only, finder_only):
+    """The rule as a scan of every vehicle, one link at a time (the picture's former O(N^2) way)."""
+    from gasswarm.bridge.mission import AT_SOURCE, BEFORE_FLIGHT
+    from gasswarm.bridge.vehicle_run import level
+
+    for other in pic.runs:
+        if other is r:
+            continue
+        at_source = (other.outcome == "source_found" if finder_only
+                     else other.at_source if at_source_only else other.outcome in AT_SOURCE) \
+            and other.phase is not Phase.RETURNING
+        ahead = at_source or (not (at_source_only or finder_only) and level(other) >= level(r))
+        if other.phase not in BEFORE_FLIGHT and ahead and \
+                float(np.linalg.norm(other.link.state().pos_ne_m - here_ne_m)) <= reach_m:
+            return other.name
+    return None
+
+
+vehicle = st.tuples(coords, coords, st.sampled_from(["", "source_found", "held_off", "no_progress"]), st.booleans(),
+                    st.sampled_from([Phase.SEEKING, Phase.LANDED, Phase.RETURNING, Phase.WAITING, Phase.HOVERING]),
+                    st.one_of(st.none(), st.floats(0.0, 10.0)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(vehicle, min_size=1, max_size=30), st.integers(0, 29), st.floats(0.0, 40.0),
+       st.sampled_from([(False, False), (True, False), (False, True)]))
+def test_held_off_by_from_the_picture_is_the_scan_of_every_vehicle(vehicles, who, reach_m, flags):
+    pic = picture_of([(n, e) for n, e, *_ in vehicles])
+    for run, (_, _, outcome, at_source, phase, last) in zip(pic.runs, vehicles):
+        run.outcome, run.at_source, run.phase, run.last_level = outcome, at_source, phase, last
+    me = pic.runs[who % len(vehicles)]
+    me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
+    me.separation_acted_s = -np.inf
+    here = me.link.state()
+    assert pic.held_off_by(me, here, 0.0, reach_m, *flags) == scanned_held_off_by(pic, me, here.pos_ne_m, reach_m,
+                                                                                   *flags)

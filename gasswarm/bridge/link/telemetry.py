@@ -10,6 +10,7 @@ every part shares."""
 from __future__ import annotations
 
 import math
+import statistics
 
 import numpy as np
 
@@ -112,7 +113,7 @@ class TelemetryDecoder:
                 # often, and a median of it ran 0.2-0.5 m high) while alt stays smooth
                 self._home_samples.append(alt_amsl - msg.relative_alt / 1000.0)
                 self._ground_alts.append(alt_amsl)
-                home = float(np.median(self._home_samples))
+                home = statistics.median(self._home_samples)  # np.median: 8x the time, 10 Hz a vehicle
             else:
                 home = self._home_fixed_amsl_m
             vel = np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0
@@ -160,7 +161,7 @@ class TelemetryDecoder:
                 rtt = now - msg.ts1 / 1e9
                 if 0 <= rtt < 10.0:
                     self._rtts_s.append(rtt)
-                    self._latency_s = float(np.median(self._rtts_s)) / 2.0  # read every tick: keep it
+                    self._latency_s = statistics.median(self._rtts_s) / 2.0  # read every tick: keep it
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             self.counters.statustexts.append((now, msg.severity, text))
@@ -280,7 +281,7 @@ class TelemetryDecoder:
         to, 0.47-1.6 m from the old home on PX4 SIH): from arming to disarming the height above
         home counts from the altitude reported on the ground then, not from relative_alt."""
         if armed and self._ground_alts:
-            self._home_fixed_amsl_m = self._home_amsl_m = float(np.median(self._ground_alts))
+            self._home_fixed_amsl_m = self._home_amsl_m = statistics.median(self._ground_alts)
         elif not armed:  # landed (or rebooted): on the ground again, home from its reports
             self._home_fixed_amsl_m = None
             self._home_samples.clear()
