@@ -58,21 +58,26 @@ def test_a_denied_command_is_not_retried(mock_factory):
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
-def test_a_command_whose_ack_is_lost_is_confirmed_by_the_vehicle_s_state(mock_factory, flavour):
+def test_a_vehicle_whose_every_ack_is_lost_still_flies_by_what_it_is_seen_doing(mock_factory, flavour):
+    """Streams, mode, arming, take-off and landing, each confirmed by the vehicle's messages
+    (the stream's rate, the HEARTBEAT's mode and arming, the altitude) when no ACK comes back."""
     from gasswarm.bridge.link.vehicle_link import LinkTimeout
 
     mock = mock_factory(flavour, faults=LinkFaults(ack_loss_pct=100.0))
     said: list[str] = []
-    link = link_to(mock, LinkSettings(ack_attempts=3), log=said.append)
+    link = link_to(mock, LinkSettings(ack_attempts=4), log=said.append)
     try:
-        link.clock.sleep(1.0)  # the first HEARTBEATs: the mode and arming state are known
-        link.set_mode("LAND")  # the mode in the HEARTBEAT ends the retries, not an ACK
-        assert mock.vehicles[0].mode == "LAND" and link.mode == "LAND"
-        assert any("no COMMAND_ACK for MAV_CMD_DO_SET_MODE, but the vehicle shows it done" in m for m in said)
+        link.prepare_flight(3.0)
+        assert link.state().alt_rel_m > 1.5 and link.mode == mock.vehicles[0].flavour.velocity_mode
+        link.land()
+        assert mock.vehicles[0].mode == "LAND" and not link.armed
+        done = [m for m in said if "but the vehicle shows it done" in m]
+        assert any("SET_MESSAGE_INTERVAL" in m for m in done) and any("NAV_TAKEOFF" in m for m in done)
+        assert any("COMPONENT_ARM_DISARM" in m for m in done)
         # a command whose effect the bridge cannot see still needs its ACK
-        with pytest.raises(LinkTimeout, match="no COMMAND_ACK for MAV_CMD_SET_MESSAGE_INTERVAL after 3 attempts"):
-            link.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 2e5)
-        assert mock.vehicles[0].stats.commands[M.MAV_CMD_SET_MESSAGE_INTERVAL] == 3
+        with pytest.raises(LinkTimeout, match="no COMMAND_ACK for MAV_CMD_REQUEST_MESSAGE after 4 attempts"):
+            link.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        assert mock.vehicles[0].stats.commands[M.MAV_CMD_REQUEST_MESSAGE] == 4
     finally:
         link.close()
 

@@ -16,6 +16,9 @@ from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
+# a command's lost ACK is taken as done by what the vehicle then does (CommandProtocol.command):
+STREAM_SEEN_SLACK = 1.5  # a stream heard twice this close to its asked interval is at that rate
+TAKEOFF_SEEN_FRAC = 0.5  # this far up to the take-off altitude, it is climbing as told
 
 
 class FlightProcedures:
@@ -37,12 +40,21 @@ class FlightProcedures:
                                     # detector (PX4 SIH's altitude reads 0.5-1.6 m there)
                                     (M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1e6)):
             if wait:
-                self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+                self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us,
+                             done=self._streaming_at(msg_id, interval_us / 1e6, self.clock.now()))
             else:
                 try:
                     self._send_command(M.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, interval_us))
                 except OSError as e:
                     self.log(f"{self.name}: link write error: {e}")
+
+    def _streaming_at(self, msg_id: int, interval_s: float, since_s: float) -> Callable[[], bool]:
+        """Whether the vehicle's `msg_id` has come twice since `since_s`, at most
+        STREAM_SEEN_SLACK times `interval_s` apart: the stream runs at the rate asked (or faster)."""
+        def seen() -> bool:
+            before, last = self._arrivals.get(msg_id, (-math.inf, -math.inf))
+            return before >= since_s and last - before <= STREAM_SEEN_SLACK * interval_s
+        return seen
 
     def wait_position(self) -> None:
         if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
@@ -67,13 +79,16 @@ class FlightProcedures:
             return
 
     def takeoff(self, altitude_m: float) -> None:
+        def climbing() -> bool:
+            return self._armed and self._alt_rel_m >= TAKEOFF_SEEN_FRAC * altitude_m
+
         if self.flavour.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
             # from the home set at arming, where it stands (telemetry.py): PX4 SIH's EKF altitude
             # had wandered 1.6 m from the home before, and a take-off to that + 5 m stopped short
             nan = math.nan
-            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m)
+            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m, done=climbing)
         else:
-            self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
+            self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m, done=climbing)
         try:
             self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m, self.settings.takeoff_timeout_s,
                            f"take-off altitude {altitude_m:g} m")

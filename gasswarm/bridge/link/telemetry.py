@@ -84,6 +84,8 @@ class TelemetryDecoder:
             return
         self.counters.messages += 1
         now = self.clock.now()
+        mid = msg.get_msgId()
+        self._arrivals[mid] = (self._arrivals.get(mid, (0.0, -math.inf))[1], now)
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
                 return
