@@ -82,6 +82,28 @@ def test_a_vehicle_whose_every_ack_is_lost_still_flies_by_what_it_is_seen_doing(
         link.close()
 
 
+def test_a_refusal_of_a_command_sent_again_after_its_lost_ack_is_not_the_last_word(mock_factory):
+    """ArduCopter refuses a second take-off once in the air (MAV_RESULT_FAILED; the mock's
+    ArduPilot does too): when the first one's ACK was lost, that refusal is not a failure if the
+    vehicle is then seen doing it. Here "seen doing it" is the second take-off having reached the
+    mock, so that the first timeout cannot already see it done."""
+    from gasswarm.bridge.link.vehicle_link import CommandRefused
+
+    mock = mock_factory("ardupilot")
+    vehicle = mock.vehicles[0]
+    sent = lambda: vehicle.stats.commands.get(M.MAV_CMD_NAV_TAKEOFF, 0)  # noqa: E731
+    vehicle.ack_lost = lambda: sent() == 1  # the first one's ACK only
+    vehicle.forced_result = lambda cmd: M.MAV_RESULT_FAILED if cmd == M.MAV_CMD_NAV_TAKEOFF and sent() > 1 else None
+    link = link_to(mock)
+    try:
+        link.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 3.0, done=lambda: sent() > 1)
+        assert sent() == 2 and link.counters.acks_inferred == 1
+        with pytest.raises(CommandRefused, match="MAV_RESULT_FAILED"):  # not seen done: refused it stays
+            link.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 3.0, done=lambda: False)
+    finally:
+        link.close()
+
+
 def test_tcp_link_reconnects_when_the_autopilot_closes_it(mock_factory):
     mock = mock_factory("ardupilot")
     link = link_to(mock)

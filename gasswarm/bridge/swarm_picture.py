@@ -34,6 +34,7 @@ class SwarmPicture:
         self._cache: tuple | None = None
         self._index: dict[str, int] = {}  # name -> its row in the cached picture
         self._rows: list[tuple[VehicleRun | None, PeerView | None]] = []  # each row's run, or its peer
+        self._ours: set[int] = set()  # the sysids this bridge flies, as the cached picture was made
         self._done_at_source: set[str] = set()  # vehicles flown here at the source (VehicleRun.at_source)
         self._peer_at_source = False  # a peer's bridge announced its seek ended at the source
         self._tree: tuple = (cKDTree(np.zeros((0, 2))), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
@@ -112,6 +113,7 @@ class SwarmPicture:
         self._cache = (now, names, positions, settled, ids, radii)
         self._index = {name: k for k, name in enumerate(names)}
         self._rows = rows
+        self._ours = {o.link.sysid for o in self.runs}
         # the tree holds the points; a disc (a silent peer) or a position that cannot be placed
         # is everyone's neighbour (the envelope keeps clear of the one, leaves out the other)
         point = (radii == 0) & np.all(np.isfinite(positions), axis=1)
@@ -137,7 +139,8 @@ class SwarmPicture:
         plume). `at_source_only`: only a vehicle this bridge flew that ended its seek at the
         source (found it, or queued there): neighbours that read alike out of the plume are not
         a queue. `finder_only`: only the vehicle that found it (ours, or a peer whose bridge
-        announced source_found), not one queued behind it."""
+        announced source_found), not one queued behind it. Where they are is the cached
+        picture's (positions(): dead-reckoned, at most POSITIONS_REUSE_S old)."""
         limits = r.envelope.limits
         if not limits.min_separation_m:
             return None
@@ -147,7 +150,6 @@ class SwarmPicture:
         # from the cached picture, every vehicle at once: each waiting vehicle asking every tick,
         # each asking every link for its state, was O(N^2) and 36 % of the bridge at 250
         names, positions, _, ids, radii = self.positions(now)
-        ours = {o.link.sysid for o in self.runs}  # one not placed yet, heard on another link: not a peer
         gap = np.hypot(*(positions[:, :2] - np.asarray(here.pos_ne_m, dtype=float)[:2]).T)
         own = self._index.get(r.name)
         # ours first (the runner's order), then the peers by sysid: as the picture lists them
@@ -171,7 +173,7 @@ class SwarmPicture:
             # a vehicle another bridge flies: ahead if its bridge announced its seek ended at the
             # source, or (not at_source_only) if no bridge flies it any more (landed, hovering after
             # a hand-over); its readings are not heard
-            elif ids[k] in ours:
+            elif ids[k] in self._ours:  # one of ours not placed yet, heard on another link: no peer
                 continue
             elif at_source_only or finder_only:  # a placed peer only: a silent one's disc may be anywhere
                 if (peer.found if finder_only else peer.at_source) and peer.radius_m == 0 and gap[k] <= reach:

@@ -75,8 +75,10 @@ def test_disc_and_unplaced_are_always_neighbours():
 
 
 def scanned_held_off_by(pic: SwarmPicture, r, here_ne_m, reach_m, at_source_only, finder_only):
-    """The rule as a scan of every vehicle, one link at a time (the picture's former O(N^2) way)."""
+    """The rule as a scan of every vehicle, one link at a time (the picture's former O(N^2) way),
+    then of every peer heard."""
     from gasswarm.bridge.mission import AT_SOURCE, BEFORE_FLIGHT
+    from gasswarm.bridge.swarm_picture import peer_name
     from gasswarm.bridge.vehicle_run import level
 
     for other in pic.runs:
@@ -86,27 +88,64 @@ def scanned_held_off_by(pic: SwarmPicture, r, here_ne_m, reach_m, at_source_only
                      else other.at_source if at_source_only else other.outcome in AT_SOURCE) \
             and other.phase is not Phase.RETURNING
         ahead = at_source or (not (at_source_only or finder_only) and level(other) >= level(r))
-        if other.phase not in BEFORE_FLIGHT and ahead and \
-                float(np.linalg.norm(other.link.state().pos_ne_m - here_ne_m)) <= reach_m:
+        s = other.link.state()
+        if s is not None and other.phase not in BEFORE_FLIGHT and ahead and \
+                float(np.linalg.norm(s.pos_ne_m - here_ne_m)) <= reach_m:
             return other.name
+    for sysid, peer in pic.heard_peers({o.link.sysid for o in pic.runs}).items():
+        if at_source_only or finder_only:
+            ahead, radius = (peer.found if finder_only else peer.at_source) and peer.radius_m == 0, 0.0
+        else:
+            ahead, radius = peer.at_source or not peer.flown, peer.radius_m
+        if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here_ne_m)) <= reach_m + radius:
+            return peer_name(sysid)
     return None
 
 
 vehicle = st.tuples(coords, coords, st.sampled_from(["", "source_found", "held_off", "no_progress"]), st.booleans(),
                     st.sampled_from([Phase.SEEKING, Phase.LANDED, Phase.RETURNING, Phase.WAITING, Phase.HOVERING]),
                     st.one_of(st.none(), st.floats(0.0, 10.0)))
+# a peer another bridge flies, heard on one of our links: where, its disc, flown, at the source, found
+peer = st.tuples(coords, coords, st.sampled_from([0.0, 0.0, 3.0, 12.0]), st.booleans(), st.booleans(), st.booleans())
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(vehicle, min_size=1, max_size=30), st.integers(0, 29), st.floats(0.0, 40.0),
-       st.sampled_from([(False, False), (True, False), (False, True)]))
-def test_held_off_by_from_the_picture_is_the_scan_of_every_vehicle(vehicles, who, reach_m, flags):
+@given(st.lists(vehicle, min_size=1, max_size=30), st.lists(peer, max_size=6), st.integers(0, 29),
+       st.floats(0.0, 40.0), st.sampled_from([(False, False), (True, False), (False, True)]), st.booleans())
+def test_held_off_by_from_the_picture_is_the_scan_of_every_vehicle(vehicles, peers, who, reach_m, flags, unplaced):
+    """On the ground (positions not dead-reckoned, as the scan had them), ours and the peers."""
+    from gasswarm.bridge.link.peers import PeerView
+
     pic = picture_of([(n, e) for n, e, *_ in vehicles])
     for run, (_, _, outcome, at_source, phase, last) in zip(pic.runs, vehicles):
         run.outcome, run.at_source, run.phase, run.last_level = outcome, at_source, phase, last
+    heard = {100 + k: PeerView(VehicleState(0.0, np.array([n, e, 0.0]), np.zeros(3), 0.0, 0.0, False, "GUIDED"),
+                               flown, radius_m=radius, at_source=at, found=found)
+             for k, (n, e, radius, flown, at, found) in enumerate(peers)}
     me = pic.runs[who % len(vehicles)]
+    if unplaced and me is not pic.runs[0]:  # one of ours with no position of its own yet, heard on another link
+        pic.runs[0].link._state = None
+        heard[1] = PeerView(VehicleState(0.0, np.array([*vehicles[0][:2], 0.0]), np.zeros(3), 0.0, 0.0, False,
+                                         "GUIDED"), False)
+    pic.runs[-1].link.peers = lambda: heard
     me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
     me.separation_acted_s = -np.inf
     here = me.link.state()
     assert pic.held_off_by(me, here, 0.0, reach_m, *flags) == scanned_held_off_by(pic, me, here.pos_ne_m, reach_m,
                                                                                    *flags)
+
+
+def test_one_of_ours_heard_on_another_link_before_its_own_position_is_no_peer_ahead():
+    """A vehicle this bridge flies, not placed by its own link yet but heard on another's: the
+    separation layer keeps clear of it (a peer row), but it holds no one off as a peer would."""
+    from gasswarm.bridge.link.peers import PeerView
+
+    pic = picture_of([(0.0, 0.0), (1.0, 0.0)])
+    pic.runs[0].link._state = None
+    heard = {1: PeerView(VehicleState(0.0, np.zeros(3), np.zeros(3), 0.0, 0.0, False, "GUIDED"), False)}
+    pic.runs[1].link.peers = lambda: heard
+    me = pic.runs[1]
+    me.envelope = SimpleNamespace(limits=SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0))
+    me.separation_acted_s = -np.inf
+    assert pic.positions(0.0)[0] == ["v1", "sysid 1"]
+    assert pic.held_off_by(me, me.link.state(), 0.0, 5.0) is None

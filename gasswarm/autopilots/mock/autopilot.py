@@ -97,8 +97,9 @@ class MockAutopilot:
                     link.deliver = vehicle.handle
                 if self.faults.refuse_pct or denied:
                     vehicle.forced_result = self._refusals(rngs[i], denied)
-                if self.faults.ack_loss_pct:
-                    vehicle.ack_lost = lambda rng=rngs[i]: rng.uniform(0, 100) < self.faults.ack_loss_pct
+                if self.faults.ack_loss_pct:  # its own draws: the other faults' losses stay as they were per seed
+                    ack_rng = np.random.default_rng([self.faults.seed, i, 1])
+                    vehicle.ack_lost = lambda rng=ack_rng: rng.uniform(0, 100) < self.faults.ack_loss_pct
                 self.vehicles.append(vehicle)
                 self.links.append(link)
         except OSError:

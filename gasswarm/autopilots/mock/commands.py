@@ -118,6 +118,8 @@ class MockCommands:
         if needs is not None and self.mode != needs:
             self.statustext(M.MAV_SEVERITY_WARNING, f"Takeoff: switch to {needs} first")
             return M.MAV_RESULT_FAILED
+        if self.flavour.name == "ardupilot" and not self.dynamics.on_ground:
+            return M.MAV_RESULT_FAILED  # ArduCopter's do_user_takeoff: "can't takeoff again" once in the air
         if self.flavour.takeoff_alt_amsl:  # PX4: param7 is AMSL; NaN means MIS_TAKEOFF_ALT above home
             alt = (self.params.px4_default_takeoff_alt_m if math.isnan(param7)
                    else param7 - self.params.ekf_alt_offset_m - self.home.alt_amsl_m)

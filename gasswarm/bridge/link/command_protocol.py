@@ -16,6 +16,9 @@ from gasswarm.mavlink.dialect import command_name, result_name
 # a flight procedure's timeout counts the autopilot's own seconds, but at most this many times
 # as many of the bridge's: an autopilot whose time stands still (hung) still ends the wait
 VEHICLE_TIME_SLACK = 4.0
+# a refusal of a command sent again after no ACK: this long for the vehicle to be seen doing it
+# (a 1 Hz landed state heard twice) before the refusal stands
+REFUSED_DONE_WAIT_S = 2.0
 
 
 class CommandProtocol:
@@ -25,14 +28,16 @@ class CommandProtocol:
 
         Sent again (bounded by ack_attempts) when no ACK comes or the autopilot answers
         TEMPORARILY_REJECTED ("try again later"); every command we send is idempotent.
-        `done`: the vehicle's own state says the command took effect (the mode in its
-        HEARTBEAT): then an ACK lost on the way back ends the retries as an ACCEPTED would,
-        where eight lost round trips in a row (1 in 3,500 at 20 % loss each way) failed a
-        vehicle that had landed as told."""
+        `done`: the vehicle's own messages say the command took effect (the mode in a HEARTBEAT
+        since it was sent): then an ACK lost on the way back ends the retries as an ACCEPTED
+        would (eight lost round trips in a row, 1 in 3,500 at 20 % loss each way, failed a CI
+        run's vehicle that had landed as told), and so does a refusal of the command sent again
+        (ArduCopter refuses a second take-off once in the air) once `done` holds within
+        REFUSED_DONE_WAIT_S."""
         s = self.settings
         name = command_name(command)
         timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
-        rejected = False
+        rejected = unanswered = False
         for attempt in range(s.ack_attempts):
             if attempt:
                 self.counters.command_retries += 1
@@ -41,8 +46,9 @@ class CommandProtocol:
             self._send_command(command, params, confirmation=attempt)
             result = self._wait_ack(command, gen, timeout_s)
             if result is None:
+                unanswered = True
                 if done is not None and done():
-                    self.log(f"{self.name}: no COMMAND_ACK for {name}, but the vehicle shows it done")
+                    self._inferred(name, "no COMMAND_ACK")
                     return
                 continue
             if result == M.MAV_RESULT_ACCEPTED:
@@ -51,11 +57,18 @@ class CommandProtocol:
                 rejected = True
                 self.clock.sleep(0.5)
                 continue
+            if unanswered and done is not None and self._wait_vehicle_time(done, max(timeout_s, REFUSED_DONE_WAIT_S)):
+                self._inferred(name, f"{result_name(result)} when sent again after no COMMAND_ACK")
+                return
             raise CommandRefused(self.name, name, result_name(result), self._recent_statustext())
         if rejected:
             raise CommandRefused(self.name, name, "MAV_RESULT_TEMPORARILY_REJECTED", self._recent_statustext())
         raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "
                           f"of {timeout_s:g} s")
+
+    def _inferred(self, name: str, why: str) -> None:
+        self.counters.acks_inferred += 1
+        self.log(f"{self.name}: {why} for {name}, but the vehicle shows it done")
 
     def _send_command(self, command: int, params, confirmation: int = 0) -> None:
         """One COMMAND_LONG, its params padded to 7; not waiting for the ACK."""

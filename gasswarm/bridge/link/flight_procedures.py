@@ -7,23 +7,25 @@ every part shares."""
 from __future__ import annotations
 
 import math
+import statistics
 from typing import Callable
 
 import numpy as np
 
 from gasswarm.mavlink.dialect import M
+from gasswarm.bridge.link.telemetry import STREAM_ARRIVALS_KEPT
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 # a command's lost ACK is taken as done by what the vehicle then does (CommandProtocol.command):
-STREAM_SEEN_SLACK = 1.5  # a stream heard twice this close to its asked interval is at that rate
-TAKEOFF_SEEN_FRAC = 0.5  # this far up to the take-off altitude, it is climbing as told
+STREAM_SEEN_SLACK = 1.5  # its last arrivals' median gap within this factor of the interval asked: at that rate
+TAKEOFF_SEEN_FRAC = 0.5  # this far up to the take-off altitude (or in the air by its land detector): taking off
 
 
 class FlightProcedures:
     def set_mode(self, mode: str) -> None:
-        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=lambda: self._mode == mode)
+        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=self._in_mode(mode))
         self._wait_for(lambda: self._mode == mode, 5.0, f"mode {mode} in HEARTBEAT")
 
     def request_streams(self, wait: bool = True) -> None:
@@ -41,20 +43,39 @@ class FlightProcedures:
                                     (M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1e6)):
             if wait:
                 self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us,
-                             done=self._streaming_at(msg_id, interval_us / 1e6, self.clock.now()))
+                             done=self._streaming_at(msg_id, interval_us / 1e6))
             else:
                 try:
                     self._send_command(M.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, interval_us))
                 except OSError as e:
                     self.log(f"{self.name}: link write error: {e}")
 
-    def _streaming_at(self, msg_id: int, interval_s: float, since_s: float) -> Callable[[], bool]:
-        """Whether the vehicle's `msg_id` has come twice since `since_s`, at most
-        STREAM_SEEN_SLACK times `interval_s` apart: the stream runs at the rate asked (or faster)."""
+    def _heard_since(self, predicate: Callable[[], bool]) -> Callable[[], bool]:
+        """`predicate` on a HEARTBEAT heard from now on: not the last one of a link gone silent."""
+        since_s = self.clock.now()
+        return lambda: self._last_heartbeat_s > since_s and predicate()
+
+    def _in_mode(self, *modes: str) -> Callable[[], bool]:
+        return self._heard_since(lambda: self._mode in modes)
+
+    def _streaming_at(self, msg_id: int, interval_s: float) -> Callable[[], bool]:
+        """Whether the vehicle's `msg_id` has come STREAM_ARRIVALS_KEPT times from now on, their
+        median gap within STREAM_SEEN_SLACK of `interval_s` either way: the stream runs at the rate
+        asked (a duplicate or a burst parsed at once is one gap of the three; a default rate
+        faster or slower is not the one asked)."""
+        since_s = self.clock.now()
+
         def seen() -> bool:
-            before, last = self._arrivals.get(msg_id, (-math.inf, -math.inf))
-            return before >= since_s and last - before <= STREAM_SEEN_SLACK * interval_s
+            times = list(self._arrival_times_s.get(msg_id, ()))  # a copy: the I/O thread appends
+            if len(times) < STREAM_ARRIVALS_KEPT or times[0] <= since_s:
+                return False
+            gap_s = statistics.median(b - a for a, b in zip(times, times[1:]))
+            return interval_s / STREAM_SEEN_SLACK <= gap_s <= interval_s * STREAM_SEEN_SLACK
         return seen
+
+    def _taking_off(self, altitude_m: float) -> Callable[[], bool]:
+        """Armed and climbing: in the air by its own land detector, or half way up."""
+        return lambda: self._armed and (self._on_ground is False or self._alt_rel_m >= TAKEOFF_SEEN_FRAC * altitude_m)
 
     def wait_position(self) -> None:
         if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
@@ -67,7 +88,8 @@ class FlightProcedures:
         for attempt in range(1, s.arm_attempts + 1):
             try:
                 # arm() has its own, slower retry for an autopilot that is not ready yet
-                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, retry_rejected=False, done=lambda: self._armed)
+                self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, retry_rejected=False,
+                             done=self._heard_since(lambda: self._armed))
             except CommandRefused as e:
                 if attempt == s.arm_attempts:
                     raise
@@ -79,9 +101,7 @@ class FlightProcedures:
             return
 
     def takeoff(self, altitude_m: float) -> None:
-        def climbing() -> bool:
-            return self._armed and self._alt_rel_m >= TAKEOFF_SEEN_FRAC * altitude_m
-
+        climbing = self._taking_off(altitude_m)
         if self.flavour.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
             # from the home set at arming, where it stands (telemetry.py): PX4 SIH's EKF altitude
             # had wandered 1.6 m from the home before, and a take-off to that + 5 m stopped short
@@ -133,7 +153,8 @@ class FlightProcedures:
         # first would let PX4's offboard-loss failsafe race the RTL on a slow link
         try:
             if self.flavour is PX4:
-                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=lambda: self._mode == "RTL")
+                # at home already, PX4's RTL shows LAND
+                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=self._in_mode("RTL", self.flavour.land_mode))
             else:
                 self.set_mode("RTL")
         finally:
@@ -143,8 +164,7 @@ class FlightProcedures:
         try:  # as in return_to_launch: keep streaming zero until LAND is accepted
             if self.flavour is PX4:
                 nan = math.nan
-                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan,
-                             done=lambda: self._mode == self.flavour.land_mode)
+                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan, done=self._in_mode(self.flavour.land_mode))
             else:
                 self.set_mode(self.flavour.land_mode)
         finally:

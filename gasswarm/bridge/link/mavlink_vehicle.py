@@ -119,6 +119,6 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self.peer_table = PeerTable(self.settings.peers.sysids, self.settings.peers.speed_bound_mps, clock.now,
                                     self.counters, log, name)
         self._rtts_s: deque = deque(maxlen=9)
-        self._arrivals: dict[int, tuple[float, float]] = {}  # its vehicle's message id -> (last but one, last) clock time
+        self._arrival_times_s: dict[int, deque] = {}  # its vehicle's message id -> when the last few came (clock)
         self._latency_s = 0.0
         self.last_setpoint_wall_s = 0.0

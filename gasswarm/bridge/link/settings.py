@@ -83,6 +83,7 @@ class LinkCounters:
     bad_signature: int = 0
     reboots: int = 0  # the autopilot's boot time went backwards
     command_retries: int = 0
+    acks_inferred: int = 0  # commands taken as done by what the vehicle did, their ACKs lost
     bad_position: int = 0  # GLOBAL_POSITION_INT without a fix or off the globe, dropped
     bad_attitude: int = 0  # ATTITUDE with a yaw that is not a finite number, dropped
     stream_gaps: int = 0  # setpoint stream silent longer than the autopilot's setpoint timeout
@@ -101,6 +102,7 @@ class LinkCounters:
     def public(self) -> dict:
         return {k: getattr(self, k) for k in ("messages", "foreign", "setpoints_sent", "stale_commands",
                                                "unsigned_rejected", "bad_signature", "reboots", "command_retries",
+                                               "acks_inferred",
                                                "bad_position", "bad_attitude", "stream_gaps",
                                                "velocity_bias_max_mps", "replayed", "foreign_address",
                                                "implausible_position", "unknown_peer", "readings_refused",

@@ -10,6 +10,7 @@ every part shares."""
 from __future__ import annotations
 
 import math
+from collections import deque
 import statistics
 
 import numpy as np
@@ -23,6 +24,7 @@ from gasswarm.mavlink.shared_reading import (COMPANION_COMPID, GAS_NAME, SEEK_NA
 from gasswarm.mavlink.signing import BAD_SIGNATURE, NO_KEY, REPLAYED, UNSIGNED
 
 HOME_MEDIAN_OF = 31  # position reports the home altitude is the median of
+STREAM_ARRIVALS_KEPT = 4  # arrivals of each message kept: its rate, seen (flight_procedures.py)
 GROUND_ALT_MEDIAN_OF = 5  # altitude reports on the ground that home at arming is the median of
 REFUSAL_LOG_S = 60.0  # a sender's refused frames are named in the log once per this long, per reason
 STATUSTEXT_REPEAT_S = 10.0  # vehicle s: the same STATUSTEXT is logged once per this long, its repeats counted
@@ -84,8 +86,10 @@ class TelemetryDecoder:
             return
         self.counters.messages += 1
         now = self.clock.now()
-        mid = msg.get_msgId()
-        self._arrivals[mid] = (self._arrivals.get(mid, (0.0, -math.inf))[1], now)
+        times = self._arrival_times_s.get(msg.get_msgId())
+        if times is None:
+            times = self._arrival_times_s[msg.get_msgId()] = deque(maxlen=STREAM_ARRIVALS_KEPT)
+        times.append(now)
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
                 return
