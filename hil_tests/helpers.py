@@ -160,7 +160,7 @@ def assert_round_the_walls(summary: dict, cfg, story: str) -> None:
     """A flight of configs/turbulent_walls.yaml (the chicane in the site map), by every position
     each vehicle sent (its .tlog, take-off and landing too): none within wall_clearance_m of a
     wall, no move through one, no safety violation; the vehicles slid along them (the wall-following
-    turned two at least) and one got round both (the first stands 12 m east of the source)
+    turned one at least) and one got round both (the first stands 12 m east of the source)
     to within 2 m of the source (whether it declared it is the belief's, which knows no walls;
     a finder that declares stops up to about 1 m short)."""
     from gasswarm.experiments.run_report import tlog_tracks
@@ -177,10 +177,11 @@ def assert_round_the_walls(summary: dict, cfg, story: str) -> None:
         assert not any(walls.crossed(a, b) for a, b in zip(ne[:-1], ne[1:])), f"{name} crossed a wall{story}"
     for v in summary["vehicles"]:
         assert v["error"] is None and not v["safety_violations"] and v["closest_to_source_m"] is not None, story
-    # turned along a wall by the wall-following. Not required: that the envelope's walls layer
+    # turned along a wall by the wall-following (one at least: one queued early, or through the
+    # opening, may meet none). Not required: that the envelope's walls layer
     # bound one too (a CI run on ArduCopter SITL, whose three were all turned in time, had none:
     # the clearance above, by every position sent, is the proof that matters)
-    assert sum(v["safety_interventions"].get("wall_follow", 0) > 0 for v in summary["vehicles"]) >= 2, story
+    assert any(v["safety_interventions"].get("wall_follow", 0) > 0 for v in summary["vehicles"]), story
     first = min(summary["vehicles"], key=lambda v: v["closest_to_source_m"])
     assert first["closest_to_source_m"] < 2.0 and first["final_position_ne_m"][1] < 12.0, story
 

@@ -92,7 +92,7 @@ def test_a_refusal_of_a_command_sent_again_after_its_lost_ack_is_not_the_last_wo
     mock = mock_factory("ardupilot")
     vehicle = mock.vehicles[0]
     sent = lambda: vehicle.stats.commands.get(M.MAV_CMD_NAV_TAKEOFF, 0)  # noqa: E731
-    vehicle.ack_lost = lambda: sent() == 1  # the first one's ACK only
+    vehicle.ack_lost = lambda: sent() in (1, 3)  # the first ACK of each of the two commands below
     vehicle.forced_result = lambda cmd: M.MAV_RESULT_FAILED if cmd == M.MAV_CMD_NAV_TAKEOFF and sent() > 1 else None
     link = link_to(mock)
     try:
@@ -100,6 +100,7 @@ def test_a_refusal_of_a_command_sent_again_after_its_lost_ack_is_not_the_last_wo
         assert sent() == 2 and link.counters.acks_inferred == 1
         with pytest.raises(CommandRefused, match="MAV_RESULT_FAILED"):  # not seen done: refused it stays
             link.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 3.0, done=lambda: False)
+        assert sent() == 4 and link.counters.acks_inferred == 1
     finally:
         link.close()
 

@@ -20,7 +20,7 @@ def fly_then_kill_the_bridge(mock, vel=(2.0, 0.0, 0.0)):
         link.command_velocity(np.array(vel))
         link.clock.sleep(0.1)
     link.close()  # the bridge is gone: no more setpoints, no more heartbeats
-    return mock.clock.now()
+    return mock.vehicles[0].last_setpoint_s  # what the autopilot's timeout counts from (not close's end)
 
 
 def wait_until(mock, t_s):
@@ -39,7 +39,7 @@ def test_ardupilot_keeps_going_until_guid_timeout_then_stops(mock_factory):
 
 
 def test_px4_fails_safe_to_hold_after_offboard_loss(mock_factory):
-    mock = mock_factory("px4")
+    mock = mock_factory("px4", speedup=2.0)  # 0.4 s to spare before COM_OF_LOSS_T: 200 ms of wall time, not 40
     vehicle = mock.vehicles[0]
     t_dead = fly_then_kill_the_bridge(mock)
     wait_until(mock, t_dead + 0.6)

@@ -57,10 +57,11 @@ class CommandProtocol:
                 rejected = True
                 self.clock.sleep(0.5)
                 continue
+            why = self._recent_statustext()  # before the wait below: the refusal's reason
             if unanswered and done is not None and self._wait_vehicle_time(done, max(timeout_s, REFUSED_DONE_WAIT_S)):
                 self._inferred(name, f"{result_name(result)} when sent again after no COMMAND_ACK")
                 return
-            raise CommandRefused(self.name, name, result_name(result), self._recent_statustext())
+            raise CommandRefused(self.name, name, result_name(result), why)
         if rejected:
             raise CommandRefused(self.name, name, "MAV_RESULT_TEMPORARILY_REJECTED", self._recent_statustext())
         raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "

@@ -26,7 +26,7 @@ TAKEOFF_SEEN_FRAC = 0.5  # this far up to the take-off altitude (or in the air b
 class FlightProcedures:
     def set_mode(self, mode: str) -> None:
         self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=self._in_mode(mode))
-        self._wait_for(lambda: self._mode == mode, 5.0, f"mode {mode} in HEARTBEAT")
+        self._wait_for(lambda: self._mode == mode, self._heartbeat_wait_s(), f"mode {mode} in HEARTBEAT")
 
     def request_streams(self, wait: bool = True) -> None:
         """SET_MESSAGE_INTERVAL for every stream the bridge needs; wait=False sends them once
@@ -49,6 +49,12 @@ class FlightProcedures:
                     self._send_command(M.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, interval_us))
                 except OSError as e:
                     self.log(f"{self.name}: link write error: {e}")
+
+    def _heartbeat_wait_s(self) -> float:
+        """How long an accepted mode change or arming may take to show in a 1 Hz HEARTBEAT: as
+        long as the command's own retries (12 s; 5 s, five HEARTBEATs, lost all at once 1 in
+        3,000 times on a link losing 20 %)."""
+        return max(5.0, self.settings.ack_attempts * self.settings.ack_timeout_s)
 
     def _heard_since(self, predicate: Callable[[], bool]) -> Callable[[], bool]:
         """`predicate` on a HEARTBEAT heard from now on: not the last one of a link gone silent."""
@@ -74,8 +80,10 @@ class FlightProcedures:
         return seen
 
     def _taking_off(self, altitude_m: float) -> Callable[[], bool]:
-        """Armed and climbing: in the air by its own land detector, or half way up."""
-        return lambda: self._armed and (self._on_ground is False or self._alt_rel_m >= TAKEOFF_SEEN_FRAC * altitude_m)
+        """Armed and climbing: in the air by its own land detector; where none is heard, half
+        way up (PX4 SIH's altitude wanders 0.5-1.6 m on the ground: its land detector decides)."""
+        return lambda: self._armed and (self._on_ground is False or
+                                        (self._on_ground is None and self._alt_rel_m >= TAKEOFF_SEEN_FRAC * altitude_m))
 
     def wait_position(self) -> None:
         if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
@@ -97,7 +105,7 @@ class FlightProcedures:
                          f"retry {attempt}/{s.arm_attempts - 1} in {s.arm_retry_s:g} s")
                 self._wait_vehicle_time(lambda: False, s.arm_retry_s)  # its EKF needs its seconds
                 continue
-            self._wait_for(lambda: self._armed, 5.0, "armed state in HEARTBEAT")
+            self._wait_for(lambda: self._armed, self._heartbeat_wait_s(), "armed state in HEARTBEAT")
             return
 
     def takeoff(self, altitude_m: float) -> None:
@@ -153,8 +161,9 @@ class FlightProcedures:
         # first would let PX4's offboard-loss failsafe race the RTL on a slow link
         try:
             if self.flavour is PX4:
-                # at home already, PX4's RTL shows LAND
-                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=self._in_mode("RTL", self.flavour.land_mode))
+                # at home already, PX4's RTL shows LAND; landing before it, that is not the RTL's doing
+                modes = ("RTL",) if self._mode == self.flavour.land_mode else ("RTL", self.flavour.land_mode)
+                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=self._in_mode(*modes))
             else:
                 self.set_mode("RTL")
         finally:

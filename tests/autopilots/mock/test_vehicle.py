@@ -270,6 +270,13 @@ def test_a_lost_ack_fault_carries_the_command_out_and_answers_nothing(h):
     assert h.command(M.MAV_CMD_DO_SET_MODE, *h.v.flavour.mode_params("LAND")) is None and h.v.mode == "LAND"
 
 
+def test_a_take_off_in_the_air_is_refused_as_arducopter_refuses_it(h):
+    h.airborne_guided()
+    ardupilot = h.v.flavour.name == "ardupilot"
+    result = h.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5.0 if ardupilot else math.nan)
+    assert result == (M.MAV_RESULT_FAILED if ardupilot else M.MAV_RESULT_ACCEPTED)  # "can't takeoff again"
+
+
 def _gcs_heartbeat(h: Harness):
     return lambda: h.send(h.gcs.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE))
 

@@ -52,6 +52,8 @@ def test_a_take_off_counts_once_in_the_air_or_half_way_up():
     climbing = link._taking_off(20.0)
     link._on_ground, link._alt_rel_m = True, 0.3
     assert not climbing()  # armed, on the ground, its altitude noise
+    link._alt_rel_m = 12.0
+    assert not climbing()  # its land detector says on the ground, whatever the altitude reads
     link._on_ground = False  # the autopilot's land detector: in the air
     assert climbing()
     link._on_ground, link._alt_rel_m = None, 10.0  # no land detector heard: half way up
