@@ -17,8 +17,8 @@ from gasswarm.mavlink.dialect import command_name, result_name
 # as many of the bridge's: an autopilot whose time stands still (hung) still ends the wait
 VEHICLE_TIME_SLACK = 4.0
 # a refusal of a command sent again after no ACK: this long for the vehicle to be seen doing it
-# (a 1 Hz landed state heard twice) before the refusal stands
-REFUSED_DONE_WAIT_S = 2.0
+# (a 1 Hz landed state heard three times, a climb 2.5 m up) before the refusal stands
+REFUSED_DONE_WAIT_S = 3.0
 
 
 class CommandProtocol:

@@ -21,12 +21,14 @@ ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it chang
 # a command's lost ACK is taken as done by what the vehicle then does (CommandProtocol.command):
 STREAM_SEEN_SLACK = 1.5  # its last arrivals' median gap within this factor of the interval asked: at that rate
 TAKEOFF_SEEN_FRAC = 0.5  # this far up to the take-off altitude (or in the air by its land detector): taking off
+TAKEOFF_SEEN_MIN_M = 2.5  # ... and at least this far: PX4 SIH's altitude wanders 0.5-1.6 m on the ground
+HEARTBEATS_TO_DISAGREE = 3  # an accepted mode or arming not shown by this many HEARTBEATs: it is not so
 
 
 class FlightProcedures:
     def set_mode(self, mode: str) -> None:
         self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=self._in_mode(mode))
-        self._wait_for(lambda: self._mode == mode, self._heartbeat_wait_s(), f"mode {mode} in HEARTBEAT")
+        self._wait_shown(lambda: self._mode == mode, f"mode {mode} in HEARTBEAT", lambda: f"mode {self._mode}")
 
     def request_streams(self, wait: bool = True) -> None:
         """SET_MESSAGE_INTERVAL for every stream the bridge needs; wait=False sends them once
@@ -50,11 +52,17 @@ class FlightProcedures:
                 except OSError as e:
                     self.log(f"{self.name}: link write error: {e}")
 
-    def _heartbeat_wait_s(self) -> float:
-        """How long an accepted mode change or arming may take to show in a 1 Hz HEARTBEAT: as
-        long as the command's own retries (12 s; 5 s, five HEARTBEATs, lost all at once 1 in
-        3,000 times on a link losing 20 %)."""
-        return max(5.0, self.settings.ack_attempts * self.settings.ack_timeout_s)
+    def _wait_shown(self, shown: Callable[[], bool], what: str, instead: Callable[[], str]) -> None:
+        """After an accepted mode change or arming: wait for the HEARTBEAT to show it, for as
+        long as the command's own retries (12 s; 5 s, five HEARTBEATs lost at once, is 1 in
+        3,000 on a link losing 20 %) while none comes, but no longer than HEARTBEATS_TO_DISAGREE
+        that say otherwise (a pilot's or a failsafe's mode: left to the caller at once)."""
+        heard0 = self._heartbeats
+        wait_s = max(5.0, self.settings.ack_attempts * self.settings.ack_timeout_s)
+        self._wait_for(lambda: shown() or self._heartbeats - heard0 >= HEARTBEATS_TO_DISAGREE, wait_s, what)
+        if not shown():
+            raise LinkTimeout(f"{self.name}: {what} not shown: {HEARTBEATS_TO_DISAGREE} HEARTBEATs since say "
+                              f"{instead()}")
 
     def _heard_since(self, predicate: Callable[[], bool]) -> Callable[[], bool]:
         """`predicate` on a HEARTBEAT heard from now on: not the last one of a link gone silent."""
@@ -80,10 +88,11 @@ class FlightProcedures:
         return seen
 
     def _taking_off(self, altitude_m: float) -> Callable[[], bool]:
-        """Armed and climbing: in the air by its own land detector; where none is heard, half
-        way up (PX4 SIH's altitude wanders 0.5-1.6 m on the ground: its land detector decides)."""
-        return lambda: self._armed and (self._on_ground is False or
-                                        (self._on_ground is None and self._alt_rel_m >= TAKEOFF_SEEN_FRAC * altitude_m))
+        """Armed and climbing: in the air by its own land detector (1 Hz), or half way up and
+        above the ground's altitude noise (10 Hz positions: a land detector's "on the ground"
+        may be a second old)."""
+        up_m = max(TAKEOFF_SEEN_FRAC * altitude_m, TAKEOFF_SEEN_MIN_M)
+        return lambda: self._armed and (self._on_ground is False or self._alt_rel_m >= up_m)
 
     def wait_position(self) -> None:
         if not self.clock.wait(self._position_seen, self.settings.position_timeout_s):
@@ -105,7 +114,7 @@ class FlightProcedures:
                          f"retry {attempt}/{s.arm_attempts - 1} in {s.arm_retry_s:g} s")
                 self._wait_vehicle_time(lambda: False, s.arm_retry_s)  # its EKF needs its seconds
                 continue
-            self._wait_for(lambda: self._armed, self._heartbeat_wait_s(), "armed state in HEARTBEAT")
+            self._wait_shown(lambda: self._armed, "armed state in HEARTBEAT", lambda: "disarmed")
             return
 
     def takeoff(self, altitude_m: float) -> None:

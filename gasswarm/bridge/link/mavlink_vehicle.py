@@ -88,6 +88,7 @@ class MavlinkVehicle(LinkTransport, TelemetryDecoder, SetpointStream, CommandPro
         self._armed = False
         self._mode = "?"
         self._last_heartbeat_s = -math.inf
+        self._heartbeats = 0  # its vehicle's HEARTBEATs heard
         self._pos_ned = np.zeros(3)
         self._vel_ned = np.zeros(3)
         self._alt_rel_m = 0.0

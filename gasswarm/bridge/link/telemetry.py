@@ -102,6 +102,7 @@ class TelemetryDecoder:
                 self._armed = armed
                 self._mode = (self.flavour or ARDUPILOT).mode_name(msg.custom_mode)
                 self._last_heartbeat_s = now
+                self._heartbeats += 1
             self._vehicle_heard = True
             self._heartbeat_seen.set()
         elif kind == "GLOBAL_POSITION_INT":

@@ -46,17 +46,53 @@ def test_a_stream_counts_at_the_rate_asked_only():
     assert not link._streaming_at(M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 0.1)()  # another stream, never heard
 
 
-def test_a_take_off_counts_once_in_the_air_or_half_way_up():
+def test_a_take_off_counts_once_in_the_air_or_half_way_up_past_the_ground_s_noise():
     link, _ = link_hearing()
     feed(link, 1, heartbeat(True))
     climbing = link._taking_off(20.0)
-    link._on_ground, link._alt_rel_m = True, 0.3
-    assert not climbing()  # armed, on the ground, its altitude noise
-    link._alt_rel_m = 12.0
-    assert not climbing()  # its land detector says on the ground, whatever the altitude reads
+    link._on_ground, link._alt_rel_m = True, 1.6
+    assert not climbing()  # armed, on the ground, its altitude noise (PX4 SIH's)
+    assert not link._taking_off(3.0)()  # half of 3 m is inside that noise: 2.5 m up at least
     link._on_ground = False  # the autopilot's land detector: in the air
     assert climbing()
-    link._on_ground, link._alt_rel_m = None, 10.0  # no land detector heard: half way up
+    link._on_ground, link._alt_rel_m = True, 10.0  # half way up: the land detector's word a second old
     assert climbing()
     link._armed = False
     assert not climbing()
+
+
+def _waiting(link, shown, what):
+    """_wait_shown on a thread of its own: what it raised, or None, once it returns."""
+    import threading
+
+    out: list = []
+
+    def wait():
+        try:
+            link._wait_shown(shown, what, lambda: f"mode {link.mode}")
+            out.append(None)
+        except Exception as e:  # noqa: BLE001 - the test looks at it
+            out.append(e)
+    thread = threading.Thread(target=wait, daemon=True)
+    thread.start()
+    return thread, out
+
+
+def test_an_accepted_mode_the_heartbeats_disagree_with_is_not_waited_for_long():
+    """Three HEARTBEATs in another mode (a pilot's, a failsafe's) end the wait at once, where
+    none heard it may last the command's retries."""
+    from gasswarm.bridge.link.flight_procedures import HEARTBEATS_TO_DISAGREE
+    from gasswarm.bridge.link.vehicle_link import LinkTimeout
+
+    link, clock = link_hearing()
+    thread, out = _waiting(link, lambda: link.mode == "LAND", "mode LAND in HEARTBEAT")
+    thread.join(0.3)
+    assert thread.is_alive()  # nothing heard: still waiting
+    for _ in range(HEARTBEATS_TO_DISAGREE):
+        feed(link, 1, heartbeat(True, GUIDED))
+    thread.join(2.0)
+    assert not thread.is_alive() and isinstance(out[0], LinkTimeout) and "say mode GUIDED" in str(out[0])
+    thread, out = _waiting(link, lambda: link.mode == "LAND", "mode LAND in HEARTBEAT")
+    feed(link, 1, heartbeat(True, LAND))
+    thread.join(2.0)
+    assert not thread.is_alive() and out == [None]
