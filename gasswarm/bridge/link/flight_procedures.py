@@ -66,8 +66,8 @@ class FlightProcedures:
 
     def _heard_since(self, predicate: Callable[[], bool]) -> Callable[[], bool]:
         """`predicate` on a HEARTBEAT heard from now on: not the last one of a link gone silent."""
-        since_s = self.clock.now()
-        return lambda: self._last_heartbeat_s > since_s and predicate()
+        heard0 = self._heartbeats
+        return lambda: self._heartbeats > heard0 and predicate()
 
     def _in_mode(self, *modes: str) -> Callable[[], bool]:
         return self._heard_since(lambda: self._mode in modes)

@@ -86,9 +86,10 @@ class TelemetryDecoder:
             return
         self.counters.messages += 1
         now = self.clock.now()
-        times = self._arrival_times_s.get(msg.get_msgId())
+        msg_id = msg.get_msgId()
+        times = self._arrival_times_s.get(msg_id)
         if times is None:
-            times = self._arrival_times_s[msg.get_msgId()] = deque(maxlen=STREAM_ARRIVALS_KEPT)
+            times = self._arrival_times_s[msg_id] = deque(maxlen=STREAM_ARRIVALS_KEPT)
         times.append(now)
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
