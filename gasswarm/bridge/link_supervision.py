@@ -13,6 +13,7 @@ from typing import Callable
 
 import numpy as np
 
+from gasswarm.bridge.link.vehicle_link import TakenOver
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config.flight import FlightConfig
 from gasswarm.core.vehicle_state import VehicleState
@@ -84,7 +85,11 @@ class LinkSupervisor:
                 self.log(f"{r.name}: autopilot fell back to {state.mode} after the setpoint outage: re-entering "
                          f"{flavour.velocity_mode}")
                 r.outage_end_s = None
-                await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
+                try:
+                    await asyncio.to_thread(link.start_setpoints)  # PX4's warm-up: 1.5 s of setpoints
+                except TakenOver as e:  # a pilot's mode meanwhile
+                    self.log(f"{e}: giving it control")
+                    return e.outcome
                 r.envelope.reset(np.zeros(3))
                 return False
             self.log(f"{r.name}: the autopilot switched to {state.mode}: giving it control")

@@ -28,7 +28,7 @@ from gasswarm.bridge.control_watch import ControlStalled, ControlWatch
 from gasswarm.bridge.gcs.relay import GcsRelay
 from gasswarm.bridge.guidance import GuidanceLoop, Leg
 from gasswarm.bridge.link.loop_thread import LoopThread
-from gasswarm.bridge.link.vehicle_link import LinkError
+from gasswarm.bridge.link.vehicle_link import LinkError, TakenOver
 from gasswarm.bridge.link_supervision import LinkSupervisor
 from gasswarm.bridge.mission import BEFORE_FLIGHT, HANDED_OVER, Phase
 from gasswarm.bridge.outputs.flight_log import FlightLog
@@ -190,6 +190,12 @@ class SwarmRunner:
                 self._wait_position_after(r, self.clock.now())
             r.last_state = r.link.state() or r.last_state
             r.phase = Phase.LANDED
+        except TakenOver as e:  # a pilot's (or failsafe's) mode while the bridge asked for one: theirs
+            self.log(f"{e}: giving it control")
+            r.outcome = r.outcome or e.outcome
+            r.link.stop_setpoints()
+            r.last_state = r.link.state() or r.last_state
+            r.phase = Phase.HANDED_OVER
         except LinkError as e:
             r.error = str(e)
             r.phase = Phase.FAILED

@@ -219,3 +219,50 @@ def test_a_seek_given_up_keeps_the_end_its_vehicle_s_thread_gave_it():
     flown = SimpleNamespace(abandoned=False, outcome=None, controller=None)
     asyncio.run(SwarmRunner._seek(runner, flown))
     assert flown.outcome == "aborted"
+
+
+def test_a_pilot_s_mode_during_px4_s_way_back_into_offboard_is_a_hand_over(tmp_path):
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    class TakenDuringReentry(StandInLink):
+        def start_setpoints(self):
+            self.mode = "POSCTL"
+            raise TakenOver("alpha", "POSCTL", "OFFBOARD", "mode_changed")
+
+    link = TakenDuringReentry(None, PX4)
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    link.counters.stream_gaps = 1  # an outage: its HOLD is taken back...
+    link.mode = "HOLD"
+    assert supervise(runner, run, runner.clock.now()) == "mode_changed"  # ...but a pilot took it meanwhile
+
+
+def test_a_vehicle_taken_over_while_the_bridge_asks_for_a_mode_is_left_to_its_pilot(tmp_path):
+    """Before, the LinkTimeout of a mode wait a pilot's mode had ended reached the runner's
+    safe state, which commanded LAND (or RTL) over the pilot's takeover."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    class TakenAtOffboard(StandInLink):
+        commanded: list = []
+
+        def connect(self):
+            pass
+
+        def prepare_flight(self, altitude_m, ready=None):  # up, then a pilot's POSCTL at OFFBOARD's entry
+            self.mode = "POSCTL"
+            raise TakenOver("alpha", "POSCTL", "OFFBOARD", "mode_changed")
+
+        def stop_setpoints(self):
+            self.commanded.append("stop_setpoints")
+
+        def land(self, wait=True):
+            self.commanded.append("land")
+
+        def return_to_launch(self):
+            self.commanded.append("rtl")
+
+    link = TakenAtOffboard(None, PX4)
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    run.phase = Phase.WAITING
+    runner._fly(run)
+    assert run.phase == Phase.HANDED_OVER and run.outcome == "mode_changed" and not run.error
+    assert link.commanded == ["stop_setpoints"]  # no LAND, no RTL over the pilot

@@ -23,7 +23,8 @@ REFUSED_DONE_WAIT_S = 3.0
 
 class CommandProtocol:
     def command(self, command: int, *params: float, timeout_s: float | None = None,
-                retry_rejected: bool = True, done: Callable[[], bool] | None = None) -> None:
+                retry_rejected: bool = True, done: Callable[[], bool] | None = None,
+                stop: Callable[[], bool] | None = None) -> None:
         """COMMAND_LONG, waiting for its COMMAND_ACK; raises CommandRefused or LinkTimeout.
 
         Sent again (bounded by ack_attempts) when no ACK comes or the autopilot answers
@@ -33,7 +34,8 @@ class CommandProtocol:
         would (eight lost round trips in a row, 1 in 3,500 at 20 % loss each way, failed a CI
         run's vehicle that had landed as told), and so does a refusal of the command sent again
         (ArduCopter refuses a second take-off once in the air) once `done` holds within
-        REFUSED_DONE_WAIT_S."""
+        REFUSED_DONE_WAIT_S. `stop`: another has the vehicle now (a pilot's mode): not sent again,
+        which would take it back from them; LinkTimeout, for the caller to tell."""
         s = self.settings
         name = command_name(command)
         timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
@@ -50,10 +52,14 @@ class CommandProtocol:
                 if done is not None and done():
                     self._inferred(name, "no COMMAND_ACK")
                     return
+                if stop is not None and stop():
+                    break
                 continue
             if result == M.MAV_RESULT_ACCEPTED:
                 return
             if result == M.MAV_RESULT_TEMPORARILY_REJECTED and retry_rejected:
+                if stop is not None and stop():
+                    break
                 rejected = True
                 self.clock.sleep(0.5)
                 continue
@@ -64,7 +70,7 @@ class CommandProtocol:
             raise CommandRefused(self.name, name, result_name(result), why)
         if rejected:
             raise CommandRefused(self.name, name, "MAV_RESULT_TEMPORARILY_REJECTED", self._recent_statustext())
-        raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "
+        raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {attempt + 1} attempts "
                           f"of {timeout_s:g} s")
 
     def _inferred(self, name: str, why: str) -> None:

@@ -14,7 +14,7 @@ import numpy as np
 
 from gasswarm.mavlink.dialect import M
 from gasswarm.bridge.link.telemetry import STREAM_ARRIVALS_KEPT
-from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkTimeout
+from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkError, LinkTimeout, TakenOver
 from gasswarm.mavlink.flavours import ARDUPILOT, PX4
 
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
@@ -27,8 +27,28 @@ HEARTBEATS_TO_DISAGREE = 3  # an accepted mode or arming not shown by this many 
 
 class FlightProcedures:
     def set_mode(self, mode: str) -> None:
-        self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=self._in_mode(mode))
-        self._wait_shown(lambda: self._mode == mode, f"mode {mode} in HEARTBEAT", lambda: f"mode {self._mode}")
+        def ask(taken: Callable[[], bool]) -> None:
+            self.command(M.MAV_CMD_DO_SET_MODE, *self.flavour.mode_params(mode), done=self._in_mode(mode), stop=taken)
+            self._wait_shown(lambda: self._mode == mode, f"mode {mode} in HEARTBEAT", lambda: f"mode {self._mode}")
+        self._toward(ask, mode)
+
+    def _toward(self, ask: Callable[[Callable[[], bool]], None], *modes: str) -> None:
+        """`ask` for one of `modes`, given a predicate that says another has the vehicle: a
+        HEARTBEAT since shows a mode neither it was in nor one of those (a pilot's, a GCS's, a
+        failsafe's). Then what `ask` raised is TakenOver: the runner hands over, where a
+        LinkTimeout would have it command LAND or RTL over the pilot. PX4 goes to HOLD by itself
+        (a take-off done, an offboard loss): a HOLD stays the bridge's failure to tell."""
+        own = (self._mode, *modes) + ((self.flavour.hold_mode, "TAKEOFF") if self.flavour is PX4 else ())
+        taken = self._heard_since(lambda: self._mode not in own)
+        try:
+            ask(taken)
+        except LinkError as e:
+            if not taken():
+                raise
+            mode = self._mode
+            failsafe = mode in (self.flavour.land_mode, "RTL")
+            raise TakenOver(self.name, mode, " or ".join(modes),
+                            "autopilot_failsafe" if failsafe else "mode_changed") from e
 
     def request_streams(self, wait: bool = True) -> None:
         """SET_MESSAGE_INTERVAL for every stream the bridge needs; wait=False sends them once
@@ -172,7 +192,8 @@ class FlightProcedures:
             if self.flavour is PX4:
                 # at home already, PX4's RTL shows LAND; landing before it, that is not the RTL's doing
                 modes = ("RTL",) if self._mode == self.flavour.land_mode else ("RTL", self.flavour.land_mode)
-                self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=self._in_mode(*modes))
+                self._toward(lambda taken: self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, done=self._in_mode(*modes),
+                                                        stop=taken), *modes)
             else:
                 self.set_mode("RTL")
         finally:
@@ -182,7 +203,9 @@ class FlightProcedures:
         try:  # as in return_to_launch: keep streaming zero until LAND is accepted
             if self.flavour is PX4:
                 nan = math.nan
-                self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan, done=self._in_mode(self.flavour.land_mode))
+                land = self.flavour.land_mode
+                self._toward(lambda taken: self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan,
+                                                        done=self._in_mode(land), stop=taken), land)
             else:
                 self.set_mode(self.flavour.land_mode)
         finally:

@@ -35,6 +35,16 @@ class LinkTimeout(LinkError):
     pass
 
 
+class TakenOver(LinkError):
+    """While the bridge asked for a mode, the vehicle showed another one it was not in before:
+    a pilot's, a GCS's or its own failsafe's. It is theirs now: a hand-over, not a failure (no
+    safe state is commanded over it). outcome: autopilot_failsafe (LAND, RTL) or mode_changed."""
+
+    def __init__(self, vehicle: str, mode: str, asked: str, outcome: str) -> None:
+        self.vehicle, self.mode, self.asked, self.outcome = vehicle, mode, asked, outcome
+        super().__init__(f"{vehicle}: taken over in {mode} while the bridge asked for {asked}")
+
+
 class VehicleLink(ABC):
     """Every member the swarm runner uses, and nothing else: a second backend (MAVSDK, ROS 2)
     implements these. Times are vehicle seconds; positions and velocities local NED."""

@@ -96,3 +96,96 @@ def test_an_accepted_mode_the_heartbeats_disagree_with_is_not_waited_for_long():
     feed(link, 1, heartbeat(True, LAND))
     thread.join(2.0)
     assert not thread.is_alive() and out == [None]
+
+
+def _asking(link, clock, call, answer, beats):
+    """`call` on a thread of its own while the vehicle's clock runs: each command it sends is
+    answered by `answer(command)` (an ACK's frame, or None: lost), then `beats` HEARTBEATs come.
+    Returns what it raised (or None) and the commands it sent."""
+    import threading
+    import time
+
+    sent, out = [], []
+
+    def record(command, params, confirmation=0):
+        sent.append(command)
+    link._send_command = record
+
+    def run():
+        try:
+            call()
+            out.append(None)
+        except Exception as e:  # noqa: BLE001 - the test looks at it
+            out.append(e)
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    answered, beats, ticks = 0, list(beats), 0
+    deadline = time.monotonic() + 30.0
+    while thread.is_alive() and time.monotonic() < deadline:
+        while answered < len(sent):
+            frame = answer(sent[answered])
+            answered += 1
+            if frame is not None:
+                feed(link, 1, frame)
+        ticks += 1
+        if sent and beats and ticks % 20 == 0:  # 1 Hz, as an autopilot sends them
+            feed(link, 1, beats.pop(0))
+        clock.t += 0.05
+        time.sleep(0.005)
+    assert not thread.is_alive()
+    return out[0], sent
+
+
+def _ack(result):
+    return lambda command: (lambda tx: tx.command_ack_encode(command, result))
+
+
+def _lost(command):
+    return None
+
+
+def test_a_pilot_s_mode_while_the_bridge_asks_for_its_own_is_theirs_and_not_asked_again():
+    """ArduCopter asked for LAND, the ACK lost, and a HEARTBEAT in LOITER (a pilot's): no more
+    attempts (each could take it back from the pilot), a TakenOver for the runner to hand over."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, GUIDED))
+    loiter = ARDUPILOT.modes["LOITER"]
+    raised, sent = _asking(link, clock, lambda: link.set_mode("LAND"), _lost, [heartbeat(True, loiter)])
+    assert isinstance(raised, TakenOver) and raised.outcome == "mode_changed" and raised.mode == "LOITER", raised
+    assert sent == [M.MAV_CMD_DO_SET_MODE]  # not the eight attempts a lost ACK gets
+
+
+def test_an_accepted_mode_that_becomes_another_s_is_a_hand_over_and_one_not_taken_a_failure():
+    from gasswarm.bridge.link.vehicle_link import LinkTimeout, TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, GUIDED))
+    rtl = ARDUPILOT.modes["RTL"]  # its own failsafe's RTL
+    raised, _ = _asking(link, clock, lambda: link.set_mode("LAND"), _ack(M.MAV_RESULT_ACCEPTED),
+                        [heartbeat(True, rtl)] * 3)
+    assert isinstance(raised, TakenOver) and raised.outcome == "autopilot_failsafe", raised
+    # accepted, but the vehicle stays in the mode it was in: the bridge's failure, not a hand-over
+    feed(link, 1, heartbeat(True, GUIDED))
+    raised, _ = _asking(link, clock, lambda: link.set_mode("LAND"), _ack(M.MAV_RESULT_ACCEPTED),
+                        [heartbeat(True, GUIDED)] * 3)
+    assert type(raised) is LinkTimeout, raised
+
+
+def test_px4_s_own_hold_while_entering_offboard_is_not_taken_for_a_pilot():
+    """PX4 goes to HOLD by itself after a take-off and on an offboard loss: a HOLD shown while
+    OFFBOARD is asked stays a failure (the runner's safe state), a POSCTL is a pilot's."""
+    from gasswarm.bridge.link.vehicle_link import LinkTimeout, TakenOver
+    from gasswarm.mavlink.flavours import PX4
+
+    def px4_heartbeat(mode):
+        return heartbeat(True, PX4.modes[mode], autopilot=M.MAV_AUTOPILOT_PX4)
+
+    for shown, expected in (("HOLD", LinkTimeout), ("POSCTL", TakenOver)):
+        link, clock = link_hearing(ack_timeout_s=0.2)
+        feed(link, 1, px4_heartbeat("TAKEOFF"))
+        assert link.flavour is PX4
+        raised, _ = _asking(link, clock, lambda: link.set_mode("OFFBOARD"), _ack(M.MAV_RESULT_ACCEPTED),
+                            [px4_heartbeat(shown)] * 3)
+        assert type(raised) is expected, (shown, raised)
