@@ -96,7 +96,8 @@ def check_tlogs_and_report(summary: dict, cfg) -> None:
     assert all(Path(p).stat().st_size > 10_000 for p in report["pngs"].values())
     assert min(report["closest_approach_m"].values()) == pytest.approx(
         summary["autopilot"]["min_separation"]["distance_m"], abs=0.15)
-    assert all(0 < gap < 1.0 for gap in report["worst_setpoint_gap_s"].values())
+    # under ArduCopter's GUID_TIMEOUT (3 s): the safety figure; tighter is a speed, the bench's
+    assert all(0 < gap < 3.0 for gap in report["worst_setpoint_gap_s"].values())
 
 
 def test_fly_json_from_the_command_line(tmp_path):

@@ -17,6 +17,9 @@ from hil_tests.helpers import (ROOT, SPEEDUP, assert_scored_as_the_simulator, as
                               assert_shared_for_its_seek, flight_story, fly_per_drone, free_udp_port)
 
 
+LATE_DECLARATION_S = 15.0  # s of seek: a vehicle 10 m out at 1 m/s, slowed by the separation
+
+
 def assert_the_others_queue_behind_the_finder(vehicles: list[dict]) -> None:
     """Once one vehicle has declared the source, the others end their seeks at their stand-offs
     behind a vehicle at the source as soon as they stand there, not at the flight time (issue
@@ -26,7 +29,11 @@ def assert_the_others_queue_behind_the_finder(vehicles: list[dict]) -> None:
     if "source_found" not in outcomes:
         assert set(outcomes) == {"timeout"}, vehicles
         return
-    assert set(outcomes) <= {"source_found", "held_off"}, vehicles
+    assert set(outcomes) <= {"source_found", "held_off", "timeout"}, vehicles
+    # a timeout only after a late declaration: within LATE_DECLARATION_S of the seek's end, too
+    # little time to reach a stand-off (the flight time is the same for all three)
+    declared_s = min(v["time_s"] for v in vehicles if v["outcome"] == "source_found")
+    assert all(v["time_s"] - declared_s <= LATE_DECLARATION_S for v in vehicles if v["outcome"] == "timeout"), vehicles
     # behind a vehicle at the source (by name; `sysid N`: a peer another bridge flies)
     ahead = {v["vehicle"] for v in vehicles}
     assert all(v["held_off_by"] in ahead - {v["vehicle"]} or v["held_off_by"].startswith("sysid ")

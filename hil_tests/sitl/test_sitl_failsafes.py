@@ -50,9 +50,13 @@ def test_ardupilot_flies_on_for_guid_timeout_then_stops_and_holds(sitl_factory):
         link.close()  # the bridge is gone: no setpoints, no heartbeats
         clock = gcs.clock
         t_dead = clock.now()
+        boot_dead_s = gcs.state().boot_time_s
         clock.sleep(1.5)
         assert gcs.state().speed_h_mps > 1.5  # still flying its last setpoint (GUID_TIMEOUT 3 s)
-        clock.sleep(t_dead + 7.0 - clock.now())
+        # 7 s of the autopilot's own time (a lockstep SITL on a loaded machine runs behind the
+        # bridge's clock: it had not stopped by 7 s of that in one CI run), bounded
+        while gcs.state().boot_time_s < boot_dead_s + 7.0 and clock.now() < t_dead + 28.0:
+            clock.sleep(0.1)
         s = gcs.state()
         assert s.speed_h_mps < 0.3 and s.armed and gcs.mode == "GUIDED"  # stopped, holding
         assert abs(s.alt_rel_m - 5.0) < 1.0

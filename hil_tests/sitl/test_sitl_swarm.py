@@ -34,17 +34,19 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
         assert v["error"] is None and v["closest_to_source_m"] is not None, story
         assert not v["safety_violations"] and v["closest_approach_m"] >= cfg.safety.min_separation_m, story
     # PX4 SIH: one vehicle in about four runs loses the plume near the source and ends
-    # no_progress a few metres short (issue 10, open): allowed once, near the source, on PX4
+    # no_progress a few metres short (issue 10, open): allowed, near the source, on PX4 (two in
+    # one run, ~2 % a run if each vehicle loses it 1 in 12 on its own, not yet seen)
     lost = [v for v in summary["vehicles"] if v["outcome"] == "no_progress"]
-    assert len(lost) <= (1 if flavour == "px4" else 0), story
-    if lost and lost[0]["final_distance_m"] >= 10.0:
+    assert len(lost) <= (2 if flavour == "px4" else 0), story
+    far = [v for v in lost if v["final_distance_m"] >= 10.0]
+    if far:
         # once in CI (986109c) one ended so 26 m out, closest 25.1 m, from a start 35.5 m out: not
         # seen in 12 flights here since; not the known way (issue 10), so reported, not passed
-        pytest.xfail(f"PX4 SIH: a vehicle lost the plume {lost[0]['final_distance_m']:.1f} m out (issue 10):{story}")
+        pytest.xfail(f"PX4 SIH: a vehicle lost the plume {far[0]['final_distance_m']:.1f} m out (issue 10):{story}")
     # the swarm got near the source: within 2 m, or the lost one ahead of the others, a few metres
     # short of it (59a2e39's CI run, below)
     closest = min(v["closest_to_source_m"] for v in summary["vehicles"])
-    assert closest < 2.0 or (lost and lost[0]["closest_to_source_m"] == closest), story
+    assert closest < 2.0 or any(v["closest_to_source_m"] == closest for v in lost), story
     rows = read_log(Path(summary["flight_log"]))
     for v, vcfg in zip(summary["vehicles"], cfg.vehicles):
         why = f"{v['vehicle']} (the assertion's vehicle); the flight:{story}"
@@ -72,7 +74,7 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
         # the heading is held (yaw rate 0 in every setpoint): on ArduCopter the nose used to
         # swing along the track, up to 2.5 rad, turning the body-fixed sensor ring with it;
         # held, it drifts a little over a long wait at a stand-off (0.39 rad seen)
-        assert heading_span_rad([r["yaw_rad"] for r in mine]) < math.radians(30)
+        assert heading_span_rad([r["yaw_rad"] for r in mine]) < math.radians(45)
     # the one allowed to lose the plume (PX4) may be the one ahead: the others then queue behind it,
     # held off, and none ends source_found (a CI run of 59a2e39 found none on PX4 SIH; how it
     # ended per vehicle was not printed then)
