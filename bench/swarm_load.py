@@ -4,6 +4,10 @@ For each swarm size (default 5 and 50 vehicles, measured side by side in one run
 take off and seek by vector-sum with the safety envelope on (separation included), 10 Hz control
 and 10 Hz setpoints, for `--seek-s` seconds. Reported per size:
 - achieved setpoint rate per vehicle (setpoints the mock received while following them / time),
+- decisions per second per vehicle (setpoints that carried a fresh decision of its control loop;
+  the rest are the link's backstop repeating the last one, zero once it is older than
+  command_max_age_s: `stale`, the setpoints so sent): a saturated control loop shows here, where
+  the setpoint rate still reads 10 Hz,
 - worst setpoint gap the mock saw in flight (issue 26's targets at 250 vehicles: < 300 ms),
 - CPU share of the bridge process and of the mock process (per core: 100 % = one core), and
   of the bridge's two loops (the I/O loop of every link, the control loop of every decision),
@@ -99,10 +103,15 @@ def measure(n: int, seek_s: float, tlog: bool = True, network: int = 0) -> dict:
     lat = np.concatenate([np.fromiter(r.link.counters.command_to_setpoint_s, float) for r in runner.runs]) * 1e3
     seek = np.array([v["time_s"] for v in summary["vehicles"]])
     setpoints = np.array([v["setpoints"] for v in ap["vehicles"]])
+    # a setpoint with a decision behind it carries its latency sample; the backstop's repeats none
+    decisions = np.array([len(r.link.counters.command_to_setpoint_s) for r in runner.runs])
     errors = [v["error"] for v in summary["vehicles"] if v["error"]]
     return {"vehicles": n, "network": network, "tlog": tlog, "errors": len(errors), "first_error": errors[0] if errors else None,
             "setpoint_rate_hz": float(np.median(setpoints / np.maximum(seek, 1e-9))),
             "setpoint_rate_min_hz": float(np.min(setpoints / np.maximum(seek, 1e-9))),
+            "decision_rate_hz": float(np.median(decisions / np.maximum(seek, 1e-9))),
+            "decision_rate_min_hz": float(np.min(decisions / np.maximum(seek, 1e-9))),
+            "stale_setpoints": int(sum(r.link.counters.stale_commands for r in runner.runs)),
             "worst_gap_ms": 1e3 * max(v["max_setpoint_gap_s"] for v in ap["vehicles"]),
             "gaps_over_timeout": sum(v["setpoint_timeouts"] for v in ap["vehicles"]),
             "cpu_bridge_pct": 100 * runner.cpu["bridge"], "cpu_mock_pct": 100 * runner.cpu["mock"],
@@ -129,7 +138,8 @@ def main() -> None:
                 "one network; a larger swarm is several networks, a bridge each: --networks)")
     if not 1 <= args.networks <= 4:
         p.error(f"--networks must be 1-4, got {args.networks}")
-    print(f"{'vehicles':>8} {'tlog':>4} {'setpoints/s':>12} {'min':>6} {'worst gap':>10} {'CPU bridge':>11} {'I/O':>5} "
+    print(f"{'vehicles':>8} {'tlog':>4} {'setpoints/s':>12} {'min':>6} {'decisions/s':>12} {'min':>6} {'stale':>6} "
+          f"{'worst gap':>10} {'CPU bridge':>11} {'I/O':>5} "
           f"{'ctl':>5} {'CPU mock':>9} "
           f"{'lat p50':>8} {'p99':>7} {'max':>7} {'closest':>8} errors", flush=True)
     rows = []
@@ -145,7 +155,8 @@ def main() -> None:
               f"p99 latency x{b['latency_p99_ms'] / a['latency_p99_ms']:.1f}, "
               f"worst gap x{b['worst_gap_ms'] / a['worst_gap_ms']:.1f}")
     targets = rows[-1]
-    print(f"targets at {targets['vehicles']} vehicles: worst gap {targets['worst_gap_ms']:.0f} ms (< 300), "
+    print(f"targets at {targets['vehicles']} vehicles: decisions {targets['decision_rate_hz']:.1f}/s a vehicle "
+          f"(the control rate, 10), worst gap {targets['worst_gap_ms']:.0f} ms (< 300), "
           f"p99 latency {targets['latency_p99_ms']:.1f} ms (< 20), bridge CPU {targets['cpu_bridge_pct']:.0f} % (<= 50), "
           f"mock CPU {targets['cpu_mock_pct']:.0f} % (<= 50)")
     if args.networks > 1:
@@ -166,7 +177,8 @@ def measure_networks(n: int, seek_s: float, tlog: bool, networks: int) -> list[d
 
 def _print_row(r: dict) -> None:
     print(f"{r['vehicles']:>8} {'on' if r['tlog'] else 'off':>4} {r['setpoint_rate_hz']:>10.1f}Hz "
-          f"{r['setpoint_rate_min_hz']:>6.1f} "
+          f"{r['setpoint_rate_min_hz']:>6.1f} {r['decision_rate_hz']:>10.1f}Hz {r['decision_rate_min_hz']:>6.1f} "
+          f"{r['stale_setpoints']:>6} "
           f"{r['worst_gap_ms']:>8.0f}ms {r['cpu_bridge_pct']:>10.0f}% {r['cpu_io_pct']:>4.0f}% "
           f"{r['cpu_control_pct']:>4.0f}% {r['cpu_mock_pct']:>8.0f}% "
           f"{r['latency_p50_ms']:>6.2f}ms {r['latency_p99_ms']:>5.2f}ms {r['latency_max_ms']:>5.1f}ms "

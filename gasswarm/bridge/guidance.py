@@ -18,7 +18,9 @@ from typing import Callable
 
 import numpy as np
 
+from gasswarm.bridge.control_rate import ControlRate
 from gasswarm.bridge.link_supervision import LinkSupervisor
+from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.reading_sharing import exchange_readings
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M, SwarmPicture
@@ -62,6 +64,7 @@ class GuidanceLoop:
         self.flight_log: FlightLog | None = None  # every seek tick, while a run has one
         self.t0 = 0.0  # the run's start (the flight log's time counts from it)
         self._runs_by_sysid: dict[int, VehicleRun] = {}
+        self.control_rate = ControlRate(flight.control_rate_hz, log)
 
     async def fly(self, r: VehicleRun, leg: Leg) -> str:
         """Fly `r` under leg's controller; returns how it ended: the controller's outcome (a
@@ -82,6 +85,7 @@ class GuidanceLoop:
         last_sent_s: float | None = None  # when the envelope last passed a command
         while True:
             now = self.clock.now()
+            self.control_rate.tick(now, self._flying)
             over = self._over(r, now - start, leg)
             if over:
                 return over
@@ -158,6 +162,10 @@ class GuidanceLoop:
             else:
                 next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+
+    def _flying(self) -> int:
+        """How many vehicles fly a leg on the control loop now (a seek, the way home)."""
+        return sum(o.phase in (Phase.SEEKING, Phase.RETURNING) for o in self.runs)
 
     def _by_sysid(self) -> dict[int, VehicleRun]:
         """The runs by sysid, rebuilt only when the list has grown (it is filled before the flights)."""

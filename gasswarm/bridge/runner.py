@@ -338,6 +338,10 @@ class SwarmRunner:
                    "source_ne_m": [float(x) for x in self.plume.source_ne_m],
                    "vehicles": vehicles, "search_score": search_score(vehicles),
                    "final_separation_m": self.picture.final_separation(),
+                   # the slowest 5 s of the control loop: ticks a second per vehicle flown (None: none judged)
+                   "control_rate_hz": {"asked": self.cfg.flight.control_rate_hz,
+                                       "worst": None if (w := self.guidance.control_rate.worst_hz) is None
+                                       else round(w, 2)},
                    "gcs": self.gcs.stats() if self.gcs is not None else None,
                    "autopilot": self.mock_stats}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -53,7 +53,7 @@ class SwarmPicture:
             others = np.arange(len(names))
         else:
             found = placed[tree.query_ball_point(np.asarray(near_ne_m, dtype=float)[:2], reach_m)]
-            others = np.union1d(found, always)
+            others = np.union1d(found, always) if len(always) else np.sort(found)  # union1d: 2 % of a tick
         own = self._index.get(r.name)
         if own is not None:
             others = others[others != own]

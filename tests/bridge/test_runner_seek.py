@@ -267,3 +267,28 @@ def test_a_vehicle_taken_over_while_the_bridge_asks_for_a_mode_is_left_to_its_pi
     runner._fly(run)
     assert run.phase == Phase.HANDED_OVER and run.outcome == "mode_changed" and not run.error
     assert link.commanded == ["stop_setpoints"]  # no LAND, no RTL over the pilot
+
+
+def test_a_control_loop_that_cannot_keep_its_rate_says_so(tmp_path):
+    """A decide that takes 0.3 s of vehicle time: the vehicle ticks ~3 times a second, asked 10
+    (what 250 vehicles on one bridge did on this machine); the operator is told, the summary's
+    figure is the slowest window's."""
+    import time as _time
+
+    class Slow(Zigzag):
+        def decide(self, frame, state):
+            _time.sleep(0.15)  # wall: 0.3 s of vehicle time at SPEEDUP 2; a loaded machine only slows it more
+            return super().decide(frame, state)
+
+    link = StandInLink(None)
+    board = StubBoard(None, silent_after_s=1e9)
+    runner, run = runner_with(tmp_path, link, board, Slow(), max_flight_time_s=13.0)
+    said = []
+    runner.guidance.control_rate.log = said.append
+    try:
+        asyncio.run(runner._seek(run))
+    finally:
+        board.close()
+    assert run.outcome == "timeout"
+    assert any(m.startswith("CONTROL LOOP BEHIND: 1 vehicle tick") for m in said), said
+    assert runner.guidance.control_rate.worst_hz < 8.0

@@ -33,10 +33,12 @@ def picture_of(points) -> SwarmPicture:
 
 
 coords = st.floats(-60, 60, allow_nan=False)
+near = st.floats(-8, 8, allow_nan=False)  # a crowd: every reach holds some, and some at its edge
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(coords, coords), min_size=1, max_size=40), st.integers(0, 39), st.floats(0.0, 30.0))
+@given(st.lists(st.tuples(coords, coords), min_size=1, max_size=40) | st.lists(st.tuples(near, near), min_size=2, max_size=12),
+       st.integers(0, 39), st.floats(0.0, 30.0))
 def test_tree_neighbours_are_the_scanned_ones(points, who, reach_m):
     who = who % len(points)
     pic = picture_of(points)
