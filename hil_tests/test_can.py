@@ -222,8 +222,9 @@ def test_can_bench_shows_the_array_and_records_the_bus(tmp_path, suffix):
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     assert result["headings"] > 30 and all(s["valid"] for s in result["sensors"])
-    # within 50 %: smoothed over ~10 frames, a burst after a scheduling hiccup reads high (67 Hz seen)
-    assert all(25 < s["rate_hz"] < 75 for s in result["sensors"])
+    # up to 50 % high: smoothed over ~10 frames, a burst after a scheduling hiccup reads high (67
+    # Hz seen); low only by lost frames, which the bound keeps within 20 %
+    assert all(40 < s["rate_hz"] < 75 for s in result["sensors"])
     assert result["heading"].split()[0] == "←"  # on the plume axis, 12 m downwind: due west
     frames = list(can.LogReader(str(record)))
     assert len(frames) >= 6 * 50 and {f.arbitration_id for f in frames} == {0x301, 0x701}

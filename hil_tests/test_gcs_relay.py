@@ -33,6 +33,7 @@ def test_mavproxy_sees_the_swarm_and_its_mode_change_hands_that_vehicle_over(tmp
         proxy.close()
     by_name = {v["vehicle"]: v for v in out["summary"]["vehicles"]}
     assert by_name["bravo"]["outcome"] == "mode_changed" and by_name["bravo"]["error"] is None
+    assert by_name["bravo"]["handed_over"] == "LOITER" and by_name["alpha"]["handed_over"] is None
     assert all(by_name[n]["outcome"] in AT_SOURCE for n in ("alpha", "charlie")), by_name
     assert runner.gcs.to_vehicles >= 1 and runner.gcs.to_gcs > 100
 

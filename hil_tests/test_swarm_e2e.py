@@ -19,6 +19,7 @@ from gasswarm.bridge.runner import SwarmRunner
 from gasswarm.bridge.mission import AT_SOURCE
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M
 from gasswarm.config import parse_scenario
+from gasswarm.mavlink.flavours import FLAVOURS
 from gasswarm.experiments.run_report import write_report
 from hil_tests.conftest import free_base_port
 from hil_tests.helpers import demo_config, render_in_chromium
@@ -96,8 +97,10 @@ def check_tlogs_and_report(summary: dict, cfg) -> None:
     assert all(Path(p).stat().st_size > 10_000 for p in report["pngs"].values())
     assert min(report["closest_approach_m"].values()) == pytest.approx(
         summary["autopilot"]["min_separation"]["distance_m"], abs=0.15)
-    # under ArduCopter's GUID_TIMEOUT (3 s): the safety figure; tighter is a speed, the bench's
-    assert all(0 < gap < 3.0 for gap in report["worst_setpoint_gap_s"].values())
+    # under the autopilot's own setpoint timeout (ArduCopter's GUID_TIMEOUT 3 s, PX4's
+    # COM_OF_LOSS_T 1 s): the safety figure; tighter is a speed, the bench's
+    timeout_s = FLAVOURS[cfg.autopilot.flavour].setpoint_timeout_s
+    assert all(0 < gap < timeout_s for gap in report["worst_setpoint_gap_s"].values()), report["worst_setpoint_gap_s"]
 
 
 def test_fly_json_from_the_command_line(tmp_path):

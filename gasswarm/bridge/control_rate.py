@@ -2,46 +2,60 @@
 ticks run on one loop; past what the machine carries they come late, each vehicle then decides
 less often than flight.control_rate_hz and its link streams the last command again (zero once
 it is older than command_max_age_s: the vehicle stops and starts). bench/swarm_load.py measured
-250 vehicles on one bridge at 2.7-3.5 decisions a second each, asked 10, while the setpoint rate
+250 vehicles on one bridge at 2.7-3.8 decisions a second each, asked 10, while the setpoint rate
 still read 10 Hz. The operator is told, once per episode, with the figure."""
 
 from __future__ import annotations
 
+import statistics
 from typing import Callable
 
 WINDOW_S = 5.0  # vehicle seconds a rate is judged over
-SLOW_FRAC = 0.8  # ticks below this fraction of the rate asked, for every vehicle flown: behind
+SLOW_FRAC = 0.8  # the median gap between a vehicle's ticks longer than the period over this: behind
+MIN_GAPS = 10  # a window with fewer gaps judges nothing
 
 
 class ControlRate:
+    """Judged by the median gap between each vehicle's consecutive ticks in a leg, over all
+    vehicles and WINDOW_S: a vehicle starting or ending its flight, a flight home, one vehicle's
+    wait (PX4 entering OFFBOARD again, 1.5 s) leave the median where the loop's pace is."""
+
     def __init__(self, rate_hz: float, log: Callable[[str], None]) -> None:
         self.rate_hz, self.log = rate_hz, log
-        self.behind = False  # the last window was behind
-        self.worst_hz: float | None = None  # the slowest window's ticks per vehicle per second
+        self.behind = False  # the last window judged was behind
+        self.worst_hz: float | None = None  # the slowest window's ticks a second per vehicle
+        self._last: dict[str, float] = {}  # vehicle -> its last tick in this leg (vehicle s)
+        self._gaps: list[float] = []
+        self._vehicles: set[str] = set()
         self._start_s: float | None = None
-        self._ticks = 0
-        self._flying0 = 0
 
-    def tick(self, now: float, flying: Callable[[], int]) -> None:
-        """One vehicle's control tick at `now` (vehicle s); `flying`: how many vehicles the
-        loop flies now (asked once a window)."""
+    def begin(self, name: str) -> None:
+        """A leg of `name` begins: its first tick follows no tick of its own."""
+        self._last.pop(name, None)
+
+    def tick(self, name: str, now: float) -> None:
+        """A control tick of `name` at `now` (vehicle s)."""
+        last = self._last.get(name)
+        self._last[name] = now
+        if last is not None and now >= last:
+            self._gaps.append(now - last)
+            self._vehicles.add(name)
         if self._start_s is None or now < self._start_s:
-            self._start_s, self._ticks, self._flying0 = now, 0, flying()
-        self._ticks += 1
-        elapsed = now - self._start_s
-        if elapsed < WINDOW_S:
+            self._start_s = now
+        if now - self._start_s < WINDOW_S:
             return
-        n, n0 = flying(), self._flying0
-        per_vehicle_hz = self._ticks / elapsed / max(n, 1)
-        self._start_s, self._ticks, self._flying0 = now, 0, n
-        if not n or n != n0:  # vehicles began or ended their flights meanwhile: no rate to judge
+        gaps, n = self._gaps, len(self._vehicles)
+        self._gaps, self._vehicles, self._start_s = [], set(), now
+        if len(gaps) < MIN_GAPS:
             return
+        median_s = statistics.median(gaps)
+        per_vehicle_hz = 1.0 / median_s if median_s > 0 else float("inf")
         self.worst_hz = per_vehicle_hz if self.worst_hz is None else min(self.worst_hz, per_vehicle_hz)
         behind = per_vehicle_hz < SLOW_FRAC * self.rate_hz
         if behind and not self.behind:
-            self.log(f"CONTROL LOOP BEHIND: {n} vehicle{'s' if n != 1 else ''} tick {per_vehicle_hz:.1f} times a second each, "
-                     f"flight.control_rate_hz asks {self.rate_hz:g}; their links repeat the last command, zero "
-                     "once it is stale. This machine carries fewer vehicles per bridge: measure with "
+            self.log(f"CONTROL LOOP BEHIND: {n} vehicle{'s' if n != 1 else ''} tick {per_vehicle_hz:.1f} times a "
+                     f"second each, flight.control_rate_hz asks {self.rate_hz:g}; their links repeat the last command, "
+                     "zero once it is stale. This machine carries fewer vehicles per bridge: measure with "
                      "bench/swarm_load.py")
         elif self.behind and not behind:
             self.log(f"control loop back at {per_vehicle_hz:.1f} ticks a second a vehicle ({n} vehicles)")

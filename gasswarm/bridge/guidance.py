@@ -20,7 +20,6 @@ import numpy as np
 
 from gasswarm.bridge.control_rate import ControlRate
 from gasswarm.bridge.link_supervision import LinkSupervisor
-from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.reading_sharing import exchange_readings
 from gasswarm.bridge.swarm_picture import HELD_OFF_MARGIN_M, SwarmPicture
@@ -83,9 +82,10 @@ class GuidanceLoop:
         r.wall_held[...] = np.nan  # the way along a wall is chosen afresh each leg
         prev = None
         last_sent_s: float | None = None  # when the envelope last passed a command
+        self.control_rate.begin(r.name)
         while True:
             now = self.clock.now()
-            self.control_rate.tick(now, self._flying)
+            self.control_rate.tick(r.name, now)
             over = self._over(r, now - start, leg)
             if over:
                 return over
@@ -162,10 +162,6 @@ class GuidanceLoop:
             else:
                 next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
                 await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
-
-    def _flying(self) -> int:
-        """How many vehicles fly a leg on the control loop now (a seek, the way home)."""
-        return sum(o.phase in (Phase.SEEKING, Phase.RETURNING) for o in self.runs)
 
     def _by_sysid(self) -> dict[int, VehicleRun]:
         """The runs by sysid, rebuilt only when the list has grown (it is filled before the flights)."""

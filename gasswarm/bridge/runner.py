@@ -30,6 +30,7 @@ from gasswarm.bridge.guidance import GuidanceLoop, Leg
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.vehicle_link import LinkError, TakenOver
 from gasswarm.bridge.link_supervision import LinkSupervisor
+from gasswarm.mavlink.flavours import bridge_modes
 from gasswarm.bridge.mission import BEFORE_FLIGHT, HANDED_OVER, Phase
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.outputs.live_view import watch
@@ -158,6 +159,7 @@ class SwarmRunner:
                 r.outcome = "aborted"
             if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
                 r.link.stop_setpoints()
+                r.handed_over = r.link.mode
                 r.phase = Phase.HANDED_OVER
                 return
             r.link.command_velocity(np.zeros(3))
@@ -181,6 +183,7 @@ class SwarmRunner:
                     action = self._return_home(r)
                     if action is None:  # handed over on the way: the autopilot or its pilot has it
                         r.link.stop_setpoints()
+                        r.handed_over = r.link.mode
                         r.last_state = r.link.state() or r.last_state
                         r.phase = Phase.HANDED_OVER
                         return
@@ -192,7 +195,7 @@ class SwarmRunner:
             r.phase = Phase.LANDED
         except TakenOver as e:  # a pilot's (or failsafe's) mode while the bridge asked for one: theirs
             self.log(f"{e}: giving it control")
-            r.outcome = r.outcome or e.outcome
+            r.outcome, r.handed_over = r.outcome or e.outcome, e.mode
             r.link.stop_setpoints()
             r.last_state = r.link.state() or r.last_state
             r.phase = Phase.HANDED_OVER
@@ -253,7 +256,12 @@ class SwarmRunner:
         r.phase = Phase.HOVERING
         while not self.abort.is_set() and any(o.phase in (*BEFORE_FLIGHT, Phase.SEEKING)
                                                for o in self.runs):
-            r.link.command_velocity(np.zeros(3))  # hold; the others keep their distance from it
+            link, f = r.link, r.link.flavour
+            # a pilot's mode, or the autopilot's own LAND or RTL: theirs (PX4's offboard-loss HOLD
+            # is landed by the bridge when the others are done)
+            if link.armed and (link.mode not in bridge_modes(f) or link.mode in (f.land_mode, "RTL")):
+                raise TakenOver.of(r.name, f, link.mode, "while hovering at the source")
+            link.command_velocity(np.zeros(3))  # hold; the others keep their distance from it
             self.clock.sleep(0.2)
         return "land" if not self.abort.is_set() else self.cfg.safety.safe_action
 
@@ -301,6 +309,8 @@ class SwarmRunner:
                 r.link.command_velocity(np.zeros(3))
                 self._send_away(r, self.cfg.safety.safe_action)
                 self.log(f"{r.name}: commanded to {self.cfg.safety.safe_action}")
+        except TakenOver as e:  # armed in a pilot's (or failsafe's) mode: not ours to land
+            self.log(f"{e}: no safe state commanded over it")
         except Exception as e:  # noqa: BLE001 - the link may be the thing that failed
             self.log(f"{r.name}: could not command a safe state: {e}")
 

@@ -50,6 +50,7 @@ class VehicleRun:
     nearest_m: float | None = None  # horizontal distance to the nearest other vehicle, last tick
     launch_ne_m: np.ndarray | None = None  # where it took off: home for on_source rtl
     returned: str | None = None  # on_source rtl: how the flight home ended
+    handed_over: str | None = None  # the mode it was handed over in (a pilot's, a failsafe's), if it was
     closest_m: float = math.inf  # the least nearest_m while the bridge flew it (seek, way home)
     best_level: float = -math.inf  # the highest mean reading of the seek, and where it was taken
     best_ne_m: np.ndarray | None = None
@@ -119,7 +120,7 @@ class VehicleRun:
                 "safety_violations": dict(self.violations), "safety_interventions": dict(self.interventions),
                 "closest_approach_m": round(self.closest_m, 3) if math.isfinite(self.closest_m) else None,
                 "arrival": self.arrival(source_ne_m, walls_m),
-                "returned": self.returned, "held_off_by": self.held_off_by,
+                "returned": self.returned, "held_off_by": self.held_off_by, "handed_over": self.handed_over,
                 "readings_shared": self.readings_shared, "readings_heard": {str(k): n for k, n in self.readings_heard.items()},
                 "link_counters": self.link.counters.public(),
                 "error": self.error or None}

@@ -138,6 +138,14 @@ PX4 = Flavour(
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}
 
 
+def bridge_modes(flavour: Flavour) -> tuple[str, ...]:
+    """The modes a vehicle is in while the bridge flies it, lands it or returns it (PX4's
+    take-off passes TAKEOFF and HOLD by itself, and an offboard loss drops it into HOLD). Armed
+    in any other, someone else has it: a pilot, a GCS, a failsafe of the autopilot's own."""
+    return tuple(m for m in (flavour.velocity_mode, flavour.takeoff_mode, flavour.takeoff_done_mode,
+                             flavour.land_mode, "RTL") if m)
+
+
 def flavour_for_autopilot(autopilot: int) -> Flavour | None:
     for f in FLAVOURS.values():
         if f.autopilot == autopilot:

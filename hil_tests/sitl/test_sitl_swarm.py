@@ -74,7 +74,7 @@ def test_three_vehicles_fly_straight_to_the_source(tmp_path, flavour):
         # the heading is held (yaw rate 0 in every setpoint): on ArduCopter the nose used to
         # swing along the track, up to 2.5 rad, turning the body-fixed sensor ring with it;
         # held, it drifts a little over a long wait at a stand-off (0.39 rad seen)
-        assert heading_span_rad([r["yaw_rad"] for r in mine]) < math.radians(45)
+        assert heading_span_rad([r["yaw_rad"] for r in mine]) < math.radians(30)
     # the one allowed to lose the plume (PX4) may be the one ahead: the others then queue behind it,
     # held off, and none ends source_found (a CI run of 59a2e39 found none on PX4 SIH; how it
     # ended per vehicle was not printed then)

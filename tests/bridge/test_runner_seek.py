@@ -266,6 +266,7 @@ def test_a_vehicle_taken_over_while_the_bridge_asks_for_a_mode_is_left_to_its_pi
     run.phase = Phase.WAITING
     runner._fly(run)
     assert run.phase == Phase.HANDED_OVER and run.outcome == "mode_changed" and not run.error
+    assert run.handed_over == "POSCTL"
     assert link.commanded == ["stop_setpoints"]  # no LAND, no RTL over the pilot
 
 
@@ -292,3 +293,22 @@ def test_a_control_loop_that_cannot_keep_its_rate_says_so(tmp_path):
     assert run.outcome == "timeout"
     assert any(m.startswith("CONTROL LOOP BEHIND: 1 vehicle tick") for m in said), said
     assert runner.guidance.control_rate.worst_hz < 8.0
+
+
+def test_no_safe_state_is_commanded_over_a_pilot(tmp_path):
+    """A failure path's safe state on a vehicle armed in a pilot's mode: the link refuses to ask
+    (TakenOver, flight_procedures.py); the runner says so and commands nothing else."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    class InLoiter(StandInLink):
+        def land(self, wait=True):
+            raise TakenOver.of("alpha", ARDUPILOT, "LOITER", "while the bridge asked for LAND")
+
+        def return_to_launch(self):
+            raise AssertionError("RTL over a pilot")
+
+    link = InLoiter(None, mode="LOITER")
+    runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag())
+    runner._safe_state(run)
+    said = runner.messages
+    assert any("taken over in LOITER" in m and "no safe state commanded over it" in m for m in said), said

@@ -35,7 +35,7 @@ class CommandProtocol:
         run's vehicle that had landed as told), and so does a refusal of the command sent again
         (ArduCopter refuses a second take-off once in the air) once `done` holds within
         REFUSED_DONE_WAIT_S. `stop`: another has the vehicle now (a pilot's mode): not sent again,
-        which would take it back from them; LinkTimeout, for the caller to tell."""
+        which would take it back from them; LinkTimeout (unless done after all), for the caller to tell."""
         s = self.settings
         name = command_name(command)
         timeout_s = s.ack_timeout_s if timeout_s is None else timeout_s
@@ -53,13 +53,13 @@ class CommandProtocol:
                     self._inferred(name, "no COMMAND_ACK")
                     return
                 if stop is not None and stop():
-                    break
+                    return self._stopped(name, attempt, done)
                 continue
             if result == M.MAV_RESULT_ACCEPTED:
                 return
             if result == M.MAV_RESULT_TEMPORARILY_REJECTED and retry_rejected:
                 if stop is not None and stop():
-                    break
+                    return self._stopped(name, attempt, done)
                 rejected = True
                 self.clock.sleep(0.5)
                 continue
@@ -70,8 +70,16 @@ class CommandProtocol:
             raise CommandRefused(self.name, name, result_name(result), why)
         if rejected:
             raise CommandRefused(self.name, name, "MAV_RESULT_TEMPORARILY_REJECTED", self._recent_statustext())
-        raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {attempt + 1} attempts "
+        raise LinkTimeout(f"{self.name}: no COMMAND_ACK for {name} after {s.ack_attempts} attempts "
                           f"of {timeout_s:g} s")
+
+    def _stopped(self, name: str, attempt: int, done: Callable[[], bool] | None) -> None:
+        """`stop` held: done after all (the last attempt took), or not sent again: LinkTimeout."""
+        if done is not None and done():
+            self._inferred(name, "no COMMAND_ACK")
+            return
+        raise LinkTimeout(f"{self.name}: {name} not sent again after {attempt + 1} attempt(s): another has the "
+                          "vehicle")
 
     def _inferred(self, name: str, why: str) -> None:
         self.counters.acks_inferred += 1

@@ -15,7 +15,7 @@ import numpy as np
 from gasswarm.mavlink.dialect import M
 from gasswarm.bridge.link.telemetry import STREAM_ARRIVALS_KEPT
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkError, LinkTimeout, TakenOver
-from gasswarm.mavlink.flavours import ARDUPILOT, PX4
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4, bridge_modes
 
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 # a command's lost ACK is taken as done by what the vehicle then does (CommandProtocol.command):
@@ -23,6 +23,23 @@ STREAM_SEEN_SLACK = 1.5  # its last arrivals' median gap within this factor of t
 TAKEOFF_SEEN_FRAC = 0.5  # this far up to the take-off altitude (or in the air by its land detector): taking off
 TAKEOFF_SEEN_MIN_M = 2.5  # ... and at least this far: PX4 SIH's altitude wanders 0.5-1.6 m on the ground
 HEARTBEATS_TO_DISAGREE = 3  # an accepted mode or arming not shown by this many HEARTBEATs: it is not so
+
+
+class ForeignMode:
+    """A predicate: has a HEARTBEAT heard since it was made shown a mode outside `own`? The
+    first such mode is kept (`mode`): a later HEARTBEAT does not take it back."""
+
+    def __init__(self, link: "FlightProcedures", own: set[str]) -> None:
+        self.link, self.own, self.mode = link, own, None
+        self._heard0 = link._heartbeats
+
+    def __call__(self) -> bool:
+        link = self.link
+        # the I/O thread sets the mode before it counts the HEARTBEAT: a count past heard0 means
+        # the mode read after it is at least that HEARTBEAT's
+        if self.mode is None and link._heartbeats > self._heard0 and link._mode not in self.own:
+            self.mode = link._mode
+        return self.mode is not None
 
 
 class FlightProcedures:
@@ -33,22 +50,28 @@ class FlightProcedures:
         self._toward(ask, mode)
 
     def _toward(self, ask: Callable[[Callable[[], bool]], None], *modes: str) -> None:
-        """`ask` for one of `modes`, given a predicate that says another has the vehicle: a
-        HEARTBEAT since shows a mode neither it was in nor one of those (a pilot's, a GCS's, a
-        failsafe's). Then what `ask` raised is TakenOver: the runner hands over, where a
-        LinkTimeout would have it command LAND or RTL over the pilot. PX4 goes to HOLD by itself
-        (a take-off done, an offboard loss): a HOLD stays the bridge's failure to tell."""
-        own = (self._mode, *modes) + ((self.flavour.hold_mode, "TAKEOFF") if self.flavour is PX4 else ())
-        taken = self._heard_since(lambda: self._mode not in own)
+        """`ask` for one of `modes`, given a predicate that says another has the vehicle now.
+        Armed in a mode none of the bridge's (`bridge_modes`), it is someone else's already: not
+        asked at all. While asking, the first mode a HEARTBEAT shows that is neither asked, nor
+        the one it leaves, nor (asking for the velocity mode) PX4's own TAKEOFF or HOLD is
+        another's (a pilot's, a GCS's, a failsafe's): it ends the retries, each of which could
+        take the vehicle back, and what `ask` raised is TakenOver; the runner hands over where a
+        LinkTimeout would have it command LAND or RTL over the pilot."""
+        f = self.flavour
+        doing = f"while the bridge asked for {' or '.join(modes)}"
+        before = self._mode
+        if self._armed and before not in bridge_modes(f):
+            raise TakenOver.of(self.name, f, before, doing)
+        own = {before, *modes, f.velocity_mode}
+        if f.velocity_mode in modes:
+            own |= {f.takeoff_mode, f.takeoff_done_mode} - {None}
+        seen = ForeignMode(self, own)
         try:
-            ask(taken)
+            ask(seen)
         except LinkError as e:
-            if not taken():
-                raise
-            mode = self._mode
-            failsafe = mode in (self.flavour.land_mode, "RTL")
-            raise TakenOver(self.name, mode, " or ".join(modes),
-                            "autopilot_failsafe" if failsafe else "mode_changed") from e
+            if seen():
+                raise TakenOver.of(self.name, f, seen.mode, doing) from e
+            raise
 
     def request_streams(self, wait: bool = True) -> None:
         """SET_MESSAGE_INTERVAL for every stream the bridge needs; wait=False sends them once
@@ -139,19 +162,27 @@ class FlightProcedures:
 
     def takeoff(self, altitude_m: float) -> None:
         climbing = self._taking_off(altitude_m)
-        if self.flavour.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
+        f = self.flavour
+        # a pilot's mode during the climb: theirs (PX4 passes TAKEOFF and HOLD by itself)
+        seen = ForeignMode(self, {self._mode, f.velocity_mode, *({f.takeoff_mode, f.takeoff_done_mode} - {None})})
+        if f.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
             # from the home set at arming, where it stands (telemetry.py): PX4 SIH's EKF altitude
             # had wandered 1.6 m from the home before, and a take-off to that + 5 m stopped short
             nan = math.nan
-            self.command(M.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m, done=climbing)
+            params = (-1, 0, 0, nan, nan, nan, self._home_amsl_m + altitude_m)
         else:
-            self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m, done=climbing)
+            params = (0, 0, 0, 0, 0, 0, altitude_m)
         try:
-            self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m, self.settings.takeoff_timeout_s,
+            self.command(M.MAV_CMD_NAV_TAKEOFF, *params, done=climbing, stop=seen)
+            self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m or seen(), self.settings.takeoff_timeout_s,
                            f"take-off altitude {altitude_m:g} m")
         except LinkTimeout as e:  # where it got to says why: not climbing, or climbing slowly
+            if seen():
+                raise TakenOver.of(self.name, f, seen.mode, "during the take-off") from e
             raise LinkTimeout(f"{e} (at {self._alt_rel_m:.1f} m above home, mode {self._mode}, "
                               f"{'armed' if self._armed else 'disarmed'})") from None
+        if seen():
+            raise TakenOver.of(self.name, f, seen.mode, "during the take-off")
 
     def start_setpoints(self) -> None:
         """Start the setpoint stream at zero velocity and enter the velocity-following mode
@@ -214,5 +245,11 @@ class FlightProcedures:
             self.wait_disarmed()
 
     def wait_disarmed(self, timeout_s: float | None = None) -> None:
-        """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL."""
-        self._wait_for(lambda: not self._armed, timeout_s or self.settings.land_timeout_s, "landed and disarmed")
+        """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL; a pilot's mode
+        meanwhile (one that aborts the landing) is TakenOver, at once."""
+        f = self.flavour
+        seen = ForeignMode(self, {self._mode, f.land_mode, "RTL", f.velocity_mode})
+        self._wait_for(lambda: not self._armed or seen(), timeout_s or self.settings.land_timeout_s,
+                       "landed and disarmed")
+        if self._armed and seen():
+            raise TakenOver.of(self.name, f, seen.mode, "while landing")

@@ -40,9 +40,14 @@ class TakenOver(LinkError):
     a pilot's, a GCS's or its own failsafe's. It is theirs now: a hand-over, not a failure (no
     safe state is commanded over it). outcome: autopilot_failsafe (LAND, RTL) or mode_changed."""
 
-    def __init__(self, vehicle: str, mode: str, asked: str, outcome: str) -> None:
-        self.vehicle, self.mode, self.asked, self.outcome = vehicle, mode, asked, outcome
-        super().__init__(f"{vehicle}: taken over in {mode} while the bridge asked for {asked}")
+    def __init__(self, vehicle: str, mode: str, doing: str, outcome: str) -> None:
+        self.vehicle, self.mode, self.doing, self.outcome = vehicle, mode, doing, outcome
+        super().__init__(f"{vehicle}: taken over in {mode} {doing}")
+
+    @classmethod
+    def of(cls, vehicle: str, flavour: Flavour, mode: str, doing: str) -> "TakenOver":
+        failsafe = mode in (flavour.land_mode, "RTL")  # the autopilot's own way down
+        return cls(vehicle, mode, doing, "autopilot_failsafe" if failsafe else "mode_changed")
 
 
 class VehicleLink(ABC):

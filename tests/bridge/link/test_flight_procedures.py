@@ -128,7 +128,7 @@ def _asking(link, clock, call, answer, beats):
             if frame is not None:
                 feed(link, 1, frame)
         ticks += 1
-        if sent and beats and ticks % 20 == 0:  # 1 Hz, as an autopilot sends them
+        if beats and ticks % 20 == 0:  # 1 Hz, as an autopilot sends them
             feed(link, 1, beats.pop(0))
         clock.t += 0.05
         time.sleep(0.005)
@@ -152,9 +152,61 @@ def test_a_pilot_s_mode_while_the_bridge_asks_for_its_own_is_theirs_and_not_aske
     link, clock = link_hearing(ack_timeout_s=0.2)
     feed(link, 1, heartbeat(True, GUIDED))
     loiter = ARDUPILOT.modes["LOITER"]
-    raised, sent = _asking(link, clock, lambda: link.set_mode("LAND"), _lost, [heartbeat(True, loiter)])
+    # the ACK lost; the pilot's LOITER in the HEARTBEAT that comes instead, before the retry
+    raised, sent = _asking(link, clock, lambda: link.set_mode("LAND"), lambda c: heartbeat(True, loiter), [])
     assert isinstance(raised, TakenOver) and raised.outcome == "mode_changed" and raised.mode == "LOITER", raised
     assert sent == [M.MAV_CMD_DO_SET_MODE]  # not the eight attempts a lost ACK gets
+
+
+def test_a_vehicle_already_in_a_pilot_s_mode_is_not_asked_at_all():
+    """Armed in LOITER (a pilot took it before the bridge's failure path asked for LAND): no
+    command, TakenOver; disarmed on the ground, any mode is the bridge's to change."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, ARDUPILOT.modes["LOITER"]))
+    raised, sent = _asking(link, clock, lambda: link.land(wait=False), _ack(M.MAV_RESULT_ACCEPTED), [])
+    assert isinstance(raised, TakenOver) and raised.mode == "LOITER" and sent == [], (raised, sent)
+    feed(link, 1, heartbeat(False, ARDUPILOT.modes["STABILIZE"]))  # ArduCopter's boot mode, on the ground
+    raised, sent = _asking(link, clock, lambda: link.set_mode("GUIDED"), _ack(M.MAV_RESULT_ACCEPTED),
+                           [heartbeat(False, GUIDED)])
+    assert raised is None and sent == [M.MAV_CMD_DO_SET_MODE]
+
+
+def test_px4_land_and_rtl_taken_by_a_gcs_s_hold_are_a_hand_over():
+    """PX4's LAND and RTL are commands, not modes asked: a HOLD (a GCS's: the bridge streams on
+    until the command is taken, so PX4 does not go there by itself) ends their retries too; RTL
+    at home showing LAND is the RTL's."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+    from gasswarm.mavlink.flavours import PX4
+
+    def px4_heartbeat(mode):
+        return heartbeat(True, PX4.modes[mode], autopilot=M.MAV_AUTOPILOT_PX4)
+
+    for call in ("land", "return_to_launch"):
+        link, clock = link_hearing(ack_timeout_s=0.2)
+        feed(link, 1, px4_heartbeat("OFFBOARD"))
+        link._streaming = True
+        fn = (lambda: link.land(wait=False)) if call == "land" else link.return_to_launch
+        raised, sent = _asking(link, clock, fn, lambda c: px4_heartbeat("HOLD"), [])
+        assert isinstance(raised, TakenOver) and raised.mode == "HOLD" and len(sent) == 1, (call, raised, sent)
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, px4_heartbeat("OFFBOARD"))
+    raised, sent = _asking(link, clock, link.return_to_launch, lambda c: px4_heartbeat("LAND"), [])
+    assert raised is None and len(sent) == 1  # its ACK lost, shown done by the LAND at home
+
+
+def test_a_pilot_s_mode_during_the_landing_is_theirs_at_once():
+    """LAND accepted, then the pilot's LOITER (a landing aborted): wait_disarmed does not wait its
+    60 s for a disarm that will not come, to hand the vehicle to the safe state's LAND."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, LAND))
+    raised, _ = _asking(link, clock, link.wait_disarmed, _lost, [heartbeat(True, LAND), heartbeat(True, ARDUPILOT.modes["LOITER"])])
+    assert isinstance(raised, TakenOver) and raised.mode == "LOITER", raised
+    raised, _ = _asking(link, clock, link.wait_disarmed, _lost, [heartbeat(True, LAND), heartbeat(False, LAND)])
+    assert raised is None  # landed and disarmed
 
 
 def test_an_accepted_mode_that_becomes_another_s_is_a_hand_over_and_one_not_taken_a_failure():
@@ -189,3 +241,9 @@ def test_px4_s_own_hold_while_entering_offboard_is_not_taken_for_a_pilot():
         raised, _ = _asking(link, clock, lambda: link.set_mode("OFFBOARD"), _ack(M.MAV_RESULT_ACCEPTED),
                             [px4_heartbeat(shown)] * 3)
         assert type(raised) is expected, (shown, raised)
+    # TAKEOFF, then its own HOLD, then OFFBOARD: entered
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, px4_heartbeat("TAKEOFF"))
+    raised, _ = _asking(link, clock, lambda: link.set_mode("OFFBOARD"), _ack(M.MAV_RESULT_ACCEPTED),
+                        [px4_heartbeat("HOLD"), px4_heartbeat("OFFBOARD")])
+    assert raised is None
