@@ -12,21 +12,23 @@ from typing import Callable
 
 WINDOW_S = 5.0  # vehicle seconds a rate is judged over
 SLOW_FRAC = 0.8  # the median gap between a vehicle's ticks longer than the period over this: behind
-MIN_GAPS = 10  # a window with fewer gaps judges nothing
+MIN_GAPS = 10  # a window is judged once it holds this many gaps (one slow vehicle: longer than WINDOW_S)
 
 
 class ControlRate:
-    """Judged by the median gap between each vehicle's consecutive ticks in a leg, over all
-    vehicles and WINDOW_S: a vehicle starting or ending its flight, a flight home, one vehicle's
-    wait (PX4 entering OFFBOARD again, 1.5 s) leave the median where the loop's pace is."""
+    """Judged by each vehicle's median gap between its consecutive ticks in a leg, and the
+    median of those over the vehicles, at least WINDOW_S and MIN_GAPS at a time: a vehicle
+    starting or ending its flight, a flight home, one vehicle's wait (PX4 entering OFFBOARD
+    again, 1.5 s) leave it where the loop's pace is, and a vehicle ticking faster on its
+    sensor frames counts once, as the others do."""
 
     def __init__(self, rate_hz: float, log: Callable[[str], None]) -> None:
         self.rate_hz, self.log = rate_hz, log
         self.behind = False  # the last window judged was behind
         self.worst_hz: float | None = None  # the slowest window's ticks a second per vehicle
         self._last: dict[str, float] = {}  # vehicle -> its last tick in this leg (vehicle s)
-        self._gaps: list[float] = []
-        self._vehicles: set[str] = set()
+        self._gaps: dict[str, list[float]] = {}  # vehicle -> its gaps in this window
+        self._count = 0
         self._start_s: float | None = None
 
     def begin(self, name: str) -> None:
@@ -38,17 +40,15 @@ class ControlRate:
         last = self._last.get(name)
         self._last[name] = now
         if last is not None and now >= last:
-            self._gaps.append(now - last)
-            self._vehicles.add(name)
+            self._gaps.setdefault(name, []).append(now - last)
+            self._count += 1
         if self._start_s is None or now < self._start_s:
             self._start_s = now
-        if now - self._start_s < WINDOW_S:
+        if now - self._start_s < WINDOW_S or self._count < MIN_GAPS:
             return
-        gaps, n = self._gaps, len(self._vehicles)
-        self._gaps, self._vehicles, self._start_s = [], set(), now
-        if len(gaps) < MIN_GAPS:
-            return
-        median_s = statistics.median(gaps)
+        gaps, n = self._gaps, len(self._gaps)
+        self._gaps, self._count, self._start_s = {}, 0, now
+        median_s = statistics.median(statistics.median(g) for g in gaps.values())
         per_vehicle_hz = 1.0 / median_s if median_s > 0 else float("inf")
         self.worst_hz = per_vehicle_hz if self.worst_hz is None else min(self.worst_hz, per_vehicle_hz)
         behind = per_vehicle_hz < SLOW_FRAC * self.rate_hz

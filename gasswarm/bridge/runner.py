@@ -197,6 +197,9 @@ class SwarmRunner:
             self.log(f"{e}: giving it control")
             r.outcome, r.handed_over = r.outcome or e.outcome, e.mode
             r.link.stop_setpoints()
+            if r.at_source:  # flown elsewhere now: no finder the others may queue behind
+                r.at_source = False
+                r.link.announce_seek("")
             r.last_state = r.link.state() or r.last_state
             r.phase = Phase.HANDED_OVER
         except LinkError as e:
@@ -310,6 +313,7 @@ class SwarmRunner:
                 self._send_away(r, self.cfg.safety.safe_action)
                 self.log(f"{r.name}: commanded to {self.cfg.safety.safe_action}")
         except TakenOver as e:  # armed in a pilot's (or failsafe's) mode: not ours to land
+            r.handed_over = e.mode
             self.log(f"{e}: no safe state commanded over it")
         except Exception as e:  # noqa: BLE001 - the link may be the thing that failed
             self.log(f"{r.name}: could not command a safe state: {e}")

@@ -51,8 +51,37 @@ def test_flights_beginning_and_one_vehicle_s_wait_are_no_slow_loop():
     assert said == [] and rate.worst_hz == pytest.approx(10.0, rel=0.01)
 
 
-def test_a_tick_alone_judges_nothing():
-    rate = ControlRate(10.0, lambda m: None)
-    rate.tick("a", 0.0)
-    rate.tick("a", 2 * WINDOW_S)  # one gap of 10 s: too few to judge a rate by
-    assert rate.worst_hz is None and not rate.behind
+def test_one_slow_vehicle_is_judged_once_it_has_ticked_enough():
+    """One vehicle at 1 Hz (one bridge per drone, a slow plugin): 5 gaps in 5 s are too few, the
+    window runs on until it holds MIN_GAPS."""
+    said = []
+    rate = ControlRate(10.0, said.append)
+    for k in range(8):
+        rate.tick("a", float(k))
+    assert rate.worst_hz is None and said == []
+    for k in range(8, 12):
+        rate.tick("a", float(k))
+    assert rate.worst_hz == pytest.approx(1.0) and said[0].startswith("CONTROL LOOP BEHIND: 1 vehicle tick 1.0")
+
+
+def test_a_leg_s_first_tick_follows_no_gap():
+    """begin(): the flight home 20 s after the seek ended is no 20 s gap between two ticks."""
+    rate = ControlRate(1.0, lambda m: None)
+    for k in range(3):
+        rate.tick("a", float(k))
+    rate.begin("a")
+    rate.tick("a", 22.0)
+    assert rate._gaps == {"a": [1.0, 1.0]}
+
+
+def test_a_vehicle_on_fast_sensor_frames_counts_once():
+    """One vehicle ticking on its 43 Hz frames beside two behind at 3 Hz: behind (a pooled
+    median of every gap would be the fast one's)."""
+    said = []
+    rate = ControlRate(10.0, said.append)
+    for k in range(int(43 * WINDOW_S) + 1):
+        rate.tick("fast", k / 43.0)
+        if k % 14 == 0:
+            rate.tick("b", k / 43.0)
+            rate.tick("c", k / 43.0 + 0.01)
+    assert rate.behind and rate.worst_hz == pytest.approx(3.07, rel=0.05), rate.worst_hz

@@ -312,3 +312,26 @@ def test_no_safe_state_is_commanded_over_a_pilot(tmp_path):
     runner._safe_state(run)
     said = runner.messages
     assert any("taken over in LOITER" in m and "no safe state commanded over it" in m for m in said), said
+
+
+def test_a_vehicle_hovering_at_the_source_in_a_pilot_s_mode_is_theirs(tmp_path):
+    """on_source hover: a pilot's LOITER (or the autopilot's LAND) ends the hover as a hand-over;
+    PX4's own HOLD (an offboard loss) does not: the bridge lands it once the others are done."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    for flavour, mode, taken in ((ARDUPILOT, "LOITER", True), (ARDUPILOT, "LAND", True), (PX4, "HOLD", False)):
+        link = StandInLink(None, flavour, mode=mode)
+        runner, run = runner_with(tmp_path, link, StubBoard(None), Zigzag(), on_source="hover")
+        from types import SimpleNamespace
+
+        runner.runs.append(SimpleNamespace(phase=Phase.SEEKING))  # another still seeking: it hovers
+        timer = threading.Timer(0.5, runner.abort.set)  # the others' seeks, ended by an abort
+        timer.start()
+        try:
+            if taken:
+                with pytest.raises(TakenOver, match=f"taken over in {mode} while hovering"):
+                    runner._on_source(run)
+            else:
+                assert runner._on_source(run) == runner.cfg.safety.safe_action  # hovered until the abort
+        finally:
+            timer.cancel()

@@ -26,19 +26,22 @@ HEARTBEATS_TO_DISAGREE = 3  # an accepted mode or arming not shown by this many 
 
 
 class ForeignMode:
-    """A predicate: has a HEARTBEAT heard since it was made shown a mode outside `own`? The
-    first such mode is kept (`mode`): a later HEARTBEAT does not take it back."""
+    """A predicate: has a HEARTBEAT heard since it was made (`already`: or the last one before)
+    shown the vehicle armed in a mode outside `own`? The first such mode is kept (`mode`): a
+    later HEARTBEAT does not take it back. Disarmed is no one's mode: a reboot, a landing."""
 
-    def __init__(self, link: "FlightProcedures", own: set[str]) -> None:
+    def __init__(self, link: "FlightProcedures", own: set[str], already: bool = False) -> None:
         self.link, self.own, self.mode = link, own, None
-        self._heard0 = link._heartbeats
+        self._heard0 = link._heartbeats - (1 if already else 0)
 
     def __call__(self) -> bool:
         link = self.link
-        # the I/O thread sets the mode before it counts the HEARTBEAT: a count past heard0 means
-        # the mode read after it is at least that HEARTBEAT's
-        if self.mode is None and link._heartbeats > self._heard0 and link._mode not in self.own:
-            self.mode = link._mode
+        if self.mode is None and link._heartbeats > self._heard0:
+            # the I/O thread sets the mode before it counts the HEARTBEAT: read after the count,
+            # it is at least that HEARTBEAT's; read once, so the one kept is the one judged
+            mode = link._mode
+            if link._armed and mode not in self.own:
+                self.mode = mode
         return self.mode is not None
 
 
@@ -49,23 +52,31 @@ class FlightProcedures:
             self._wait_shown(lambda: self._mode == mode, f"mode {mode} in HEARTBEAT", lambda: f"mode {self._mode}")
         self._toward(ask, mode)
 
+    def _own(self, *modes: str) -> set[str]:
+        """The modes a vehicle passes through while the bridge flies it towards `modes`: those,
+        its velocity mode, and PX4's own TAKEOFF and HOLD (after a take-off, and on an offboard
+        loss: a link bad enough to lose the ACKs loses setpoints too, and a GCS's HOLD cannot be
+        told from it here, so a HOLD is the bridge's to go on landing)."""
+        f = self.flavour
+        return {f.velocity_mode, *modes, *({f.takeoff_mode, f.takeoff_done_mode} - {None})}
+
     def _toward(self, ask: Callable[[Callable[[], bool]], None], *modes: str) -> None:
         """`ask` for one of `modes`, given a predicate that says another has the vehicle now.
         Armed in a mode none of the bridge's (`bridge_modes`), it is someone else's already: not
-        asked at all. While asking, the first mode a HEARTBEAT shows that is neither asked, nor
-        the one it leaves, nor (asking for the velocity mode) PX4's own TAKEOFF or HOLD is
-        another's (a pilot's, a GCS's, a failsafe's): it ends the retries, each of which could
-        take the vehicle back, and what `ask` raised is TakenOver; the runner hands over where a
+        asked at all. While asking, the first mode a HEARTBEAT shows the vehicle armed in that is
+        neither asked, nor the one it leaves, nor one it passes by itself (`_own`) is another's
+        (a pilot's, a GCS's, a failsafe's): it ends the retries, each of which could take the
+        vehicle back, and what `ask` raised is TakenOver; the runner hands over where a
         LinkTimeout would have it command LAND or RTL over the pilot."""
         f = self.flavour
         doing = f"while the bridge asked for {' or '.join(modes)}"
         before = self._mode
-        if self._armed and before not in bridge_modes(f):
+        # the autopilot's own way down is not taken back for the velocity mode (a bridge started
+        # again over a vehicle its failsafe is landing)
+        down = f.velocity_mode in modes and before in (f.land_mode, "RTL")
+        if self._armed and (before not in bridge_modes(f) or down):
             raise TakenOver.of(self.name, f, before, doing)
-        own = {before, *modes, f.velocity_mode}
-        if f.velocity_mode in modes:
-            own |= {f.takeoff_mode, f.takeoff_done_mode} - {None}
-        seen = ForeignMode(self, own)
+        seen = ForeignMode(self, self._own(before, *modes))
         try:
             ask(seen)
         except LinkError as e:
@@ -163,8 +174,7 @@ class FlightProcedures:
     def takeoff(self, altitude_m: float) -> None:
         climbing = self._taking_off(altitude_m)
         f = self.flavour
-        # a pilot's mode during the climb: theirs (PX4 passes TAKEOFF and HOLD by itself)
-        seen = ForeignMode(self, {self._mode, f.velocity_mode, *({f.takeoff_mode, f.takeoff_done_mode} - {None})})
+        seen = ForeignMode(self, self._own(self._mode))  # a pilot's mode during the climb: theirs
         if f.takeoff_alt_amsl:  # PX4: AMSL altitude, NaN = here, current yaw
             # from the home set at arming, where it stands (telemetry.py): PX4 SIH's EKF altitude
             # had wandered 1.6 m from the home before, and a take-off to that + 5 m stopped short
@@ -248,7 +258,7 @@ class FlightProcedures:
         """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL; a pilot's mode
         meanwhile (one that aborts the landing) is TakenOver, at once."""
         f = self.flavour
-        seen = ForeignMode(self, {self._mode, f.land_mode, "RTL", f.velocity_mode})
+        seen = ForeignMode(self, self._own(f.land_mode, "RTL"), already=True)
         self._wait_for(lambda: not self._armed or seen(), timeout_s or self.settings.land_timeout_s,
                        "landed and disarmed")
         if self._armed and seen():

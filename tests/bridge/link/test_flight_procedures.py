@@ -173,27 +173,62 @@ def test_a_vehicle_already_in_a_pilot_s_mode_is_not_asked_at_all():
     assert raised is None and sent == [M.MAV_CMD_DO_SET_MODE]
 
 
-def test_px4_land_and_rtl_taken_by_a_gcs_s_hold_are_a_hand_over():
-    """PX4's LAND and RTL are commands, not modes asked: a HOLD (a GCS's: the bridge streams on
-    until the command is taken, so PX4 does not go there by itself) ends their retries too; RTL
-    at home showing LAND is the RTL's."""
-    from gasswarm.bridge.link.vehicle_link import TakenOver
+def px4_heartbeat(mode, armed=True):
     from gasswarm.mavlink.flavours import PX4
 
-    def px4_heartbeat(mode):
-        return heartbeat(True, PX4.modes[mode], autopilot=M.MAV_AUTOPILOT_PX4)
+    return heartbeat(armed, PX4.modes[mode], autopilot=M.MAV_AUTOPILOT_PX4)
+
+
+def test_px4_s_hold_during_land_or_rtl_is_its_own_a_posctl_a_pilot_s():
+    """PX4's LAND and RTL are commands: a HOLD meanwhile may be its offboard-loss failsafe (a link
+    bad enough to lose the ACK loses setpoints too), so the bridge goes on asking, and does not
+    leave a vehicle nobody commands; a POSCTL is a pilot's and ends the retries. RTL at home
+    showing LAND is the RTL's."""
+    from gasswarm.bridge.link.vehicle_link import LinkTimeout, TakenOver
 
     for call in ("land", "return_to_launch"):
-        link, clock = link_hearing(ack_timeout_s=0.2)
-        feed(link, 1, px4_heartbeat("OFFBOARD"))
-        link._streaming = True
-        fn = (lambda: link.land(wait=False)) if call == "land" else link.return_to_launch
-        raised, sent = _asking(link, clock, fn, lambda c: px4_heartbeat("HOLD"), [])
-        assert isinstance(raised, TakenOver) and raised.mode == "HOLD" and len(sent) == 1, (call, raised, sent)
+        for shown, expected, sends in (("HOLD", LinkTimeout, 8), ("POSCTL", TakenOver, 1)):
+            link, clock = link_hearing(ack_timeout_s=0.2)
+            feed(link, 1, px4_heartbeat("OFFBOARD"))
+            fn = (lambda: link.land(wait=False)) if call == "land" else link.return_to_launch
+            raised, sent = _asking(link, clock, fn, lambda c: px4_heartbeat(shown), [])
+            assert type(raised) is expected and len(sent) == sends, (call, shown, raised, sent)
     link, clock = link_hearing(ack_timeout_s=0.2)
     feed(link, 1, px4_heartbeat("OFFBOARD"))
     raised, sent = _asking(link, clock, link.return_to_launch, lambda c: px4_heartbeat("LAND"), [])
     assert raised is None and len(sent) == 1  # its ACK lost, shown done by the LAND at home
+
+
+def test_a_disarmed_vehicle_s_mode_is_no_pilot_s():
+    """A reboot in the air (disarmed, in its boot mode) is the bridge's failure, not a hand-over."""
+    from gasswarm.bridge.link.vehicle_link import LinkTimeout
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, GUIDED))
+    raised, sent = _asking(link, clock, lambda: link.set_mode("LAND"),
+                           lambda c: heartbeat(False, ARDUPILOT.modes["STABILIZE"]), [])
+    assert type(raised) is LinkTimeout and len(sent) == 8, (raised, sent)
+
+
+def test_a_bridge_started_over_a_failsafe_landing_does_not_take_it_back():
+    """Armed in LAND (its autopilot's failsafe): GUIDED is not asked for."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, LAND))
+    raised, sent = _asking(link, clock, lambda: link.set_mode("GUIDED"), _ack(M.MAV_RESULT_ACCEPTED), [])
+    assert isinstance(raised, TakenOver) and raised.outcome == "autopilot_failsafe" and sent == []
+
+
+def test_a_pilot_s_mode_during_the_climb_is_theirs():
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, heartbeat(True, GUIDED))
+    raised, sent = _asking(link, clock, lambda: link.takeoff(5.0), _ack(M.MAV_RESULT_ACCEPTED),
+                           [heartbeat(True, GUIDED), heartbeat(True, ARDUPILOT.modes["LOITER"])])
+    assert isinstance(raised, TakenOver) and raised.mode == "LOITER" and "take-off" in str(raised), raised
+    assert sent == [M.MAV_CMD_NAV_TAKEOFF]
 
 
 def test_a_pilot_s_mode_during_the_landing_is_theirs_at_once():
@@ -205,8 +240,12 @@ def test_a_pilot_s_mode_during_the_landing_is_theirs_at_once():
     feed(link, 1, heartbeat(True, LAND))
     raised, _ = _asking(link, clock, link.wait_disarmed, _lost, [heartbeat(True, LAND), heartbeat(True, ARDUPILOT.modes["LOITER"])])
     assert isinstance(raised, TakenOver) and raised.mode == "LOITER", raised
+    feed(link, 1, heartbeat(True, LAND))
     raised, _ = _asking(link, clock, link.wait_disarmed, _lost, [heartbeat(True, LAND), heartbeat(False, LAND)])
     assert raised is None  # landed and disarmed
+    feed(link, 1, heartbeat(True, ARDUPILOT.modes["LOITER"]))  # the pilot's already: not waited for at all
+    raised, _ = _asking(link, clock, link.wait_disarmed, _lost, [])
+    assert isinstance(raised, TakenOver) and raised.mode == "LOITER", raised
 
 
 def test_an_accepted_mode_that_becomes_another_s_is_a_hand_over_and_one_not_taken_a_failure():
@@ -231,9 +270,6 @@ def test_px4_s_own_hold_while_entering_offboard_is_not_taken_for_a_pilot():
     from gasswarm.bridge.link.vehicle_link import LinkTimeout, TakenOver
     from gasswarm.mavlink.flavours import PX4
 
-    def px4_heartbeat(mode):
-        return heartbeat(True, PX4.modes[mode], autopilot=M.MAV_AUTOPILOT_PX4)
-
     for shown, expected in (("HOLD", LinkTimeout), ("POSCTL", TakenOver)):
         link, clock = link_hearing(ack_timeout_s=0.2)
         feed(link, 1, px4_heartbeat("TAKEOFF"))
@@ -241,9 +277,9 @@ def test_px4_s_own_hold_while_entering_offboard_is_not_taken_for_a_pilot():
         raised, _ = _asking(link, clock, lambda: link.set_mode("OFFBOARD"), _ack(M.MAV_RESULT_ACCEPTED),
                             [px4_heartbeat(shown)] * 3)
         assert type(raised) is expected, (shown, raised)
-    # TAKEOFF, then its own HOLD, then OFFBOARD: entered
+    # TAKEOFF, its ACK lost and its own HOLD shown, then OFFBOARD: entered, not handed over
     link, clock = link_hearing(ack_timeout_s=0.2)
     feed(link, 1, px4_heartbeat("TAKEOFF"))
-    raised, _ = _asking(link, clock, lambda: link.set_mode("OFFBOARD"), _ack(M.MAV_RESULT_ACCEPTED),
-                        [px4_heartbeat("HOLD"), px4_heartbeat("OFFBOARD")])
-    assert raised is None
+    shown = iter(["HOLD", "OFFBOARD"])
+    raised, sent = _asking(link, clock, lambda: link.set_mode("OFFBOARD"), lambda c: px4_heartbeat(next(shown)), [])
+    assert raised is None and len(sent) == 2, (raised, sent)
