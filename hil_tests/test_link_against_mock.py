@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from gasswarm.mavlink.flavours import ARDUPILOT
 from gasswarm.mavlink.dialect import mavlink
 from gasswarm.bridge.link.command_protocol import VEHICLE_TIME_SLACK
 from gasswarm.bridge.link.mavlink_vehicle import MavlinkVehicle
@@ -86,8 +87,8 @@ def test_refused_command_names_the_mav_result(mock_factory):
 class SilentAutopilot:
     """A UDP peer that sends heartbeats but never answers a command."""
 
-    def __init__(self, base_mode: int = 0):
-        self.base_mode = base_mode
+    def __init__(self, base_mode: int = 0, custom_mode: int = 0):
+        self.base_mode, self.custom_mode = base_mode, custom_mode
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.listen = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -103,7 +104,8 @@ class SilentAutopilot:
 
     def _beat(self):
         while not self.stop.is_set():
-            self.mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, self.base_mode, 0, 0)
+            self.mav.heartbeat_send(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, self.base_mode,
+                                    self.custom_mode, 0)
             self.stop.wait(0.1)
 
 
@@ -159,7 +161,9 @@ def test_a_take_off_that_runs_out_says_where_it_got_to(mock_factory):
 def test_an_autopilot_whose_time_stands_still_still_times_out():
     """Armed, heartbeats coming, but no message with a boot time: the autopilot's clock does
     not advance, so the wait is bounded by the bridge's (VEHICLE_TIME_SLACK times the timeout)."""
-    peer = SilentAutopilot(base_mode=M.MAV_MODE_FLAG_SAFETY_ARMED)
+    # armed in LAND: landing (armed in STABILIZE, a pilot's mode, the wait would end at once)
+    peer = SilentAutopilot(base_mode=M.MAV_MODE_FLAG_SAFETY_ARMED | M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                           custom_mode=ARDUPILOT.modes["LAND"])
     link = MavlinkVehicle("v", f"udpin:127.0.0.1:{peer.port}", 1, DEFAULT_ORIGIN, ScaledClock(10.0),
                           LinkSettings(), log=lambda m: None)
     try:

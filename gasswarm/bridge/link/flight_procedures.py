@@ -28,10 +28,14 @@ HEARTBEATS_TO_DISAGREE = 3  # an accepted mode or arming not shown by this many 
 class ForeignMode:
     """A predicate: has a HEARTBEAT heard since it was made (`already`: or the last one before)
     shown the vehicle armed in a mode outside `own`? The first such mode is kept (`mode`): a
-    later HEARTBEAT does not take it back. Disarmed is no one's mode: a reboot, a landing."""
+    later HEARTBEAT does not take it back. Disarmed is no one's mode: a reboot, a landing.
+    `until`: once a HEARTBEAT has shown one of these, `own` no longer holds `passing` (PX4's
+    offboard-loss HOLD before its LAND shows is its own; once it lands, a HOLD is a pilot's)."""
 
-    def __init__(self, link: "FlightProcedures", own: set[str], already: bool = False) -> None:
-        self.link, self.own, self.mode = link, own, None
+    def __init__(self, link: "FlightProcedures", own: set[str], already: bool = False,
+                 until: set[str] = frozenset(), passing: set[str] = frozenset()) -> None:
+        self.link, self.own, self.mode = link, set(own), None
+        self._until, self._passing = until, passing
         self._heard0 = link._heartbeats - (1 if already else 0)
 
     def __call__(self) -> bool:
@@ -40,6 +44,8 @@ class ForeignMode:
             # the I/O thread sets the mode before it counts the HEARTBEAT: read after the count,
             # it is at least that HEARTBEAT's; read once, so the one kept is the one judged
             mode = link._mode
+            if mode in self._until:
+                self.own -= self._passing
             if link._armed and mode not in self.own:
                 self.mode = mode
         return self.mode is not None
@@ -258,7 +264,9 @@ class FlightProcedures:
         """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL; a pilot's mode
         meanwhile (one that aborts the landing) is TakenOver, at once."""
         f = self.flavour
-        seen = ForeignMode(self, self._own(f.land_mode, "RTL"), already=True)
+        down = {f.land_mode, "RTL"}
+        seen = ForeignMode(self, self._own(*down), already=True, until=down,
+                           passing=self._own(*down) - down - {f.velocity_mode})
         self._wait_for(lambda: not self._armed or seen(), timeout_s or self.settings.land_timeout_s,
                        "landed and disarmed")
         if self._armed and seen():

@@ -248,6 +248,22 @@ def test_a_pilot_s_mode_during_the_landing_is_theirs_at_once():
     assert isinstance(raised, TakenOver) and raised.mode == "LOITER", raised
 
 
+def test_px4_s_hold_once_its_landing_shows_is_a_pilot_s():
+    """PX4: a HOLD before its LAND shows may be its offboard-loss failsafe (the bridge lands it);
+    once LAND has shown, the bridge no longer streams and PX4 does not go to HOLD by itself: a
+    HOLD then is a GCS's, stopping the descent, and the wait ends at once."""
+    from gasswarm.bridge.link.vehicle_link import TakenOver
+
+    link, clock = link_hearing(ack_timeout_s=0.2)
+    feed(link, 1, px4_heartbeat("OFFBOARD"))
+    raised, _ = _asking(link, clock, link.wait_disarmed, _lost,
+                        [px4_heartbeat("HOLD"), px4_heartbeat("LAND"), px4_heartbeat("LAND", armed=False)])
+    assert raised is None  # an old HOLD, then its LAND, then down
+    feed(link, 1, px4_heartbeat("LAND"))
+    raised, _ = _asking(link, clock, link.wait_disarmed, _lost, [px4_heartbeat("LAND"), px4_heartbeat("HOLD")])
+    assert isinstance(raised, TakenOver) and raised.mode == "HOLD", raised
+
+
 def test_an_accepted_mode_that_becomes_another_s_is_a_hand_over_and_one_not_taken_a_failure():
     from gasswarm.bridge.link.vehicle_link import LinkTimeout, TakenOver
 
