@@ -36,9 +36,10 @@ class LinkTimeout(LinkError):
 
 
 class TakenOver(LinkError):
-    """While the bridge asked for a mode, the vehicle showed another one it was not in before:
-    a pilot's, a GCS's or its own failsafe's. It is theirs now: a hand-over, not a failure (no
-    safe state is commanded over it). outcome: autopilot_failsafe (LAND, RTL) or mode_changed."""
+    """The vehicle is armed in a mode that is not the bridge's (flight_procedures.py: before it
+    was asked, while it was asked, climbing, landing, or hovering at the source): a pilot's, a
+    GCS's or its own failsafe's. It is theirs now: a hand-over, not a failure (no safe state is
+    commanded over it). outcome: autopilot_failsafe (LAND, RTL) or mode_changed."""
 
     def __init__(self, vehicle: str, mode: str, doing: str, outcome: str) -> None:
         self.vehicle, self.mode, self.doing, self.outcome = vehicle, mode, doing, outcome
