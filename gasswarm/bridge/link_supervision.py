@@ -17,7 +17,7 @@ from gasswarm.bridge.link.vehicle_link import TakenOver
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config.flight import FlightConfig
 from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.mavlink.flavours import PX4
+from gasswarm.mavlink.flavours import PX4, down_modes
 
 HEARTBEAT_LOST_S = 5.0  # heartbeats come at 1 Hz (ArduPilot's FS_GCS_TIMEOUT is 5 s too)
 STREAMS_AGAIN_S = 3.0  # heartbeat without positions this long: ask for the streams again
@@ -42,7 +42,7 @@ class LinkSupervisor:
         if heartbeat_ok and not link.armed:  # the heartbeat tells even when positions stopped
             self.log(f"{r.name}: disarmed in flight (autopilot rebooted, or landed by a failsafe)")
             return "disarmed"
-        if heartbeat_ok and link.mode in (link.flavour.land_mode, "RTL"):
+        if heartbeat_ok and link.mode in down_modes(link.flavour):
             self.log(f"{r.name}: the autopilot switched to {link.mode}: giving it control")
             return "autopilot_failsafe"
         if link.seconds_since_position > f.telemetry_timeout_s or not heartbeat_ok:

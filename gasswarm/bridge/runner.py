@@ -30,7 +30,6 @@ from gasswarm.bridge.guidance import GuidanceLoop, Leg
 from gasswarm.bridge.link.loop_thread import LoopThread
 from gasswarm.bridge.link.vehicle_link import LinkError, TakenOver
 from gasswarm.bridge.link_supervision import LinkSupervisor
-from gasswarm.mavlink.flavours import bridge_modes
 from gasswarm.bridge.mission import BEFORE_FLIGHT, HANDED_OVER, Phase
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.outputs.live_view import watch
@@ -38,6 +37,7 @@ from gasswarm.bridge.outputs.trajectory_plot import plot_trajectories
 from gasswarm.bridge.swarm_picture import SwarmPicture
 from gasswarm.bridge.vehicle_run import VehicleRun
 from gasswarm.config import ScenarioConfig
+from gasswarm.mavlink.flavours import flying_modes
 from gasswarm.controllers.fly_home import FlyHome
 from gasswarm.core.clock import ScaledClock
 from gasswarm.core.path_metrics import ARRIVAL_RADIUS_M
@@ -158,9 +158,7 @@ class SwarmRunner:
             else:
                 r.outcome = "aborted"
             if r.outcome in HANDED_OVER:  # the autopilot (or its pilot) has it: don't fight it
-                r.link.stop_setpoints()
-                r.handed_over = r.link.mode
-                r.phase = Phase.HANDED_OVER
+                self._hand_over(r, r.link.mode)
                 return
             r.link.command_velocity(np.zeros(3))
             if r.at_source:  # the other drones' bridges queue behind it
@@ -182,10 +180,7 @@ class SwarmRunner:
                 if action == "rtl" and r.outcome == "source_found":
                     action = self._return_home(r)
                     if action is None:  # handed over on the way: the autopilot or its pilot has it
-                        r.link.stop_setpoints()
-                        r.handed_over = r.link.mode
-                        r.last_state = r.link.state() or r.last_state
-                        r.phase = Phase.HANDED_OVER
+                        self._hand_over(r, r.link.mode)
                         return
                 r.phase = Phase.RETURNING if action == "rtl" else Phase.LANDING
                 self._send_away(r, action)
@@ -195,13 +190,8 @@ class SwarmRunner:
             r.phase = Phase.LANDED
         except TakenOver as e:  # a pilot's (or failsafe's) mode while the bridge asked for one: theirs
             self.log(f"{e}: giving it control")
-            r.outcome, r.handed_over = r.outcome or e.outcome, e.mode
-            r.link.stop_setpoints()
-            if r.at_source:  # flown elsewhere now: no finder the others may queue behind
-                r.at_source = False
-                r.link.announce_seek("")
-            r.last_state = r.link.state() or r.last_state
-            r.phase = Phase.HANDED_OVER
+            r.outcome = r.outcome or e.outcome
+            self._hand_over(r, e.mode)
         except LinkError as e:
             r.error = str(e)
             r.phase = Phase.FAILED
@@ -212,6 +202,18 @@ class SwarmRunner:
             r.phase = Phase.FAILED
             self.log(f"{r.name}: internal error: {r.error}")
             self._safe_state(r)
+
+    @staticmethod
+    def _hand_over(r: VehicleRun, mode: str) -> None:
+        """The autopilot, or its pilot, has the vehicle (in `mode`): no more setpoints, and no
+        finder at the source for the others to queue behind."""
+        r.link.stop_setpoints()
+        r.handed_over = mode
+        if r.at_source:  # flown elsewhere now (a finder on its way home too)
+            r.at_source = False
+            r.link.announce_seek("")
+        r.last_state = r.link.state() or r.last_state
+        r.phase = Phase.HANDED_OVER
 
     def _peers_heard(self, r: VehicleRun) -> None:
         """Before arming: every peer the scenario names (one bridge per drone) heard on the link,
@@ -262,7 +264,7 @@ class SwarmRunner:
             link, f = r.link, r.link.flavour
             # a pilot's mode, or the autopilot's own LAND or RTL: theirs (PX4's offboard-loss HOLD
             # is landed by the bridge when the others are done)
-            if link.armed and (link.mode not in bridge_modes(f) or link.mode in (f.land_mode, "RTL")):
+            if link.armed and link.mode not in flying_modes(f):
                 raise TakenOver.of(r.name, f, link.mode, "while hovering at the source")
             link.command_velocity(np.zeros(3))  # hold; the others keep their distance from it
             self.clock.sleep(0.2)

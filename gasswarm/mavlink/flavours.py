@@ -138,12 +138,21 @@ PX4 = Flavour(
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}
 
 
+def down_modes(flavour: Flavour) -> tuple[str, ...]:
+    """The autopilot's own ways down: LAND and RTL (a failsafe's, or asked by the bridge)."""
+    return flavour.land_mode, "RTL"
+
+
+def flying_modes(flavour: Flavour) -> tuple[str, ...]:
+    """The modes a vehicle is in while the bridge flies it: its velocity mode, and those PX4
+    passes by itself (TAKEOFF, then HOLD after a take-off; HOLD on an offboard loss)."""
+    return tuple(m for m in (flavour.velocity_mode, flavour.takeoff_mode, flavour.takeoff_done_mode) if m)
+
+
 def bridge_modes(flavour: Flavour) -> tuple[str, ...]:
-    """The modes a vehicle is in while the bridge flies it, lands it or returns it (PX4's
-    take-off passes TAKEOFF and HOLD by itself, and an offboard loss drops it into HOLD). Armed
-    in any other, someone else has it: a pilot, a GCS, a failsafe of the autopilot's own."""
-    return tuple(m for m in (flavour.velocity_mode, flavour.takeoff_mode, flavour.takeoff_done_mode,
-                             flavour.land_mode, "RTL") if m)
+    """The modes a vehicle is in while the bridge flies it, lands it or returns it. Armed in any
+    other, someone else has it: a pilot, a GCS, a failsafe of the autopilot's own."""
+    return flying_modes(flavour) + down_modes(flavour)
 
 
 def flavour_for_autopilot(autopilot: int) -> Flavour | None:

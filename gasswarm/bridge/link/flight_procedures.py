@@ -15,7 +15,7 @@ import numpy as np
 from gasswarm.mavlink.dialect import M
 from gasswarm.bridge.link.telemetry import STREAM_ARRIVALS_KEPT
 from gasswarm.bridge.link.vehicle_link import CommandRefused, LinkError, LinkTimeout, TakenOver
-from gasswarm.mavlink.flavours import ARDUPILOT, PX4, bridge_modes
+from gasswarm.mavlink.flavours import ARDUPILOT, PX4, bridge_modes, down_modes, flying_modes
 
 ATTITUDE_RATE_HZ = 5.0  # only the yaw is used (sensor directions), and it changes slowly
 # a command's lost ACK is taken as done by what the vehicle then does (CommandProtocol.command):
@@ -63,8 +63,7 @@ class FlightProcedures:
         its velocity mode, and PX4's own TAKEOFF and HOLD (after a take-off, and on an offboard
         loss: a link bad enough to lose the ACKs loses setpoints too, and a GCS's HOLD cannot be
         told from it here, so a HOLD is the bridge's to go on landing)."""
-        f = self.flavour
-        return {f.velocity_mode, *modes, *({f.takeoff_mode, f.takeoff_done_mode} - {None})}
+        return {*flying_modes(self.flavour), *modes}
 
     def _toward(self, ask: Callable[[Callable[[], bool]], None], *modes: str) -> None:
         """`ask` for one of `modes`, given a predicate that says another has the vehicle now.
@@ -79,7 +78,7 @@ class FlightProcedures:
         before = self._mode
         # the autopilot's own way down is not taken back for the velocity mode (a bridge started
         # again over a vehicle its failsafe is landing)
-        down = f.velocity_mode in modes and before in (f.land_mode, "RTL")
+        down = f.velocity_mode in modes and before in down_modes(f)
         if self._armed and (before not in bridge_modes(f) or down):
             raise TakenOver.of(self.name, f, before, doing)
         seen = ForeignMode(self, self._own(before, *modes))
@@ -193,10 +192,9 @@ class FlightProcedures:
             self._wait_for(lambda: self._alt_rel_m >= 0.95 * altitude_m or seen(), self.settings.takeoff_timeout_s,
                            f"take-off altitude {altitude_m:g} m")
         except LinkTimeout as e:  # where it got to says why: not climbing, or climbing slowly
-            if seen():
-                raise TakenOver.of(self.name, f, seen.mode, "during the take-off") from e
-            raise LinkTimeout(f"{e} (at {self._alt_rel_m:.1f} m above home, mode {self._mode}, "
-                              f"{'armed' if self._armed else 'disarmed'})") from None
+            if not seen():
+                raise LinkTimeout(f"{e} (at {self._alt_rel_m:.1f} m above home, mode {self._mode}, "
+                                  f"{'armed' if self._armed else 'disarmed'})") from None
         if seen():
             raise TakenOver.of(self.name, f, seen.mode, "during the take-off")
 
@@ -264,9 +262,8 @@ class FlightProcedures:
         """Wait (bounded) for the vehicle to land and disarm, after LAND or RTL; a pilot's mode
         meanwhile (one that aborts the landing) is TakenOver, at once."""
         f = self.flavour
-        down = {f.land_mode, "RTL"}
-        seen = ForeignMode(self, self._own(*down), already=True, until=down,
-                           passing=self._own(*down) - down - {f.velocity_mode})
+        down = set(down_modes(f))
+        seen = ForeignMode(self, bridge_modes(f), already=True, until=down, passing=set(flying_modes(f)) - {f.velocity_mode})
         self._wait_for(lambda: not self._armed or seen(), timeout_s or self.settings.land_timeout_s,
                        "landed and disarmed")
         if self._armed and seen():

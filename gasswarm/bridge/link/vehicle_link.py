@@ -14,7 +14,7 @@ import numpy as np
 from typing import TYPE_CHECKING, Callable
 
 from gasswarm.core.vehicle_state import VehicleState
-from gasswarm.mavlink.flavours import Flavour
+from gasswarm.mavlink.flavours import Flavour, down_modes
 
 if TYPE_CHECKING:
     from gasswarm.bridge.link.peers import PeerView
@@ -47,7 +47,7 @@ class TakenOver(LinkError):
 
     @classmethod
     def of(cls, vehicle: str, flavour: Flavour, mode: str, doing: str) -> "TakenOver":
-        failsafe = mode in (flavour.land_mode, "RTL")  # the autopilot's own way down
+        failsafe = mode in down_modes(flavour)  # the autopilot's own way down
         return cls(vehicle, mode, doing, "autopilot_failsafe" if failsafe else "mode_changed")
 
 
