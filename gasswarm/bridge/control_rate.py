@@ -22,8 +22,8 @@ class ControlRate:
     again, 1.5 s) leave it where the loop's pace is, and a vehicle ticking faster on its
     sensor frames counts once, as the others do."""
 
-    def __init__(self, rate_hz: float, log: Callable[[str], None]) -> None:
-        self.rate_hz, self.log = rate_hz, log
+    def __init__(self, rate_hz: float, log: Callable[[str], None], speedup: float = 1.0) -> None:
+        self.rate_hz, self.log, self.speedup = rate_hz, log, speedup
         self.behind = False  # the last window judged was behind
         self.worst_hz: float | None = None  # the slowest window's ticks a second per vehicle
         self._last: dict[str, float] = {}  # vehicle -> its last tick in this leg (vehicle s)
@@ -53,10 +53,12 @@ class ControlRate:
         self.worst_hz = per_vehicle_hz if self.worst_hz is None else min(self.worst_hz, per_vehicle_hz)
         behind = per_vehicle_hz < SLOW_FRAC * self.rate_hz
         if behind and not self.behind:
+            # a sped-up clock asks speedup times the work of each wall second: fewer vehicles, or less speed-up
+            fewer = ("fewer vehicles per bridge" if self.speedup <= 1 else
+                     f"fewer vehicles per bridge, or a lower autopilot.speedup (now {self.speedup:g}x)")
             self.log(f"CONTROL LOOP BEHIND: {n} vehicle{'s' if n != 1 else ''} tick {per_vehicle_hz:.1f} times a "
                      f"second each, flight.control_rate_hz asks {self.rate_hz:g}; their links repeat the last command, "
-                     "zero once it is stale. This machine carries fewer vehicles per bridge: measure with "
-                     "bench/swarm_load.py")
+                     f"zero once it is stale. This machine carries {fewer}: measure with bench/swarm_load.py")
         elif self.behind and not behind:
             self.log(f"control loop back at {per_vehicle_hz:.1f} ticks a second a vehicle ({n} vehicles)")
         self.behind = behind

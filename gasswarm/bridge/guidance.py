@@ -63,7 +63,7 @@ class GuidanceLoop:
         self.flight_log: FlightLog | None = None  # every seek tick, while a run has one
         self.t0 = 0.0  # the run's start (the flight log's time counts from it)
         self._runs_by_sysid: dict[int, VehicleRun] = {}
-        self.control_rate = ControlRate(flight.control_rate_hz, log)
+        self.control_rate = ControlRate(flight.control_rate_hz, log, clock.speedup)
 
     async def fly(self, r: VehicleRun, leg: Leg) -> str:
         """Fly `r` under leg's controller; returns how it ended: the controller's outcome (a

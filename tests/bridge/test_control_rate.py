@@ -29,6 +29,7 @@ def test_a_loop_behind_is_told_once_with_its_figure_and_back_once():
     t = fly(rate, 250, 3.0, 3 * WINDOW_S)  # bench/swarm_load.py's 250 on one bridge
     assert len(said) == 1 and said[0].startswith("CONTROL LOOP BEHIND: 250 vehicles tick 3.0 times"), said
     assert rate.behind and rate.worst_hz == pytest.approx(3.0, rel=0.01)
+    assert "carries fewer vehicles per bridge: measure" in said[0]
     fly(rate, 250, 10.0, 3 * WINDOW_S, start_s=t)
     assert len(said) == 2 and said[1].startswith("control loop back at 10.0") and not rate.behind
     assert rate.worst_hz == pytest.approx(3.0, rel=0.01)  # the slowest window is kept
@@ -62,6 +63,14 @@ def test_one_slow_vehicle_is_judged_once_it_has_ticked_enough():
     for k in range(8, 12):
         rate.tick("a", float(k))
     assert rate.worst_hz == pytest.approx(1.0) and said[0].startswith("CONTROL LOOP BEHIND: 1 vehicle tick 1.0")
+
+
+def test_a_sped_up_clock_is_named_as_the_cause_it_may_be():
+    """The demo at 10x on a loaded machine: 3 vehicles behind is the speed-up's doing."""
+    said = []
+    rate = ControlRate(10.0, said.append, speedup=10.0)
+    fly(rate, 3, 5.0, 2 * WINDOW_S)
+    assert "or a lower autopilot.speedup (now 10x)" in said[0], said
 
 
 def test_a_leg_s_first_tick_follows_no_gap():

@@ -13,6 +13,7 @@ from gasswarm.bridge.mission import Phase
 from gasswarm.bridge.swarm_picture import SwarmPicture
 from gasswarm.core.vehicle_state import VehicleState
 from gasswarm.config.flight import FlightConfig
+from gasswarm.core.clock import ScaledClock
 from tests.bridge.test_swarm_picture import _Link
 
 LIMITS = SimpleNamespace(min_separation_m=2.0, separation_buffer_m=1.0)  # keep 3 m
@@ -27,7 +28,7 @@ def flight(me_at, speed_mps=0.1, acted_s=-math.inf):
                          at_source=False, envelope=SimpleNamespace(limits=LIMITS), separation_acted_s=acted_s,
                          nearest_m=3.4, queued_since_s=None)
     runs = [finder, queued, me]
-    loop = GuidanceLoop(FlightConfig(), None, None, SwarmPicture(runs), runs, None, lambda m: None)
+    loop = GuidanceLoop(FlightConfig(), ScaledClock(1.0), None, SwarmPicture(runs), runs, None, lambda m: None)
     state = VehicleState(0.0, np.array([*me_at, -5.0]), np.array([speed_mps, 0.0, 0.0]), 0.0, 5.0, True, "GUIDED")
     return loop, me, state
 
