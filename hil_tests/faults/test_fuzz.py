@@ -62,7 +62,8 @@ def _load(tmp_path, text: str):
         load_scenario(path)
     except ConfigError as e:
         assert str(e).startswith(str(path)), e  # it names the file
-        assert "Traceback" not in str(e)
+        # The error quotes the value it got, so the word alone may be the user's own.
+        assert "Traceback (most recent call last)" not in str(e)
 
 
 @FUZZ
