@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 RATE_HZ = 50  # with --nonblocking: py-spy reads the process without pausing its 250+ threads
 # (part, a frame that puts a sample in it): the first that matches, in this order
 PARTS = [
+    ("decide (controller)", "decide_together ("),  # a group's decisions in one call (bridge/fleet_tick.py)
     ("decide (controller)", "UntilStoppingRule.decide"),
     ("decide (controller)", ".decide (gasswarm/controllers"),
     ("neighbours (swarm picture)", "SwarmPicture."),

@@ -19,6 +19,7 @@ from typing import Callable
 import numpy as np
 
 from gasswarm.bridge.control_rate import ControlRate
+from gasswarm.bridge.fleet_tick import FleetDecisions, FleetTicks
 from gasswarm.bridge.link_supervision import LinkSupervisor
 from gasswarm.bridge.outputs.flight_log import FlightLog
 from gasswarm.bridge.reading_sharing import exchange_readings
@@ -64,6 +65,8 @@ class GuidanceLoop:
         self.t0 = 0.0  # the run's start (the flight log's time counts from it)
         self._runs_by_sysid: dict[int, VehicleRun] = {}
         self.control_rate = ControlRate(flight.control_rate_hz, log, clock.speedup)
+        self.ticks = FleetTicks(clock, 1.0 / flight.control_rate_hz)
+        self.decisions = FleetDecisions()
 
     async def fly(self, r: VehicleRun, leg: Leg) -> str:
         """Fly `r` under leg's controller; returns how it ended: the controller's outcome (a
@@ -76,13 +79,14 @@ class GuidanceLoop:
         frame_ready = self._frame_event(r) if leg.seeking and f.control_trigger == "sensor" else None
         first = r.link.state()  # the envelope's acceleration limit counts from the measured velocity
         r.envelope.reset(None if first is None else first.vel_ned_mps)
-        start = next_tick = self.clock.now()
+        start = self.clock.now()
         r.holding = False  # a leg starts on its own: the last one's final stop is not a hold to resume from
         r.queued_since_s = None
         r.wall_held[...] = np.nan  # the way along a wall is chosen afresh each leg
         prev = None
         last_sent_s: float | None = None  # when the envelope last passed a command
         self.control_rate.begin(r.name)
+        group = next((k for k, o in enumerate(self.runs) if o is r), 0)
         while True:
             now = self.clock.now()
             self.control_rate.tick(r.name, now)
@@ -95,7 +99,6 @@ class GuidanceLoop:
                 return verdict
             if not verdict or (leg.seeking and not self.supervisor.heading_known(r, state, now)):
                 last_sent_s = None
-                next_tick = self.clock.now() + period
                 await asyncio.sleep(wall(period))
                 continue
             # telemetry is a link latency old when it arrives: the sensors (on board) and the
@@ -106,7 +109,7 @@ class GuidanceLoop:
             if leg.seeking:
                 frame = r.array.read(here, now)
                 exchange_readings(r, self.runs, frame, now, self._by_sysid())
-            cmd = leg.controller.decide(frame, here)
+            cmd = await self.decisions.decide(leg.controller, frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
             with np.errstate(all="ignore"):  # a controller's inf or NaN is the envelope's to stop
@@ -159,9 +162,8 @@ class GuidanceLoop:
                 except asyncio.TimeoutError:
                     pass
                 frame_ready.clear()
-            else:
-                next_tick = max(next_tick + period, self.clock.now())  # late: no burst to catch up
-                await asyncio.sleep(wall(max(next_tick - self.clock.now(), 0.0)))
+            else:  # with its group of the vehicles on the timer (late: at its next tick, no burst to catch up)
+                await self.ticks.next(group, self.ticks.groups(len(self.runs)))
 
     def _by_sysid(self) -> dict[int, VehicleRun]:
         """The runs by sysid, rebuilt only when the list has grown (it is filled before the flights)."""

@@ -36,6 +36,11 @@ class Controller(ABC):
         """Another vehicle's shared reading (its sysid, its north-east position in m, its level):
         called between ticks, for a controller that listens."""
 
+    def batch_key(self):
+        """Controllers whose keys are equal and not None are decided together, in one call
+        (controllers/decide_together.py; the class gives decide_group); None, the default: each alone."""
+        return None
+
     def senses(self, frame: SensorFrame, state: VehicleState) -> bool:
         """Whether this frame is one the controller can steer by (enough valid sensors, a
         heading): the stopping rule reads only such frames, so a degraded array holds instead

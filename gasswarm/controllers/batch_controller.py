@@ -60,11 +60,9 @@ class BatchController(Controller):
         return SharedReadings(pos, value, fresh)
 
     def decide(self, frame: SensorFrame, state: VehicleState) -> Command:
-        if not np.isfinite(state.yaw_rad):
+        dt = self._tick_s(frame, state)
+        if dt is None:
             return Command.stop("no heading: holding")
-        if self._last_time_s is not None and frame.time_s < self._last_time_s:
-            self.reset()  # time ran backwards: a new flight
-        dt = self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
         self._last_time_s = frame.time_s
         wind = None if frame.wind_ne_mps is None else np.asarray(frame.wind_ne_mps, dtype=float)[None, None]
         distances = frame.distance_m if frame.distance_m is not None and np.isfinite(frame.distance_m).all() else None
@@ -75,14 +73,69 @@ class BatchController(Controller):
                                shared=self._shared(),
                                vel_ne_mps=np.asarray(state.vel_ned_mps[:2], dtype=float)[None, None],
                                yaw_rad=np.array([[float(state.yaw_rad)]]))
-        cmd = self.decide_batch(obs)
+        return self._command(self.decide_batch(obs), 0)
+
+    def _tick_s(self, frame: SensorFrame, state: VehicleState) -> float | None:
+        """This tick's length (s), or None without a heading (no decision: it holds)."""
+        if not np.isfinite(state.yaw_rad):
+            return None
+        if self._last_time_s is not None and frame.time_s < self._last_time_s:
+            self.reset()  # time ran backwards: a new flight
+        return self.first_dt_s if self._last_time_s is None else max(frame.time_s - self._last_time_s, 1e-3)
+
+    def _command(self, cmd: BatchCommand, row: int) -> Command:
+        """Robot `row` of a (1, R) BatchCommand, decided by this controller, as its Command."""
         found = self.found()
         if found:
             return Command.stop(found, done=True, outcome="source_found")
-        if cmd.hold[0, 0]:
+        if cmd.hold[0, row]:
             return Command.stop(self.describe())
-        v = cmd.vel_ne_mps[0, 0]
+        v = cmd.vel_ne_mps[0, row]
         return Command(vel_ne_mps=(float(v[0]), float(v[1])), reason=self.describe())
+
+    @classmethod
+    def decide_rows(cls, controllers: list["BatchController"], obs: BatchObservation, dt_s: list[float]) -> BatchCommand:
+        """What a class whose batch_key is not None gives: decide_batch of each one-vehicle
+        controller on its row of the (1, R) obs (readings, validity, basis, position, velocity,
+        heading: nothing else is in it) after a tick of dt_s[i], each left as its own decide
+        leaves it, and none changed if it raises."""
+        raise NotImplementedError(f"{cls.__name__} has no decide_rows")
+
+    def decide_group(self, controllers: list["BatchController"], frames: list[SensorFrame],
+                     states: list[VehicleState]) -> list:
+        """decide() of each (controller, frame, state), those with a heading in one decide_rows;
+        a Command each, or the exception its own decide raised (if deciding them together fails,
+        each is decided alone: an error is its vehicle's only)."""
+        out: list = [None] * len(controllers)
+        rows, dts = [], []
+        for k, (c, f, s) in enumerate(zip(controllers, frames, states)):
+            dt = c._tick_s(f, s)
+            if dt is None:
+                out[k] = Command.stop("no heading: holding")
+            else:
+                rows.append(k)
+                dts.append(dt)
+        if not rows:
+            return out
+        try:
+            obs = BatchObservation(np.stack([frames[k].values for k in rows])[None],
+                                   np.stack([frames[k].valid for k in rows])[None],
+                                   np.stack([frames[k].geometry.rotate_to_ned(states[k].yaw_rad) for k in rows])[None],
+                                   np.array([states[k].pos_ned_m[:2] for k in rows], dtype=float)[None], dts[0],
+                                   vel_ne_mps=np.array([states[k].vel_ned_mps[:2] for k in rows], dtype=float)[None],
+                                   yaw_rad=np.array([[states[k].yaw_rad for k in rows]], dtype=float))
+            cmd = type(self).decide_rows([controllers[k] for k in rows], obs, dts)
+        except Exception:
+            for k in rows:
+                try:
+                    out[k] = controllers[k].decide(frames[k], states[k])
+                except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+                    out[k] = e
+            return out
+        for j, k in enumerate(rows):
+            controllers[k]._last_time_s = frames[k].time_s
+            out[k] = controllers[k]._command(cmd, j)
+        return out
 
     def describe(self) -> str:
         """What the (single) vehicle is doing, for its Command's reason."""

@@ -58,6 +58,8 @@ class UntilStoppingRule(Controller):
         self._last_time_s = float("-inf")
 
     def __getattr__(self, name):
+        if name == "inner":  # not set yet (a copy or an unpickling being built): no recursion
+            raise AttributeError(name)
         return getattr(self.inner, name)
 
     # Controller defines these two, so __getattr__ would not reach the inner controller's
@@ -75,6 +77,31 @@ class UntilStoppingRule(Controller):
         self._last_time_s = float("-inf")
 
     def decide(self, frame, state):
+        return self._before(frame, state) or self.inner.decide(frame, state)
+
+    def batch_key(self):
+        """Wrapped alike: the rules apply one by one (each its own), the inner controllers together."""
+        inner = self.inner.batch_key()
+        return None if inner is None else (UntilStoppingRule, inner)
+
+    def decide_group(self, controllers: list["UntilStoppingRule"], frames, states) -> list:
+        """decide() of each: the rules first, then the inner controllers not stopped, together."""
+        out: list = []
+        for c, f, s in zip(controllers, frames, states):
+            try:
+                out.append(c._before(f, s))
+            except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+                out.append(e)
+        ask = [k for k, cmd in enumerate(out) if cmd is None]
+        if ask:
+            inner = controllers[ask[0]].inner.decide_group([controllers[k].inner for k in ask], [frames[k] for k in ask],
+                                                           [states[k] for k in ask])
+            for k, cmd in zip(ask, inner):
+                out[k] = cmd
+        return out
+
+    def _before(self, frame, state) -> Command | None:
+        """The rule's part of a tick: the stop once it has fired, or None (the inner decides)."""
         if frame.time_s < self._last_time_s:
             self.reset()  # time ran backwards: a new flight, as BatchController takes it
         self._last_time_s = frame.time_s
@@ -85,4 +112,4 @@ class UntilStoppingRule(Controller):
         if outcome is not None:
             self._done = Command.stop(f"stopping rule: {outcome}", done=True, outcome=outcome)
             return self._done
-        return self.inner.decide(frame, state)
+        return None

@@ -155,17 +155,63 @@ class LocalField:
 
     def gradient_of_m(self) -> tuple[np.ndarray, np.ndarray]:
         """(H (E, R, 2, 2): dM/dp, ok (E, R): fitted, its positions spanning min_spread_m)."""
-        w = np.stack(self._w, axis=-1)  # (E, R, K)
-        p = np.stack(self._p, axis=-2)  # (E, R, K, 2)
-        m = np.stack(self._m, axis=-2)
-        n = w.sum(axis=-1)
-        mean = (p * w[..., None]).sum(axis=-2) / np.maximum(n, 1)[..., None]
-        centred = np.where(w[..., None], p - mean[..., None, :], 0.0)
-        spread = np.sqrt((centred ** 2).sum(axis=-1).max(axis=-1))
-        ok = (n >= FIELD_MIN_POINTS) & (spread >= self.min_spread_m / 2)
-        design = np.concatenate([centred, w[..., None].astype(float)], axis=-1)  # rows not taken: zero
-        sol = np.linalg.pinv(design, rcond=1e-6) @ np.where(w[..., None], m, 0.0)  # (E, R, 3, 2)
-        return np.swapaxes(sol[..., :2, :], -1, -2), ok
+        return fitted_gradient(np.stack(self._w, axis=-1), np.stack(self._p, axis=-2), np.stack(self._m, axis=-2),
+                               self.min_spread_m)
+
+    def kept_with(self, t_s: float) -> int:
+        """How many of the pairs kept now `add` at t_s would keep (the oldest fall out of the window)."""
+        k = 0
+        while k < len(self._t) and self._t[k] < t_s - self.window_s:
+            k += 1
+        return len(self._t) - k
+
+    @staticmethod
+    def gradient_with(fields: list["LocalField"], t_s: list[float], pos_ne_m: np.ndarray, m: np.ndarray,
+                      where: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """gradient_of_m of R one-robot fields (1 x 1 each) as if each had had `add` called with
+        its row of the (1, R) arrays at its own time, as (1, R) arrays; the fields are left as they
+        were (the caller adds once the decision stands). The rows' pairs are right-aligned, the
+        missing ones not taken: the same fit as each field's own."""
+        kept = np.array([f.kept_with(t) for f, t in zip(fields, t_s)], dtype=int)
+        depth = int(kept.max()) + 1
+        r = len(fields)
+        w = np.zeros((1, r, depth), dtype=bool)
+        p = np.zeros((1, r, depth, 2))
+        mm = np.zeros((1, r, depth, 2))
+        if depth > 1:  # every row's kept pairs in one copy each: (row, slot) of each pair, oldest first
+            rows = np.repeat(np.arange(r), kept)
+            slots = depth - 1 - np.repeat(kept, kept) + (np.arange(len(rows)) - np.repeat(np.cumsum(kept) - kept, kept))
+            pick = [(f, int(k)) for f, k in zip(fields, kept) if k]
+            w[0, rows, slots] = np.concatenate([x for f, k in pick for x in f._w[-k:]], axis=None)
+            p[0, rows, slots] = np.concatenate([x for f, k in pick for x in f._p[-k:]], axis=None).reshape(-1, 2)
+            mm[0, rows, slots] = np.concatenate([x for f, k in pick for x in f._m[-k:]], axis=None).reshape(-1, 2)
+        w[..., -1], p[..., -1, :], mm[..., -1, :] = where, pos_ne_m, m
+        return fitted_gradient(w, p, mm, fields[0].min_spread_m)
+
+
+def fitted_gradient(w: np.ndarray, p: np.ndarray, m: np.ndarray, min_spread_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """LocalField's fit: pairs (positions p (E, R, K, 2), M m (E, R, K, 2)) taken where w (E, R, K)
+    -> (H (E, R, 2, 2), ok (E, R))."""
+    n = w.sum(axis=-1)
+    mean = (p * w[..., None]).sum(axis=-2) / np.maximum(n, 1)[..., None]
+    centred = np.where(w[..., None], p - mean[..., None, :], 0.0)
+    spread = np.sqrt((centred ** 2).sum(axis=-1).max(axis=-1))
+    ok = (n >= FIELD_MIN_POINTS) & (spread >= min_spread_m / 2)
+    design = np.concatenate([centred, w[..., None].astype(float)], axis=-1)  # rows not taken: zero
+    sol = np.linalg.pinv(design, rcond=1e-6) @ np.where(w[..., None], m, 0.0)  # (E, R, 3, 2)
+    return np.swapaxes(sol[..., :2, :], -1, -2), ok
+
+
+def _reason(obs: BatchObservation, i: int, hold: bool) -> str:
+    """Why vehicle i of the (1, R) obs flies or holds (its Command's reason)."""
+    if not hold:
+        return "following M"
+    n = int(obs.valid[0, i].sum())
+    if n < MIN_SENSORS:
+        return f"{n} valid sensors, vector-sum needs {MIN_SENSORS}: holding"
+    if not valid_sensors_span(obs.valid[0, i], obs.basis_ned_m[0, i]):
+        return "the valid sensors stand in a line: no direction across it; holding"
+    return "no gradient across the sensors: holding"
 
 
 class VectorSumController(BatchController):
@@ -210,6 +256,10 @@ class VectorSumController(BatchController):
 
     def reset(self) -> None:
         super().reset()
+        self._forget()
+
+    def _forget(self) -> None:
+        """The law's memory (not the tick's time: a batch of a new shape is not a new tick)."""
         self.field.reset()
         self._shape: tuple[int, int] | None = None
         self._t = 0.0
@@ -229,11 +279,11 @@ class VectorSumController(BatchController):
         """The paper's law: no lead, no turn or scale speed."""
         return self.lead_s == 0 and self.turn_speed_frac >= 1 and self.scale_time_s <= 0
 
-    def _ahead(self, obs: BatchObservation, m: np.ndarray, vel: np.ndarray, sensing: np.ndarray) -> np.ndarray:
-        """M at each vehicle's position lead_s from now (M itself while no field model is fitted)."""
-        self.field.add(self._t, obs.pos_ne_m, m, sensing)
-        dm_dp, ok = self.field.gradient_of_m()
-        move = predicted_displacement(vel, self._last_cmd, self.lead_s, self.response)
+    def _ahead(self, m: np.ndarray, vel: np.ndarray, last_cmd: np.ndarray, field: tuple) -> np.ndarray:
+        """M at each vehicle's position lead_s from now (M itself while no field model is fitted),
+        by the field's (dM/dp, fitted)."""
+        dm_dp, ok = field
+        move = predicted_displacement(vel, last_cmd, self.lead_s, self.response)
         change = np.einsum("...ij,...j->...i", dm_dp, move)
         # a prediction may turn M round, not make a heading out of nothing: past the source, where
         # M is noise, the field's rise behind would otherwise fly the vehicle on at full speed
@@ -275,32 +325,69 @@ class VectorSumController(BatchController):
 
     def decide_batch(self, obs: BatchObservation) -> BatchCommand:
         shape = obs.values.shape[:2]
+        self._begin(shape)
+        self._t += obs.dt_s
+
+        def field(m_here: np.ndarray, sensing: np.ndarray) -> tuple:
+            self.field.add(self._t, obs.pos_ne_m, m_here, sensing)
+            return self.field.gradient_of_m()
+
+        cmd, hold, m_here, sensing = self._law(obs, self._last_cmd, field)
+        # what each vehicle converges on: kept while it cannot sense, zero when it holds for want of M
+        self._last_cmd = np.where(sensing[..., None], cmd, self._last_cmd)
+        if shape == (1, 1):
+            self._why = _reason(obs, 0, bool(hold[0, 0]))
+        return BatchCommand(cmd, hold)
+
+    def _begin(self, shape: tuple[int, int]) -> None:
         if self._shape != shape:
-            self.reset()
+            self._forget()
             self._shape = shape
             self._last_cmd = np.zeros((*shape, 2))
-        self._t += obs.dt_s
+
+    def _law(self, obs: BatchObservation, last_cmd: np.ndarray, field) -> tuple:
+        """The command for every robot of obs from their last ones, changing nothing: (cmd, hold,
+        M here, sensing). `field(M here, sensing)` gives the local field's (dM/dp, fitted), asked
+        only with a lead."""
+        shape = obs.values.shape[:2]
         m_here, count = masked_vector_sum(obs.values, obs.valid, obs.basis_ned_m)
         sensing = count >= MIN_SENSORS
         vel = np.zeros((*shape, 2)) if obs.vel_ne_mps is None else np.asarray(obs.vel_ne_mps, dtype=float)
-        m = m_here if self.lead_s == 0 else self._ahead(obs, m_here, vel, sensing)
+        m = m_here if self.lead_s == 0 else self._ahead(m_here, vel, last_cmd, field(m_here, sensing))
         norm = np.linalg.norm(m, axis=-1)
         hold = ~sensing | (norm <= self.min_gradient)
         heading = m / np.where(hold, 1.0, norm)[..., None]
         speed = np.minimum(self._turn_speed(heading, vel), self._scale_speed(obs, m_here))
         cmd = np.where(hold[..., None], 0.0, speed[..., None] * heading)
-        # what each vehicle converges on: kept while it cannot sense, zero when it holds for want of M
-        self._last_cmd = np.where(sensing[..., None], cmd, self._last_cmd)
-        if shape == (1, 1):
-            n = int(obs.valid[0, 0].sum())
-            if not hold[0, 0]:
-                self._why = "following M"
-            elif n < MIN_SENSORS:
-                self._why = f"{n} valid sensors, vector-sum needs {MIN_SENSORS}: holding"
-            elif not valid_sensors_span(obs.valid[0, 0], obs.basis_ned_m[0, 0]):
-                self._why = "the valid sensors stand in a line: no direction across it; holding"
-            else:
-                self._why = "no gradient across the sensors: holding"
+        return cmd, hold, m_here, sensing
+
+    def batch_key(self) -> tuple:
+        """Vector-sum controllers alike in every parameter decide their vehicles together."""
+        # the sensors' places come with each frame: only their number must agree
+        return (type(self), self.geometry.count, self.speed_mps, self.min_gradient, self.lead_s, self.response,
+                self.turn_speed_frac, self.scale_time_s, self.field.window_s, self.field.min_spread_m)
+
+    @classmethod
+    def decide_rows(cls, controllers: list["VectorSumController"], obs: BatchObservation,
+                    dt_s: list[float]) -> BatchCommand:
+        """decide_batch of each one-vehicle controller (alike by batch_key) on its row of the
+        (1, R) obs, after a tick of dt_s[i], in one call: the same commands, each controller left
+        as its own decide_batch leaves it. Nothing is changed until every command is known."""
+        first = controllers[0]
+        for c in controllers:
+            c._begin((1, 1))
+        t_s = [c._t + dt for c, dt in zip(controllers, dt_s)]
+        last_cmd = np.concatenate([c._last_cmd for c in controllers], axis=1)
+        cmd, hold, m_here, sensing = first._law(
+            obs, last_cmd, lambda m, s: LocalField.gradient_with([c.field for c in controllers], t_s, obs.pos_ne_m, m, s))
+        kept = np.where(sensing[..., None], cmd, last_cmd)
+        why = [_reason(obs, i, bool(hold[0, i])) for i in range(len(controllers))]
+        for i, c in enumerate(controllers):  # the decisions stand: each controller moves on
+            c._t = t_s[i]
+            if c.lead_s != 0:
+                c.field.add(t_s[i], obs.pos_ne_m[:, i:i + 1], m_here[:, i:i + 1], sensing[:, i:i + 1])
+            c._last_cmd = kept[:, i:i + 1].copy()
+            c._why = why[i]
         return BatchCommand(cmd, hold)
 
     def describe(self) -> str:

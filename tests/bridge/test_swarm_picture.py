@@ -2,6 +2,7 @@
 within reach (hypothesis), discs and unplaceable positions always included; who holds a vehicle
 off, from the picture, is who a scan of every vehicle names."""
 
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -76,6 +77,11 @@ def test_disc_and_unplaced_are_always_neighbours():
     assert pic.nearest_m(pic.runs[0], 0.0, np.zeros(2)) == 50.0  # a disc is no placed vehicle
 
 
+def _gap_m(a, b) -> float:
+    # hypot, as the picture measures: a norm squares first, and 1e-225 m apart came out 0 m
+    return math.hypot(*(np.asarray(a)[:2] - np.asarray(b)[:2]))
+
+
 def scanned_held_off_by(pic: SwarmPicture, r, here_ne_m, reach_m, at_source_only, finder_only):
     """The rule as a scan of every vehicle, one link at a time (the picture's former O(N^2) way),
     then of every peer heard."""
@@ -92,14 +98,14 @@ def scanned_held_off_by(pic: SwarmPicture, r, here_ne_m, reach_m, at_source_only
         ahead = at_source or (not (at_source_only or finder_only) and level(other) >= level(r))
         s = other.link.state()
         if s is not None and other.phase not in BEFORE_FLIGHT and ahead and \
-                float(np.linalg.norm(s.pos_ne_m - here_ne_m)) <= reach_m:
+                _gap_m(s.pos_ne_m, here_ne_m) <= reach_m:
             return other.name
     for sysid, peer in pic.heard_peers({o.link.sysid for o in pic.runs}).items():
         if at_source_only or finder_only:
             ahead, radius = (peer.found if finder_only else peer.at_source) and peer.radius_m == 0, 0.0
         else:
             ahead, radius = peer.at_source or not peer.flown, peer.radius_m
-        if ahead and float(np.linalg.norm(peer.state.pos_ne_m - here_ne_m)) <= reach_m + radius:
+        if ahead and _gap_m(peer.state.pos_ne_m, here_ne_m) <= reach_m + radius:
             return peer_name(sysid)
     return None
 

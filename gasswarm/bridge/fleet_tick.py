@@ -1,0 +1,91 @@
+"""The fleet's tick: every vehicle on the control loop ticks at the same instants and has its
+decision made with the others' in one call.
+
+FleetTicks: vehicles flown on the timer wake together, a group of at most TICK_GROUP at a time,
+in one turn of the control loop: the groups' ticks spread evenly over the control period on the
+bridge clock (staggered, each on its own timer, they would come one or two to a turn and nothing
+could be decided together; all at once, the last vehicle's setpoint would wait for every other
+vehicle's: 120 ms at 100 vehicles, against 6 ms one at a time).
+Ticks that came late, or a leg's first, may share a turn with another group's: all asked in one
+turn are one batch.
+FleetDecisions: the decisions asked in one turn of the loop, made in the next by
+decide_together (controllers/decide_together.py): those alike in one batched computation. A
+controller that is not batched is asked at once, as before.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+from gasswarm.controllers.base import Controller
+from gasswarm.controllers.decide_together import batch_key, decide_together
+from gasswarm.core.clock import ScaledClock
+from gasswarm.core.command import Command
+from gasswarm.core.sensor_frame import SensorFrame
+from gasswarm.core.vehicle_state import VehicleState
+
+
+# vehicles ticked and decided together at most: a batch's cost per vehicle is near its least
+# by then (vector-sum: ~90 us a vehicle at 10, ~50 at 100), and the sensor-to-setpoint latency
+# stays that of a group's tick
+TICK_GROUP = 10
+
+
+class FleetTicks:
+    def __init__(self, clock: ScaledClock, period_s: float) -> None:
+        self.clock, self.period_s = clock, period_s
+        self._ticks: dict[float, asyncio.Event] = {}  # tick time (bridge clock s) -> woken at it
+
+    @staticmethod
+    def groups(vehicles: int) -> int:
+        return max(1, math.ceil(vehicles / TICK_GROUP))
+
+    async def next(self, group: int = 0, groups: int = 1) -> float:
+        """Wait for group's next tick of `groups` spread over the period (never more than one
+        period), one timer for all who wait for the same tick; returns its time (bridge clock s)."""
+        phase_s = self.period_s * (group % groups) / groups
+        n = math.floor((self.clock.now() - phase_s) / self.period_s) + 1
+        at_s = n * self.period_s + phase_s
+        event = self._ticks.get(at_s)
+        if event is None:
+            event = self._ticks[at_s] = asyncio.Event()
+            delay_s = self.clock.wall(max(at_s - self.clock.now(), 0.0))
+            asyncio.get_running_loop().call_later(delay_s, self._fire, at_s)
+        await event.wait()
+        return at_s
+
+    def _fire(self, at_s: float) -> None:
+        self._ticks.pop(at_s).set()
+
+
+class FleetDecisions:
+    def __init__(self) -> None:
+        self._asked: list[tuple[Controller, SensorFrame, VehicleState, asyncio.Future]] = []
+
+    async def decide(self, controller: Controller, frame: SensorFrame, state: VehicleState) -> Command:
+        """controller.decide(frame, state), with the others asked in this turn of the loop."""
+        if batch_key(controller) is None:
+            return controller.decide(frame, state)
+        loop = asyncio.get_running_loop()
+        if not self._asked:
+            loop.call_soon(self._decide_asked)
+        future = loop.create_future()
+        self._asked.append((controller, frame, state, future))
+        return await future
+
+    def _decide_asked(self) -> None:
+        asked, self._asked = self._asked, []
+        # a vehicle whose flight was cancelled while it waited is asked too: its controller's
+        # memory moves on as it would have, and nobody takes the answer
+        try:
+            got = decide_together([a[0] for a in asked], [a[1] for a in asked], [a[2] for a in asked])
+        except Exception as e:  # noqa: BLE001 - a vehicle left waiting would never be commanded again
+            got = [e] * len(asked)
+        for (_, _, _, future), cmd in zip(asked, got):
+            if future.done():
+                continue
+            if isinstance(cmd, Exception):
+                future.set_exception(cmd)
+            else:
+                future.set_result(cmd)

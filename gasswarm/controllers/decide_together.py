@@ -1,0 +1,45 @@
+"""decide_together: many vehicles' controllers decided in one call, those alike (equal
+`batch_key`) in one batched computation: the bridge's numpy cost per decision is mostly per
+call, not per vehicle (vector-sum on one robot: ~250 us; a row of a hundred: a few us)."""
+
+from __future__ import annotations
+
+from gasswarm.controllers.base import Controller
+from gasswarm.core.command import Command
+from gasswarm.core.sensor_frame import SensorFrame
+from gasswarm.core.vehicle_state import VehicleState
+
+
+def decide_together(controllers: list[Controller], frames: list[SensorFrame], states: list[VehicleState]) -> list:
+    """decide(frame, state) of each controller: a Command each, or the exception its decision
+    raised (its vehicle's alone). The same commands as deciding each in turn, and each
+    controller left as its own decide leaves it."""
+    out: list = [None] * len(controllers)
+    groups: dict = {}
+    for k, c in enumerate(controllers):
+        key = batch_key(c)
+        if key is None:
+            out[k] = _alone(c, frames[k], states[k])
+        else:
+            groups.setdefault(key, []).append(k)
+    for ks in groups.values():
+        if len(ks) == 1:
+            out[ks[0]] = _alone(controllers[ks[0]], frames[ks[0]], states[ks[0]])
+            continue
+        for k, cmd in zip(ks, controllers[ks[0]].decide_group([controllers[k] for k in ks], [frames[k] for k in ks],
+                                                               [states[k] for k in ks])):
+            out[k] = cmd
+    return out
+
+
+def batch_key(controller):
+    """Its batch_key(); None for a controller that has none (a plugin's need not subclass ours)."""
+    key = getattr(controller, "batch_key", None)
+    return None if key is None else key()
+
+
+def _alone(c: Controller, frame: SensorFrame, state: VehicleState) -> Command | Exception:
+    try:
+        return c.decide(frame, state)
+    except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+        return e
