@@ -45,7 +45,8 @@ class FleetTicks:
         """Wait for group's next tick of `groups` spread over the period (never more than one
         period), one timer for all who wait for the same tick; returns its time (bridge clock s)."""
         phase_s = self.period_s * (group % groups) / groups
-        n = math.floor((self.clock.now() - phase_s) / self.period_s) + 1
+        # a timer may fire a hair early: within 1e-9 of a period before its tick counts as at it
+        n = math.floor((self.clock.now() - phase_s) / self.period_s + 1e-9) + 1
         at_s = n * self.period_s + phase_s
         event = self._ticks.get(at_s)
         if event is None:
@@ -85,7 +86,10 @@ class FleetDecisions:
         for (_, _, _, future), cmd in zip(asked, got):
             if future.done():
                 continue
-            if isinstance(cmd, Exception):
-                future.set_exception(cmd)
-            else:
-                future.set_result(cmd)
+            try:
+                if isinstance(cmd, BaseException):
+                    future.set_exception(cmd)
+                else:
+                    future.set_result(cmd)
+            except Exception:  # noqa: BLE001 - StopIteration cannot be a future's: the next vehicle is answered too
+                future.set_exception(RuntimeError(f"the controller's decision raised {cmd!r}"))

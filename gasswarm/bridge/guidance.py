@@ -109,7 +109,13 @@ class GuidanceLoop:
             if leg.seeking:
                 frame = r.array.read(here, now)
                 exchange_readings(r, self.runs, frame, now, self._by_sysid())
-            cmd = await self.decisions.decide(leg.controller, frame, here)
+            if frame_ready is None:  # on the timer: with its group's, in one call
+                cmd = await self.decisions.decide(leg.controller, frame, here)
+                over = self._over(r, self.clock.now() - start, leg)  # a loop turn has passed
+                if over:
+                    return over
+            else:  # on its own frames: a group of one, no loop turn to wait
+                cmd = leg.controller.decide(frame, here)
             climb = np.clip(f.altitude_gain_per_s * (f.altitude_m - state.alt_rel_m), -f.max_climb_mps, f.max_climb_mps)
             wanted = np.array([0.0, 0.0, -climb]) if cmd.hold else np.array([*cmd.vel_ne_mps, -climb])
             with np.errstate(all="ignore"):  # a controller's inf or NaN is the envelope's to stop

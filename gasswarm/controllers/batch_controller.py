@@ -109,7 +109,11 @@ class BatchController(Controller):
         out: list = [None] * len(controllers)
         rows, dts = [], []
         for k, (c, f, s) in enumerate(zip(controllers, frames, states)):
-            dt = c._tick_s(f, s)
+            try:
+                dt = c._tick_s(f, s)
+            except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+                out[k] = e
+                continue
             if dt is None:
                 out[k] = Command.stop("no heading: holding")
             else:
@@ -134,7 +138,10 @@ class BatchController(Controller):
             return out
         for j, k in enumerate(rows):
             controllers[k]._last_time_s = frames[k].time_s
-            out[k] = controllers[k]._command(cmd, j)
+            try:
+                out[k] = controllers[k]._command(cmd, j)
+            except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+                out[k] = e
         return out
 
     def describe(self) -> str:

@@ -12,22 +12,33 @@ from gasswarm.core.vehicle_state import VehicleState
 
 def decide_together(controllers: list[Controller], frames: list[SensorFrame], states: list[VehicleState]) -> list:
     """decide(frame, state) of each controller: a Command each, or the exception its decision
-    raised (its vehicle's alone). The same commands as deciding each in turn, and each
-    controller left as its own decide leaves it."""
+    raised (its vehicle's alone). The same commands as deciding each in turn (to rounding: a
+    batch with a sensor out anywhere fits every row's gradient), and each controller left as
+    its own decide leaves it. A controller asked twice in one call is asked in turn, as are the
+    others of its kind."""
     out: list = [None] * len(controllers)
     groups: dict = {}
     for k, c in enumerate(controllers):
-        key = batch_key(c)
+        try:
+            key = batch_key(c)
+        except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+            out[k] = e
+            continue
         if key is None:
             out[k] = _alone(c, frames[k], states[k])
         else:
             groups.setdefault(key, []).append(k)
     for ks in groups.values():
-        if len(ks) == 1:
-            out[ks[0]] = _alone(controllers[ks[0]], frames[ks[0]], states[ks[0]])
+        if len(ks) == 1 or len({id(controllers[k]) for k in ks}) < len(ks):
+            for k in ks:
+                out[k] = _alone(controllers[k], frames[k], states[k])
             continue
-        for k, cmd in zip(ks, controllers[ks[0]].decide_group([controllers[k] for k in ks], [frames[k] for k in ks],
-                                                               [states[k] for k in ks])):
+        try:
+            got = controllers[ks[0]].decide_group([controllers[k] for k in ks], [frames[k] for k in ks],
+                                                  [states[k] for k in ks])
+        except Exception as e:  # noqa: BLE001 - a fault of the group's own code: its vehicles', not the others'
+            got = [e] * len(ks)
+        for k, cmd in zip(ks, got):
             out[k] = cmd
     return out
 

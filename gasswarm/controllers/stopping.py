@@ -94,8 +94,11 @@ class UntilStoppingRule(Controller):
                 out.append(e)
         ask = [k for k, cmd in enumerate(out) if cmd is None]
         if ask:
-            inner = controllers[ask[0]].inner.decide_group([controllers[k].inner for k in ask], [frames[k] for k in ask],
-                                                           [states[k] for k in ask])
+            try:
+                inner = controllers[ask[0]].inner.decide_group([controllers[k].inner for k in ask],
+                                                               [frames[k] for k in ask], [states[k] for k in ask])
+            except Exception as e:  # noqa: BLE001 - the rules have fired for this tick: not again
+                inner = [e] * len(ask)
             for k, cmd in zip(ask, inner):
                 out[k] = cmd
         return out

@@ -130,3 +130,20 @@ def test_if_deciding_together_fails_every_vehicle_asked_hears_it(monkeypatch):
         return await asyncio.wait_for(asyncio.gather(*asked, return_exceptions=True), 5.0)
 
     assert all(isinstance(e, ZeroDivisionError) for e in asyncio.run(main()))
+
+
+def test_a_decision_that_raises_stopiteration_leaves_no_vehicle_waiting(monkeypatch):
+    """StopIteration cannot be a future's exception: its vehicle gets a RuntimeError, and the
+    vehicles after it in the turn their answers."""
+    import gasswarm.bridge.fleet_tick as fleet_tick
+    from gasswarm.core.command import Command
+
+    decisions = FleetDecisions()
+    monkeypatch.setattr(fleet_tick, "decide_together", lambda c, f, s: [StopIteration(), Command.stop("ok")])
+
+    async def main():
+        asked = [decisions.decide(VectorSumController(RING), frame(k), state_at(0.0, float(k))) for k in range(2)]
+        return await asyncio.wait_for(asyncio.gather(*asked, return_exceptions=True), 5.0)
+
+    first, second = asyncio.run(main())
+    assert isinstance(first, RuntimeError) and "StopIteration" in str(first) and second.reason == "ok"

@@ -113,3 +113,28 @@ def test_a_failing_batch_decides_each_alone_and_an_error_is_its_vehicle_s_only(m
     monkeypatch.setattr(VectorSumController, "decide_batch", real)
     for k in (0, 2):
         _same(got[k], twins[k].decide(frames[k], states[k]))
+
+
+def test_a_controller_asked_twice_in_one_call_is_asked_in_turn():
+    frames, states = _tick(np.random.default_rng(3), 0, 1.0, 3, np.zeros(3))
+    states = [VehicleState(s.time_s, s.pos_ned_m, s.vel_ned_mps, 5.0, 0.1, True, "GUIDED") for s in states]
+    c, other = vector_sum(), vector_sum()
+    twin, other_twin = copy.deepcopy(c), copy.deepcopy(other)
+    later = [SensorFrame(f.time_s + 0.05, f.values, f.values, f.valid, RING) for f in frames]
+    got = decide_together([c, other, c], [frames[0], frames[1], later[2]], [states[0], states[1], states[2]])
+    for cmd, want in zip(got, [twin.decide(frames[0], states[0]), other_twin.decide(frames[1], states[1]),
+                               twin.decide(later[2], states[2])]):
+        _same(cmd, want)
+    assert c._t == twin._t
+
+
+def test_a_state_that_is_no_state_is_its_vehicle_s_error_only():
+    frames, states = _tick(np.random.default_rng(4), 0, 1.0, 4, np.zeros(4))
+    states = [VehicleState(s.time_s, s.pos_ned_m, s.vel_ned_mps, 5.0, 0.1, True, "GUIDED") for s in states]
+    bad = VehicleState(1.0, states[2].pos_ned_m, states[2].vel_ned_mps, 5.0, None, True, "GUIDED")  # no yaw at all
+    ctls = [stopped_vector_sum() for _ in range(4)]
+    twins = copy.deepcopy(ctls)
+    got = decide_together(ctls, frames, states[:2] + [bad] + states[3:])
+    assert isinstance(got[2], TypeError)
+    for k in (0, 1, 3):
+        _same(got[k], twins[k].decide(frames[k], states[k]))
