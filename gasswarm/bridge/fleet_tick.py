@@ -35,7 +35,8 @@ TICK_GROUP = 10
 class FleetTicks:
     def __init__(self, clock: ScaledClock, period_s: float) -> None:
         self.clock, self.period_s = clock, period_s
-        self._ticks: dict[float, asyncio.Event] = {}  # tick time (bridge clock s) -> woken at it
+        self._ticks: dict[tuple[int, int, int], asyncio.Event] = {}  # (groups, group, tick) -> woken at it
+        self._fired: dict[tuple[int, int], int] = {}  # (groups, group) -> its last tick that woke its vehicles
 
     @staticmethod
     def groups(vehicles: int) -> int:
@@ -44,20 +45,23 @@ class FleetTicks:
     async def next(self, group: int = 0, groups: int = 1) -> float:
         """Wait for group's next tick of `groups` spread over the period (never more than one
         period), one timer for all who wait for the same tick; returns its time (bridge clock s)."""
-        phase_s = self.period_s * (group % groups) / groups
-        # a timer may fire a hair early: within 1e-9 of a period before its tick counts as at it
-        n = math.floor((self.clock.now() - phase_s) / self.period_s + 1e-9) + 1
+        which = (groups, group % groups)
+        phase_s = self.period_s * which[1] / groups
+        # after the tick that last woke the group: a timer may fire a hair before its time
+        n = max(math.floor((self.clock.now() - phase_s) / self.period_s) + 1, self._fired.get(which, -1) + 1)
         at_s = n * self.period_s + phase_s
-        event = self._ticks.get(at_s)
+        key = (*which, n)
+        event = self._ticks.get(key)
         if event is None:
-            event = self._ticks[at_s] = asyncio.Event()
+            event = self._ticks[key] = asyncio.Event()
             delay_s = self.clock.wall(max(at_s - self.clock.now(), 0.0))
-            asyncio.get_running_loop().call_later(delay_s, self._fire, at_s)
+            asyncio.get_running_loop().call_later(delay_s, self._fire, key)
         await event.wait()
         return at_s
 
-    def _fire(self, at_s: float) -> None:
-        self._ticks.pop(at_s).set()
+    def _fire(self, key: tuple[int, int, int]) -> None:
+        self._fired[key[:2]] = max(self._fired.get(key[:2], -1), key[2])
+        self._ticks.pop(key).set()
 
 
 class FleetDecisions:
@@ -81,15 +85,21 @@ class FleetDecisions:
         # memory moves on as it would have, and nobody takes the answer
         try:
             got = decide_together([a[0] for a in asked], [a[1] for a in asked], [a[2] for a in asked])
-        except Exception as e:  # noqa: BLE001 - a vehicle left waiting would never be commanded again
-            got = [e] * len(asked)
-        for (_, _, _, future), cmd in zip(asked, got):
-            if future.done():
-                continue
-            try:
-                if isinstance(cmd, BaseException):
-                    future.set_exception(cmd)
-                else:
-                    future.set_result(cmd)
-            except Exception:  # noqa: BLE001 - StopIteration cannot be a future's: the next vehicle is answered too
-                future.set_exception(RuntimeError(f"the controller's decision raised {cmd!r}"))
+            for (_, _, _, future), cmd in zip(asked, got):
+                if future.done():
+                    continue
+                try:
+                    if isinstance(cmd, BaseException):
+                        future.set_exception(cmd)
+                    else:
+                        future.set_result(cmd)
+                except Exception:  # noqa: BLE001 - StopIteration cannot be a future's: the next one is answered too
+                    future.set_exception(RuntimeError(f"the controller's decision raised {cmd!r}"))
+        except Exception as e:  # noqa: BLE001 - outside any one controller: every vehicle asked hears it
+            for *_, future in asked:
+                if not future.done():
+                    future.set_exception(RuntimeError(f"deciding the fleet's turn failed: {e!r}"))
+        finally:  # anything else (an interrupt): nobody is left waiting for ever
+            for *_, future in asked:
+                if not future.done():
+                    future.set_exception(RuntimeError("deciding the fleet's turn was interrupted"))

@@ -107,6 +107,13 @@ class BatchController(Controller):
         a Command each, or the exception its own decide raised (if deciding them together fails,
         each is decided alone: an error is its vehicle's only)."""
         out: list = [None] * len(controllers)
+        if len({id(c) for c in controllers}) < len(controllers):  # one asked twice (two wrappers of it): in turn
+            for k, (c, f, s) in enumerate(zip(controllers, frames, states)):
+                try:
+                    out[k] = c.decide(f, s)
+                except Exception as e:  # noqa: BLE001 - its vehicle's to handle
+                    out[k] = e
+            return out
         rows, dts = [], []
         for k, (c, f, s) in enumerate(zip(controllers, frames, states)):
             try:

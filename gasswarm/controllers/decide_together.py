@@ -21,21 +21,23 @@ def decide_together(controllers: list[Controller], frames: list[SensorFrame], st
     for k, c in enumerate(controllers):
         try:
             key = batch_key(c)
+            if key is not None:
+                groups.setdefault(key, []).append(k)  # an unhashable key raises here: its own
         except Exception as e:  # noqa: BLE001 - its vehicle's to handle
             out[k] = e
             continue
         if key is None:
             out[k] = _alone(c, frames[k], states[k])
-        else:
-            groups.setdefault(key, []).append(k)
     for ks in groups.values():
         if len(ks) == 1 or len({id(controllers[k]) for k in ks}) < len(ks):
             for k in ks:
                 out[k] = _alone(controllers[k], frames[k], states[k])
             continue
         try:
-            got = controllers[ks[0]].decide_group([controllers[k] for k in ks], [frames[k] for k in ks],
-                                                  [states[k] for k in ks])
+            got = list(controllers[ks[0]].decide_group([controllers[k] for k in ks], [frames[k] for k in ks],
+                                                       [states[k] for k in ks]))
+            if len(got) != len(ks):
+                raise RuntimeError(f"{type(controllers[ks[0]]).__name__}.decide_group answered {len(got)} of {len(ks)}")
         except Exception as e:  # noqa: BLE001 - a fault of the group's own code: its vehicles', not the others'
             got = [e] * len(ks)
         for k, cmd in zip(ks, got):

@@ -382,7 +382,7 @@ class VectorSumController(BatchController):
             obs, last_cmd, lambda m, s: LocalField.gradient_with([c.field for c in controllers], t_s, obs.pos_ne_m, m, s))
         kept = np.where(sensing[..., None], cmd, last_cmd)
         why = [_reason(obs, i, bool(hold[0, i])) for i in range(len(controllers))]
-        for i, c in enumerate(controllers):  # the decisions stand: each controller moves on
+        for i, c in enumerate(controllers):  # the decisions stand: each controller moves on (appends only)
             c._t = t_s[i]
             if c.lead_s != 0:
                 c.field.add(t_s[i], obs.pos_ne_m[:, i:i + 1], m_here[:, i:i + 1], sensing[:, i:i + 1])

@@ -335,3 +335,45 @@ def test_a_vehicle_hovering_at_the_source_in_a_pilot_s_mode_is_theirs(tmp_path):
                 assert runner._on_source(run) == runner.cfg.safety.safe_action  # hovered until the abort
         finally:
             timer.cancel()
+
+
+def test_an_abort_while_a_decision_waits_for_its_turn_sends_no_setpoint(tmp_path, monkeypatch):
+    """On the timer a decision waits a loop turn for its group's (bridge/fleet_tick.py): an
+    abort in that turn ends the seek before the decision is sent."""
+    from gasswarm.bridge.fleet_tick import FleetDecisions
+    from gasswarm.controllers.vector_sum import VectorSumController
+
+    link, board = StandInLink(None), StubBoard(None, silent_after_s=0.0)  # sampled on the timer
+    board.supports_frame_events = False
+    runner, run = runner_with(tmp_path, link, board, VectorSumController(board.geometry), max_flight_time_s=60.0)
+    real = FleetDecisions._decide_asked
+    turns = []
+
+    def abort_in_the_turn(self):
+        turns.append(len(link.sent))
+        if len(turns) == 3:
+            runner.abort.set()  # the operator's Ctrl-C, landed in the decision's turn
+        real(self)
+
+    monkeypatch.setattr(FleetDecisions, "_decide_asked", abort_in_the_turn)
+    asyncio.run(runner._seek(run))
+    assert run.outcome == "aborted" and len(turns) == 3
+    assert len(link.sent) == 2  # the first two decisions sent, the third not
+
+
+def test_on_its_own_sensor_frames_a_vehicle_decides_alone_with_no_turn_to_wait(tmp_path, monkeypatch):
+    from gasswarm.bridge.fleet_tick import FleetDecisions
+    from gasswarm.controllers.vector_sum import VectorSumController
+
+    def no_batch(*a, **k):
+        raise AssertionError("a vehicle on its own frames waited for a batch")
+
+    monkeypatch.setattr(FleetDecisions, "decide", no_batch)
+    link, board = StandInLink(None), StubBoard(None, silent_after_s=1.0)
+    runner, run = runner_with(tmp_path, link, board, VectorSumController(board.geometry), control_trigger="sensor",
+                              max_flight_time_s=1.5)
+    try:
+        asyncio.run(runner._seek(run))
+    finally:
+        board.close()
+    assert run.outcome == "timeout" and len(link.sent) > 5

@@ -132,9 +132,22 @@ def test_a_state_that_is_no_state_is_its_vehicle_s_error_only():
     frames, states = _tick(np.random.default_rng(4), 0, 1.0, 4, np.zeros(4))
     states = [VehicleState(s.time_s, s.pos_ned_m, s.vel_ned_mps, 5.0, 0.1, True, "GUIDED") for s in states]
     bad = VehicleState(1.0, states[2].pos_ned_m, states[2].vel_ned_mps, 5.0, None, True, "GUIDED")  # no yaw at all
-    ctls = [stopped_vector_sum() for _ in range(4)]
-    twins = copy.deepcopy(ctls)
-    got = decide_together(ctls, frames, states[:2] + [bad] + states[3:])
-    assert isinstance(got[2], TypeError)
-    for k in (0, 1, 3):
-        _same(got[k], twins[k].decide(frames[k], states[k]))
+    for make in (vector_sum, stopped_vector_sum):  # the batch's own check of the state, and the rule's first
+        ctls = [make() for _ in range(4)]
+        twins = copy.deepcopy(ctls)
+        got = decide_together(ctls, frames, states[:2] + [bad] + states[3:])
+        assert isinstance(got[2], TypeError)
+        for k in (0, 1, 3):
+            _same(got[k], twins[k].decide(frames[k], states[k]))
+
+
+def test_two_rules_over_one_controller_ask_it_in_turn():
+    inner = vector_sum()
+    twin = copy.deepcopy(inner)
+    rules = [UntilStoppingRule(inner, StoppingRule()), UntilStoppingRule(inner, StoppingRule())]
+    frames, states = _tick(np.random.default_rng(5), 0, 1.0, 2, np.zeros(2))
+    states = [VehicleState(s.time_s, s.pos_ned_m, s.vel_ned_mps, 5.0, 0.1, True, "GUIDED") for s in states]
+    got = decide_together(rules, frames, states)
+    for cmd, f, s in zip(got, frames, states):
+        _same(cmd, twin.decide(f, s))
+    assert inner._t == twin._t and len(inner.field._t) == len(twin.field._t)
