@@ -83,6 +83,7 @@ class FleetDecisions:
         asked, self._asked = self._asked, []
         # a vehicle whose flight was cancelled while it waited is asked too: its controller's
         # memory moves on as it would have, and nobody takes the answer
+        failed = "was interrupted"
         try:
             got = decide_together([a[0] for a in asked], [a[1] for a in asked], [a[2] for a in asked])
             for (_, _, _, future), cmd in zip(asked, got):
@@ -96,10 +97,8 @@ class FleetDecisions:
                 except Exception:  # noqa: BLE001 - StopIteration cannot be a future's: the next one is answered too
                     future.set_exception(RuntimeError(f"the controller's decision raised {cmd!r}"))
         except Exception as e:  # noqa: BLE001 - outside any one controller: every vehicle asked hears it
+            failed = f"failed: {e!r}"
+        finally:  # whatever it was (an interrupt too): nobody is left waiting for ever
             for *_, future in asked:
                 if not future.done():
-                    future.set_exception(RuntimeError(f"deciding the fleet's turn failed: {e!r}"))
-        finally:  # anything else (an interrupt): nobody is left waiting for ever
-            for *_, future in asked:
-                if not future.done():
-                    future.set_exception(RuntimeError("deciding the fleet's turn was interrupted"))
+                    future.set_exception(RuntimeError(f"deciding the fleet's turn {failed}"))

@@ -15,6 +15,7 @@ from abc import abstractmethod
 import numpy as np
 
 from gasswarm.controllers.base import Controller
+from gasswarm.controllers.decide_together import decide_alone
 from gasswarm.core.batch import BatchCommand, BatchObservation, SharedReadings
 from gasswarm.core.command import Command
 from gasswarm.core.sensor_frame import SensorFrame
@@ -108,12 +109,7 @@ class BatchController(Controller):
         each is decided alone: an error is its vehicle's only)."""
         out: list = [None] * len(controllers)
         if len({id(c) for c in controllers}) < len(controllers):  # one asked twice (two wrappers of it): in turn
-            for k, (c, f, s) in enumerate(zip(controllers, frames, states)):
-                try:
-                    out[k] = c.decide(f, s)
-                except Exception as e:  # noqa: BLE001 - its vehicle's to handle
-                    out[k] = e
-            return out
+            return [decide_alone(c, f, s) for c, f, s in zip(controllers, frames, states)]
         rows, dts = [], []
         for k, (c, f, s) in enumerate(zip(controllers, frames, states)):
             try:
@@ -136,12 +132,9 @@ class BatchController(Controller):
                                    vel_ne_mps=np.array([states[k].vel_ned_mps[:2] for k in rows], dtype=float)[None],
                                    yaw_rad=np.array([[states[k].yaw_rad for k in rows]], dtype=float))
             cmd = type(self).decide_rows([controllers[k] for k in rows], obs, dts)
-        except Exception:
+        except Exception:  # noqa: BLE001 - nothing changed yet: each alone, its error its own
             for k in rows:
-                try:
-                    out[k] = controllers[k].decide(frames[k], states[k])
-                except Exception as e:  # noqa: BLE001 - its vehicle's to handle
-                    out[k] = e
+                out[k] = decide_alone(controllers[k], frames[k], states[k])
             return out
         for j, k in enumerate(rows):
             controllers[k]._last_time_s = frames[k].time_s

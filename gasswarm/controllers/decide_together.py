@@ -27,11 +27,11 @@ def decide_together(controllers: list[Controller], frames: list[SensorFrame], st
             out[k] = e
             continue
         if key is None:
-            out[k] = _alone(c, frames[k], states[k])
+            out[k] = decide_alone(c, frames[k], states[k])
     for ks in groups.values():
         if len(ks) == 1 or len({id(controllers[k]) for k in ks}) < len(ks):
             for k in ks:
-                out[k] = _alone(controllers[k], frames[k], states[k])
+                out[k] = decide_alone(controllers[k], frames[k], states[k])
             continue
         try:
             got = list(controllers[ks[0]].decide_group([controllers[k] for k in ks], [frames[k] for k in ks],
@@ -51,7 +51,8 @@ def batch_key(controller):
     return None if key is None else key()
 
 
-def _alone(c: Controller, frame: SensorFrame, state: VehicleState) -> Command | Exception:
+def decide_alone(c: Controller, frame: SensorFrame, state: VehicleState) -> Command | Exception:
+    """c.decide(frame, state), or the exception it raised (its vehicle's to handle)."""
     try:
         return c.decide(frame, state)
     except Exception as e:  # noqa: BLE001 - its vehicle's to handle

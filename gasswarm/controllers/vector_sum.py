@@ -146,12 +146,12 @@ class LocalField:
         self._w: list[np.ndarray] = []  # (E, R) bool: that robot's pair was taken at that time
 
     def add(self, t_s: float, pos_ne_m: np.ndarray, m: np.ndarray, where: np.ndarray) -> None:
+        old = len(self._t) - self.kept_with(t_s)
+        del self._t[:old], self._p[:old], self._m[:old], self._w[:old]
         self._t.append(t_s)
         self._p.append(np.asarray(pos_ne_m, dtype=float).copy())
         self._m.append(np.asarray(m, dtype=float).copy())
         self._w.append(np.asarray(where, dtype=bool).copy())
-        while self._t[0] < t_s - self.window_s:
-            del self._t[0], self._p[0], self._m[0], self._w[0]
 
     def gradient_of_m(self) -> tuple[np.ndarray, np.ndarray]:
         """(H (E, R, 2, 2): dM/dp, ok (E, R): fitted, its positions spanning min_spread_m)."""
@@ -159,7 +159,7 @@ class LocalField:
                                self.min_spread_m)
 
     def kept_with(self, t_s: float) -> int:
-        """How many of the pairs kept now `add` at t_s would keep (the oldest fall out of the window)."""
+        """How many of the pairs kept now a pair at t_s keeps (the oldest fall out of the window)."""
         k = 0
         while k < len(self._t) and self._t[k] < t_s - self.window_s:
             k += 1
